@@ -1,0 +1,1 @@
+"""One module per ``ftcontrol`` subcommand: ``add_parser(subparsers, name, help)`` and ``run(args)``."""

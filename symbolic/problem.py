@@ -1,0 +1,70 @@
+"""A complete control problem: plant, references and every design setting.
+
+`Problem` is what a TOML problem file (``symbolic.problem_file``) or a built-in
+model (``symbolic.models``) becomes. It is immutable; `Problem.replace` returns a
+modified copy (used by sweeps and by ``ftcontrol tune``).
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Optional
+
+import sympy as sp
+
+from .plant import MultiChannelPlant
+from .settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """Plant, references and settings of one fixed-time control problem.
+
+    Attributes
+    ----------
+    name : str
+        Label used in reports and output files.
+    plant : MultiChannelPlant
+        The plant (a single channel is a one-channel `MultiChannelPlant`).
+    references : tuple of sympy.Expr
+        Reference ``y_r(t)`` of each channel, expressions in `plant.time`.
+    controller, observer, trigger, simulation : settings dataclasses
+        See `symbolic.settings`.
+    source : str or None
+        The file the problem was read from (for messages).
+    raw : mapping
+        The parsed file content (for hashing and write-back), or ``{}``.
+    """
+
+    name: str
+    plant: MultiChannelPlant
+    references: tuple
+    controller: ControllerSettings = field(default_factory=ControllerSettings)
+    observer: ObserverSettings = field(default_factory=ObserverSettings)
+    trigger: TriggerSettings = field(default_factory=TriggerSettings)
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    source: Optional[str] = None
+    raw: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        refs = tuple(sp.sympify(r) if not isinstance(r, sp.Basic) else r for r in self.references)
+        if len(refs) == 1 and len(self.plant.channels) > 1:
+            refs = refs * len(self.plant.channels)
+        object.__setattr__(self, "references", refs)
+
+    @property
+    def channel_orders(self) -> tuple:
+        """Order ``n_j`` of each channel."""
+        return self.plant.orders
+
+    @property
+    def n_channels(self) -> int:
+        """Number of channels ``m``."""
+        return len(self.plant.channels)
+
+    def replace(self, **changes) -> "Problem":
+        """Return a copy with whole sections replaced (``controller=...`` etc.)."""
+        return dataclasses.replace(self, **changes)
+
+
+__all__ = ["Problem"]
