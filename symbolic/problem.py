@@ -34,6 +34,9 @@ class Problem:
         The file the problem was read from (for messages).
     raw : mapping
         The parsed file content (for hashing and write-back), or ``{}``.
+    disturbance_exprs : tuple of sympy.Expr
+        The parsed ``simulation.disturbance`` expressions, one per physical
+        disturbance input (in ``t``, physical states and parameters), or ``()``.
     """
 
     name: str
@@ -45,6 +48,7 @@ class Problem:
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
     source: Optional[str] = None
     raw: Mapping[str, Any] = field(default_factory=dict)
+    disturbance_exprs: tuple = ()
 
     def __post_init__(self) -> None:
         refs = tuple(sp.sympify(r) if not isinstance(r, sp.Basic) else r for r in self.references)

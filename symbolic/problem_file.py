@@ -1,0 +1,668 @@
+"""TOML problem files: read them into a `Problem`, write them back atomically.
+
+The schema is documented in ``docs/problem-file.md``. In short: a ``[plant]`` table
+(a chain, several ``[[plant.channel]]`` chains, or a built-in ``model``), and the
+optional tables ``[reference]``, ``[controller]``, ``[observer]``, ``[trigger]`` and
+``[simulation]``, whose keys are the field names of the dataclasses in
+`symbolic.settings`.
+
+Reading validates everything that is *structural*: key names (with a did-you-mean
+hint), types (a boolean is not a number; an integer is a fine float), finiteness
+(TOML accepts ``nan``, ``inf`` and ``1e400``; this loader does not), list lengths,
+enumerations, and ranges without which nothing can run (``sample_time > 0``, a
+delay that is a whole number of samples, ...). Ranges that are *gain conditions*
+of the paper's theorems (``gamma1 < 1``, observer gain inequalities, ...) are left
+to `verification`, which reports them as findings. Expression strings go through
+the `symbolic.expressions` whitelist parser; nothing in a file is ever executed.
+
+Every error is an `InputError` naming the file and the dotted field
+(``plant.f[1]``, ``controller.k1[2]``, ``simulation.x0``) and what is allowed.
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+import re
+import sys
+import tempfile
+import typing
+from pathlib import Path
+from typing import Any, Mapping, Optional, Union
+
+import sympy as sp
+
+from .errors import InputError
+from .expressions import parse_expression, validate_identifier
+from .plant import TIME, MultiChannelPlant, StrictFeedbackPlant
+from .problem import Problem
+from .settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+#: Largest problem file read, in bytes (a problem file is a few hundred bytes).
+MAX_FILE_BYTES = 1_000_000
+
+#: Section name -> settings dataclass; the dataclass field names are the TOML keys.
+SETTINGS_SECTIONS = {
+    "controller": ControllerSettings,
+    "observer": ObserverSettings,
+    "trigger": TriggerSettings,
+    "simulation": SimulationSettings,
+}
+SECTIONS = ("plant", "reference", *SETTINGS_SECTIONS)
+PLANT_KEYS = ("name", "description", "model", "states", "input", "f", "g", "parameters", "channel")
+CHANNEL_KEYS = ("name", "states", "input", "f", "g")
+REFERENCE_KEYS = ("y",)
+
+# Structural ranges: without these nothing can run. Gain conditions are not here.
+_POSITIVE = {
+    "controller.patch_width",
+    "controller.filter_time_constant",
+    "simulation.duration",
+    "simulation.sample_time",
+    "simulation.settle_band",
+    "simulation.divergence_bound",
+    "simulation.saturation",
+}
+_NONNEGATIVE = {"simulation.delay", "simulation.metrics_from", "trigger.dwell"}
+_AT_LEAST_ONE = {"simulation.substeps"}
+# Handled with the plant in view (lengths depend on it), after the generic pass.
+_PLANT_DEPENDENT = {"controller.k1", "controller.k2", "controller.k3", "simulation.x0", "simulation.disturbance", "simulation.saturation"}
+
+_LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+_BUILTIN = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+# ---------------------------------------------------------------------- reading
+def builtin_problems() -> tuple[str, ...]:
+    """Names of the problem files shipped in ``symbolic/problems/``."""
+    folder = Path(__file__).with_name("problems")
+    return tuple(sorted(p.stem for p in folder.glob("*.toml"))) if folder.is_dir() else ()
+
+
+def load_problem(path_or_name: Union[str, os.PathLike]) -> Problem:
+    """Read a problem file, or a built-in problem by name.
+
+    Parameters
+    ----------
+    path_or_name : str or path-like
+        A path to a ``.toml`` file, or the name of a built-in problem such as
+        ``"manipulator"`` (see `builtin_problems`).
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    InputError
+        When the file cannot be read or any field is invalid.
+    """
+    text_name = os.fspath(path_or_name)
+    path = Path(text_name)
+    looks_like_path = isinstance(path_or_name, os.PathLike) or path.suffix == ".toml" or os.sep in text_name or path.exists()
+    if not looks_like_path:
+        if not _BUILTIN.fullmatch(text_name) or text_name not in builtin_problems():
+            raise InputError(
+                "problem",
+                f"no file {text_name!r} and no built-in problem of that name; built-in: {', '.join(builtin_problems()) or 'none'}",
+            )
+        path = Path(__file__).with_name("problems") / f"{text_name}.toml"
+    source = str(path)
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise InputError("file", f"is {size} bytes; a problem file may have at most {MAX_FILE_BYTES}", source)
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError("file", f"cannot be read ({exc.strerror or exc})", source) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError("file", "is not UTF-8 text", source) from None
+    return loads_problem(text, source=source)
+
+
+def loads_problem(text: str, source: str = "<string>") -> Problem:
+    """Build a `Problem` from the text of a TOML problem file.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+    source : str
+        Where it came from, for messages.
+
+    Raises
+    ------
+    InputError
+        Naming ``source`` and the dotted field.
+    """
+    if len(text) > MAX_FILE_BYTES:
+        raise InputError("file", f"is {len(text)} characters; a problem file may have at most {MAX_FILE_BYTES}", source)
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("toml", f"not valid TOML ({exc})", source) from None
+    return _Reader(source).problem(raw)
+
+
+class _Reader:
+    """Validating conversion of a parsed TOML dict into a `Problem`."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def error(self, field: str, message: str) -> InputError:
+        return InputError(field, message, self.source)
+
+    # ----------------------------------------------------------- primitives
+    def table(self, value: Any, field: str) -> dict:
+        if not isinstance(value, dict):
+            raise self.error(field, f"expected a table ([{field}]), got {_kind(value)}")
+        return value
+
+    def keys(self, table: Mapping, allowed, field: str) -> None:
+        for key in table:
+            if key not in allowed:
+                close = difflib.get_close_matches(str(key), list(allowed), n=1, cutoff=0.5)
+                hint = f" (did you mean '{close[0]}'?)" if close else ""
+                where = f"{field}.{key}" if field else str(key)
+                raise self.error(where, f"unknown key{hint}; allowed: {', '.join(allowed)}")
+
+    def number(self, value: Any, field: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(field, f"expected a number, got {_kind(value)}")
+        if not math.isfinite(value):
+            raise self.error(field, f"must be a finite number, got {value!r} (1e400 overflows to inf)")
+        return float(value)
+
+    def integer(self, value: Any, field: str) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(field, f"expected a whole number (integer), got {_kind(value)}")
+        return value
+
+    def string(self, value: Any, field: str) -> str:
+        if not isinstance(value, str):
+            raise self.error(field, f"expected a string, got {_kind(value)}")
+        return value
+
+    def boolean(self, value: Any, field: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.error(field, f"expected true or false, got {_kind(value)}")
+        return value
+
+    def numbers(self, value: Any, field: str) -> tuple[float, ...]:
+        """A number or a non-empty list of numbers, as a tuple."""
+        if isinstance(value, list):
+            if not value:
+                raise self.error(field, "is an empty list; give a number or a list of numbers")
+            return tuple(self.number(v, f"{field}[{k}]") for k, v in enumerate(value))
+        return (self.number(value, field),)
+
+    def strings(self, value: Any, field: str) -> tuple[str, ...]:
+        if isinstance(value, list):
+            if not value:
+                raise self.error(field, "is an empty list")
+            return tuple(self.string(v, f"{field}[{k}]") for k, v in enumerate(value))
+        return (self.string(value, field),)
+
+    def expression_list(self, value: Any, field: str) -> list:
+        if not isinstance(value, list):
+            raise self.error(field, f"expected a list of expression strings, got {_kind(value)}")
+        return value
+
+    def names(self, value: Any, field: str, taken: set) -> list[str]:
+        if not isinstance(value, list) or not value:
+            raise self.error(field, f"expected a non-empty list of names, got {_kind(value)}")
+        out = []
+        for k, name in enumerate(value):
+            out.append(validate_identifier(name, f"{field}[{k}]", self.source, taken))
+            taken.add(name)
+        return out
+
+    # ----------------------------------------------------------- the problem
+    def problem(self, raw: dict) -> Problem:
+        self.keys(raw, SECTIONS, "")
+        if "plant" not in raw:
+            raise self.error("plant", "the [plant] table is required (states, input, f, or a built-in model)")
+        plant, label = self.plant(self.table(raw["plant"], "plant"))
+        params = {str(s): s for s in plant.parameters}
+        references = self.references(raw.get("reference", {}), plant, params)
+        settings = {}
+        for section, cls in SETTINGS_SECTIONS.items():
+            settings[section] = self.settings(section, cls, raw.get(section, {}), plant)
+        disturbance_exprs = self.disturbances(raw.get("simulation", {}), plant, params)
+        return Problem(
+            name=label,
+            plant=plant,
+            references=references,
+            source=self.source,
+            raw=raw,
+            disturbance_exprs=disturbance_exprs,
+            **settings,
+        )
+
+    # ----------------------------------------------------------- [plant]
+    def plant(self, table: dict) -> tuple[MultiChannelPlant, str]:
+        self.keys(table, PLANT_KEYS, "plant")
+        label = self.label(table.get("name"), "plant.name")
+        description = self.string(table.get("description", ""), "plant.description")
+        if "model" in table:
+            for key in ("states", "input", "f", "g", "channel"):
+                if key in table:
+                    raise self.error(f"plant.{key}", "is not allowed together with plant.model (a built-in model defines its own equations)")
+            return self.model(table, label, description)
+        taken: set = set()
+        has_chain = any(k in table for k in ("states", "input", "f", "g"))
+        if "channel" in table and has_chain:
+            key = next(k for k in ("states", "input", "f", "g") if k in table)
+            raise self.error(f"plant.{key}", "give either one chain (plant.states, input, f, g) or [[plant.channel]] tables, not both")
+        specs: list[tuple[dict, str]]
+        if "channel" in table:
+            channels = table["channel"]
+            if not isinstance(channels, list) or not channels or not all(isinstance(c, dict) for c in channels):
+                raise self.error("plant.channel", "expected one or more [[plant.channel]] tables")
+            specs = [(c, f"plant.channel[{j}]") for j, c in enumerate(channels)]
+        else:
+            specs = [(table, "plant")]
+        # Names first: states and inputs of every channel, then parameters, all distinct.
+        declared = []
+        for spec, where in specs:
+            if where != "plant":
+                self.keys(spec, CHANNEL_KEYS, where)
+            for key in ("states", "input", "f"):
+                if key not in spec:
+                    raise self.error(f"{where}.{key}", "is required")
+            states = self.names(spec["states"], f"{where}.states", taken)
+            inp = validate_identifier(spec["input"], f"{where}.input", self.source, taken)
+            taken.add(inp)
+            declared.append((states, inp))
+        params = self.parameters(table.get("parameters", {}), taken)
+        channels = []
+        for (spec, where), (states, inp) in zip(specs, declared):
+            label_j = self.label(spec.get("name"), f"{where}.name") if where != "plant" else None
+            channels.append(self.channel(spec, where, states, inp, params, label_j or label or "plant"))
+        return self.assemble(channels, params, label or "plant", description, taken), label or (channels[0].name if len(channels) == 1 else "plant")
+
+    def label(self, value: Any, field: str) -> Optional[str]:
+        if value is None:
+            return None
+        value = self.string(value, field)
+        if not _LABEL.fullmatch(value):
+            raise self.error(field, f"{value[:40]!r} is not allowed; a label is 1-64 letters, digits, '_', '.' or '-', starting with a letter or digit")
+        return value
+
+    def parameters(self, value: Any, taken: set) -> dict:
+        table = self.table(value, "plant.parameters")
+        out = {}
+        for name, val in table.items():
+            field = f"plant.parameters.{name}"
+            validate_identifier(name, field, self.source, taken)
+            taken.add(name)
+            out[sp.Symbol(name, real=True)] = self.number(val, field)
+        return out
+
+    def channel(self, spec: dict, where: str, states: list, inp: str, params: dict, label: str) -> StrictFeedbackPlant:
+        n = len(states)
+        x = [sp.Symbol(s, real=True) for s in states]
+        u = sp.Symbol(inp, real=True)
+        names = {s: sym for s, sym in zip(states, x)}
+        names[inp] = u
+        names.update({str(p): p for p in params})
+        names["t"] = TIME
+        exprs = {}
+        for key in ("f", "g"):
+            if key not in spec:
+                continue
+            items = self.expression_list(spec[key], f"{where}.{key}")
+            if len(items) != n:
+                raise self.error(f"{where}.{key}", f"has {len(items)} entries; {where}.states has {n}, so {key} needs {n}")
+            exprs[key] = [parse_expression(e, names, field=f"{where}.{key}[{i}]", source=self.source) for i, e in enumerate(items)]
+        try:
+            plant = StrictFeedbackPlant(states=x, input=u, f=exprs["f"], g=exprs.get("g", ()), parameters=params, name=label)
+        except InputError as exc:
+            raise exc.located(self.source, prefix=f"{where}.") from None
+        for i, gi in enumerate(plant.g):
+            if sp.simplify(gi.subs(params)) == 0:
+                raise self.error(f"{where}.g[{i}]", f"is identically zero with the nominal parameters ({gi} = 0), so the chain is not controllable through this step")
+        return plant
+
+    def assemble(self, channels: list, params: dict, label: str, description: str, taken: set) -> MultiChannelPlant:
+        m = len(channels)
+        d = []
+        for j in range(m):
+            name = "d" if m == 1 else f"d{j + 1}"
+            while name in taken:  # the disturbance symbol must not clash with a declared name
+                name += "_"
+            d.append(sp.Symbol(name, real=True))
+        if m == 1:
+            return MultiChannelPlant.from_channel(channels[0], disturbance=d[0], name=label, description=description)
+        states = tuple(s for ch in channels for s in ch.states)
+        inputs = tuple(ch.input for ch in channels)
+        rhs = tuple(r for ch, dj in zip(channels, d) for r in ch.rhs(D=dj))
+        # The physical model *is* the channels: identity input map, D_j = d_j.
+        return MultiChannelPlant(
+            name=label,
+            channels=tuple(channels),
+            states=states,
+            inputs=inputs,
+            disturbances=tuple(d),
+            rhs=rhs,
+            input_map=inputs,
+            inverse_input_map=inputs,
+            lumped_disturbance=tuple(d),
+            parameters=params,
+            time=TIME,
+            description=description,
+        )
+
+    def model(self, table: dict, label: Optional[str], description: str) -> tuple[MultiChannelPlant, str]:
+        name = self.string(table["model"], "plant.model")
+        try:
+            from .models import MODELS, build_model
+        except ImportError:
+            raise self.error("plant.model", "built-in models are not available in this installation") from None
+        if name not in MODELS:
+            raise self.error("plant.model", f"unknown model {name[:40]!r}{_hint(name, MODELS)}; available: {', '.join(sorted(MODELS))}")
+        overrides = {}
+        for key, val in self.table(table.get("parameters", {}), "plant.parameters").items():
+            overrides[key] = self.number(val, f"plant.parameters.{key}")
+        try:
+            plant = build_model(name, **overrides)
+        except InputError as exc:
+            raise self.error("plant.parameters", f"model {name!r}: {exc.message}") from None
+        except TypeError as exc:
+            raise self.error("plant.parameters", f"model {name!r} does not accept these parameters ({exc})") from None
+        known = {str(s) for s in plant.parameters}
+        for key in overrides:
+            if key not in known:
+                raise self.error(f"plant.parameters.{key}", f"model {name!r} has no such parameter{_hint(key, known)}; parameters: {', '.join(sorted(known))}")
+        if label is not None or description:
+            plant = dataclasses.replace(plant, name=label or plant.name, description=description or plant.description)
+        return plant, label or plant.name
+
+    # ----------------------------------------------------------- [reference]
+    def references(self, value: Any, plant: MultiChannelPlant, params: dict) -> tuple:
+        table = self.table(value, "reference")
+        self.keys(table, REFERENCE_KEYS, "reference")
+        m = len(plant.channels)
+        y = table.get("y", "0")
+        items = y if isinstance(y, list) else [y] * m
+        field = "reference.y"
+        if isinstance(y, list) and len(y) != m:
+            raise self.error(field, f"has {len(y)} entries; the plant has {m} channel(s), so y needs 1 string or {m}")
+        names = dict(params, t=TIME)
+        return tuple(
+            parse_expression(self.expression(e, f"{field}[{j}]" if isinstance(y, list) else field), names,
+                             field=f"{field}[{j}]" if isinstance(y, list) else field, source=self.source)
+            for j, e in enumerate(items)
+        )
+
+    def expression(self, value: Any, field: str):
+        if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+            raise self.error(field, f"expected an expression string, got {_kind(value)}")
+        return value
+
+    # ----------------------------------------------------------- settings tables
+    def settings(self, section: str, cls: type, value: Any, plant: MultiChannelPlant):
+        table = self.table(value, section)
+        hints = typing.get_type_hints(cls)
+        names = [f.name for f in dataclasses.fields(cls)]
+        self.keys(table, names, section)
+        values = {}
+        for key, val in table.items():
+            field = f"{section}.{key}"
+            if field in _PLANT_DEPENDENT:
+                values[key] = self.plant_dependent(field, val, plant)
+            else:
+                values[key] = self.typed(val, hints[key], field)
+            self.check_range(field, values[key])
+        if section == "simulation":
+            self.check_delay(values)
+        return cls(**values)
+
+    def typed(self, value: Any, hint: Any, field: str):
+        """Convert ``value`` to the settings field type ``hint``."""
+        origin, args = typing.get_origin(hint), typing.get_args(hint)
+        if origin is Union:  # Optional[X]: TOML has no null, so a present key is an X
+            (hint,) = [a for a in args if a is not type(None)]
+            return self.typed(value, hint, field)
+        if origin is typing.Literal:
+            val = self.string(value, field)
+            if val not in args:
+                raise self.error(field, f"{val[:40]!r} is not allowed{_hint(val, args)}; allowed: {', '.join(map(repr, args))}")
+            return val
+        if origin is tuple:
+            return self.strings(value, field) if args[0] is str else self.numbers(value, field)
+        if hint is bool:
+            return self.boolean(value, field)
+        if hint is int:
+            return self.integer(value, field)
+        if hint is float:
+            return self.number(value, field)
+        if hint is str:
+            return self.string(value, field)
+        raise TypeError(f"{field}: unsupported settings type {hint!r}")  # a programming error, not bad input
+
+    def plant_dependent(self, field: str, value: Any, plant: MultiChannelPlant):
+        if field.startswith("controller.k"):
+            gains = self.numbers(value, field)
+            n = max(plant.orders)
+            if len(gains) not in (1, n):
+                raise self.error(field, f"has {len(gains)} entries; give one number or a list of {n} (one per backstepping step)")
+            return gains
+        if field == "simulation.x0":
+            x0 = self.numbers(value, field)
+            if not isinstance(value, list) or len(x0) != len(plant.states):
+                raise self.error(field, f"needs a list of {len(plant.states)} numbers, one per physical state ({', '.join(map(str, plant.states))})")
+            return x0
+        if field == "simulation.saturation":
+            limits = self.numbers(value, field)
+            m = len(plant.inputs)
+            if len(limits) not in (1, m):
+                raise self.error(field, f"has {len(limits)} entries; give one number or a list of {m} (one per input)")
+            return limits * m if len(limits) == 1 else limits
+        # simulation.disturbance: the strings are kept; they are parsed by `disturbances`.
+        m = len(plant.disturbances)
+        items = value if isinstance(value, list) else [value] * m
+        if isinstance(value, list) and len(value) != m:
+            raise self.error(field, f"has {len(value)} entries; the plant has {m} disturbance input(s), so give 1 string or {m}")
+        return tuple(_expression_text(self.expression(v, f"{field}[{k}]" if isinstance(value, list) else field)) for k, v in enumerate(items))
+
+    def check_range(self, field: str, value: Any) -> None:
+        items = value if isinstance(value, tuple) else (value,)
+        for k, v in enumerate(items):
+            where = f"{field}[{k}]" if isinstance(value, tuple) and len(value) > 1 else field
+            if field in _POSITIVE and not v > 0:
+                raise self.error(where, f"must be > 0, got {v!r}")
+            if field in _NONNEGATIVE and not v >= 0:
+                raise self.error(where, f"must be >= 0, got {v!r}")
+            if field in _AT_LEAST_ONE and not v >= 1:
+                raise self.error(where, f"must be at least 1, got {v!r}")
+
+    def check_delay(self, values: dict) -> None:
+        dt = values.get("sample_time", SimulationSettings.sample_time)
+        delay = values.get("delay", 0.0)
+        # Relative to the sample time: 0.003 s at 0.001 s is 3 samples despite rounding.
+        if abs(delay / dt - round(delay / dt)) > 1e-6:
+            raise self.error("simulation.delay", f"{delay!r} s is not a whole number of samples of {dt!r} s; allowed: 0, {dt!r}, {2 * dt!r}, ...")
+
+    def disturbances(self, value: Any, plant: MultiChannelPlant, params: dict) -> tuple:
+        texts = self.table(value, "simulation").get("disturbance")
+        m = len(plant.disturbances)
+        if texts is None:
+            return (sp.S.Zero,) * m
+        names = {str(s): s for s in plant.states}
+        names.update(params)
+        names["t"] = TIME
+        items = texts if isinstance(texts, list) else [texts] * m
+        fields_ = [f"simulation.disturbance[{k}]" if isinstance(texts, list) else "simulation.disturbance" for k in range(m)]
+        return tuple(parse_expression(e, names, field=f, source=self.source) for e, f in zip(items, fields_))
+
+
+def _expression_text(value: Union[str, int, float]) -> str:
+    return value if isinstance(value, str) else repr(value)
+
+
+def _hint(name: str, candidates) -> str:
+    close = difflib.get_close_matches(name, [str(c) for c in candidates], n=1, cutoff=0.5)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return f"a boolean ({str(value).lower()})"
+    if isinstance(value, str):
+        shown = value if len(value) <= 40 else value[:40] + "..."
+        return f"a string {shown!r}"
+    if isinstance(value, (int, float)):
+        return f"a number ({value!r})"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, dict):
+        return "a table"
+    return type(value).__name__
+
+
+# ---------------------------------------------------------------------- writing
+def problem_to_raw(problem: Problem) -> dict:
+    """The file content of ``problem``: its ``raw`` plant and reference, current settings.
+
+    The settings tables are regenerated from the dataclasses, so a problem changed
+    with `Problem.replace` (a tuned controller, say) is written as it is now.
+    """
+    if "plant" not in problem.raw:
+        raise ValueError(
+            f"problem {problem.name!r} was not read from a file, so its plant has no file form; "
+            "write the [plant] table by hand or start from a problem file"
+        )
+    raw = {key: problem.raw[key] for key in ("plant", "reference") if key in problem.raw}
+    for section in SETTINGS_SECTIONS:
+        raw[section] = settings_to_raw(getattr(problem, section))
+    return raw
+
+
+def settings_to_raw(settings) -> dict:
+    """A settings dataclass as a TOML table (``None`` fields are left out)."""
+    out = {}
+    for f in dataclasses.fields(settings):
+        value = getattr(settings, f.name)
+        if value is None or (isinstance(value, tuple) and not value):
+            continue
+        if isinstance(value, tuple):
+            value = value[0] if len(value) == 1 and f.name in ("k1", "k2", "k3", "disturbance") else list(value)
+        out[f.name] = value
+    return out
+
+
+def dump_problem(problem_or_raw: Union[Problem, Mapping[str, Any]]) -> str:
+    """Serialise a problem (or a raw problem dict) as TOML text.
+
+    Only tables, strings, finite numbers, booleans and lists of those are
+    written; anything else raises `ValueError`.
+    """
+    raw = problem_to_raw(problem_or_raw) if isinstance(problem_or_raw, Problem) else problem_or_raw
+    if not isinstance(raw, Mapping):
+        raise ValueError(f"expected a Problem or a mapping, got {type(problem_or_raw).__name__}")
+    lines: list[str] = []
+    _dump_table(raw, (), lines)
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def write_problem(path: Union[str, os.PathLike], problem_or_raw: Union[Problem, Mapping[str, Any]]) -> Path:
+    """Write a problem file atomically (temporary file, then `os.replace`).
+
+    The text is read back through `loads_problem` first, so an invalid problem
+    is never written, and a crash leaves either the old file or the new one.
+    """
+    path = Path(path)
+    text = dump_problem(problem_or_raw)
+    loads_problem(text, source=str(path))
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
+
+
+def _dump_table(table: Mapping, path: tuple, lines: list) -> None:
+    simple = [(k, v) for k, v in table.items() if not isinstance(v, Mapping) and not _is_table_array(v)]
+    tables = [(k, v) for k, v in table.items() if isinstance(v, Mapping)]
+    arrays = [(k, v) for k, v in table.items() if _is_table_array(v)]
+    for key, value in simple:
+        lines.append(f"{_key(key)} = {_value(value, '.'.join(map(str, (*path, key))))}")
+    for key, value in tables:
+        lines.extend(["", f"[{'.'.join(_key(p) for p in (*path, key))}]"])
+        _dump_table(value, (*path, key), lines)
+    for key, value in arrays:
+        for item in value:
+            lines.extend(["", f"[[{'.'.join(_key(p) for p in (*path, key))}]]"])
+            _dump_table(item, (*path, key), lines)
+
+
+def _is_table_array(value: Any) -> bool:
+    return isinstance(value, (list, tuple)) and bool(value) and all(isinstance(v, Mapping) for v in value)
+
+
+def _key(key: Any) -> str:
+    key = str(key)
+    return key if _BARE_KEY.fullmatch(key) else _string(key)
+
+
+def _value(value: Any, where: str) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"{where}: {value!r} is not finite and cannot be written")
+        return repr(value)
+    if isinstance(value, str):
+        return _string(value)
+    if isinstance(value, (list, tuple)):
+        if any(isinstance(v, Mapping) for v in value):
+            raise ValueError(f"{where}: a list mixing tables and values cannot be written")
+        return "[" + ", ".join(_value(v, f"{where}[{k}]") for k, v in enumerate(value)) + "]"
+    raise ValueError(f"{where}: cannot write a {type(value).__name__} to TOML")
+
+
+def _string(text: str) -> str:
+    out = []
+    for ch in text:
+        if ch == '"':
+            out.append('\\"')
+        elif ch == "\\":
+            out.append("\\\\")
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04X}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+__all__ = [
+    "load_problem",
+    "loads_problem",
+    "dump_problem",
+    "write_problem",
+    "problem_to_raw",
+    "settings_to_raw",
+    "builtin_problems",
+]
