@@ -379,11 +379,13 @@ def thrust_and_tilt(u_pos, yaw=0.0):
     ux, uy, uz = u[..., 0], u[..., 1], u[..., 2]
     psi = np.asarray(yaw, dtype=float)
     thrust = np.sqrt(ux**2 + uy**2 + uz**2)
-    safe = np.where(thrust > 0, thrust, 1.0)
+    # Test for "== 0", not "> 0": NaN must reach the outputs, never become a zero tilt.
+    still = thrust == 0
+    safe = np.where(still, 1.0, thrust)
     # clip only guards rounding (|ratio| <= 1 exactly); NaN passes through np.clip.
     ratio = np.clip((ux * np.sin(psi) - uy * np.cos(psi)) / safe, -1.0, 1.0)
-    phi = np.where(thrust > 0, np.arcsin(ratio), 0.0)
-    theta = np.where(thrust > 0, np.arctan2(ux * np.cos(psi) + uy * np.sin(psi), uz), 0.0)
+    phi = np.where(still, 0.0, np.arcsin(ratio))
+    theta = np.where(still, 0.0, np.arctan2(ux * np.cos(psi) + uy * np.sin(psi), uz))
     return thrust, phi, theta
 
 
