@@ -1,0 +1,372 @@
+"""The sampled-data closed loop as ONE CasADi sample-step Function, iterated by ``mapaccum``.
+
+The step implements one controller tick of `docs/timing.md`:
+
+    measure -> observer -> u* -> trigger -> hold -> delay -> saturate
+            -> integrate the plant over one sample (RK4, ``substeps``, ZOH) -> theta
+
+and the whole run is ``step.mapaccum(N)`` (the pattern of CasADi's ``sysid.py``
+example), compiled to C once per loop (`symbolic.compiler.compile_function`, cached
+by the content hash of the generated C) or run on the CasADi VM when no compiler
+exists. There is no per-step Python on this path.
+
+Engine state ``z`` (one column, carried from tick to tick)::
+
+    x (nx) | xi (m) | Dhat (m) | theta (m) | v_held (m) | u_cmd (nu) | k_last (m)
+    | FIFO (d * width) | c (nc) | p (np) | started (1) | dead (1)
+
+``c`` are controller-internal states (command filters), ``p`` plant parameters
+(constant, carried so that `Engine.run_batch` can map over them), ``dead`` latches
+the first fault: from then on the state is frozen, so a diverging plant costs no
+more than a healthy one and never produces a hang; the Python side cuts the
+trajectory at the first fault.
+
+Per-sample record ``y`` (kept small): ``x, u_applied, u*, Dhat, theta, event, e1,
+D, fault, clipped`` (see `RECORD`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import casadi as ca
+import numpy as np
+
+from .actuator import ActuatorSettings, all_finite, delay_fifo
+from .observer import ObserverGains, ftdo_euler_step
+from .triggers import TriggerSpec, theta_step, wants_event
+
+#: Fault codes written per sample (0 = healthy).
+FAULTS = {
+    1: "disturbance",
+    2: "control",
+    3: "state",
+    4: "bound",
+    5: "internal",
+}
+
+#: Field name -> (which size) of the per-sample record, in order.
+RECORD = ("x", "u", "u_star", "dhat", "theta", "event", "e1", "D", "fault", "clipped")
+
+
+@dataclass(frozen=True, eq=False)
+class LoopModel:
+    """Everything the engine needs, as CasADi Functions and numbers.
+
+    Attributes
+    ----------
+    name : str
+    rhs : casadi.Function
+        ``(t, x, u, d, p) -> x'``: the true plant ``F``.
+    disturbance : casadi.Function
+        ``(t, x) -> d``: the physical disturbance signals.
+    input_map, inverse_input_map : casadi.Function
+        ``(t, x, v) -> u`` and ``(t, x, u) -> v`` (``Phi`` and ``Phi^{-1}``).
+    law : casadi.Function
+        ``(t, x, dhat, c) -> (u*, e1, e_n, c')`` for all channels stacked.
+    observer_terms : casadi.Function
+        ``(t, x) -> (x_n, f_n, g_n)`` of every channel's last equation.
+    lumped : casadi.Function or None
+        ``(t, x, u, d, p) -> D``: the true lumped disturbance (for metrics only).
+    observer : ObserverGains
+    trigger : TriggerSpec
+    actuator : ActuatorSettings
+    sample_time : float
+    substeps : int
+    divergence_bound : float
+    x0, p0, c0 : tuple of float
+        Default initial state, plant parameters and controller-internal states.
+    identity_map : bool
+        True when ``Phi(t, x, v) = v`` (skips the inverse map).
+    """
+
+    name: str
+    rhs: ca.Function
+    disturbance: ca.Function
+    input_map: ca.Function
+    inverse_input_map: ca.Function
+    law: ca.Function
+    observer_terms: ca.Function
+    lumped: Optional[ca.Function]
+    observer: ObserverGains
+    trigger: TriggerSpec
+    actuator: ActuatorSettings
+    sample_time: float
+    substeps: int
+    divergence_bound: float
+    x0: tuple
+    p0: tuple = ()
+    c0: tuple = ()
+    identity_map: bool = False
+
+    @property
+    def nx(self) -> int:
+        return self.rhs.size1_in(1)
+
+    @property
+    def nu(self) -> int:
+        return self.rhs.size1_in(2)
+
+    @property
+    def nd(self) -> int:
+        return self.rhs.size1_in(3)
+
+    @property
+    def np(self) -> int:
+        return self.rhs.size1_in(4)
+
+    @property
+    def m(self) -> int:
+        return self.law.size1_out(0)
+
+    @property
+    def nc(self) -> int:
+        return self.law.size1_in(3)
+
+    @property
+    def width(self) -> int:
+        """Entries of one transmitted command."""
+        return self.nu if self.actuator.hold == "u" else self.m
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Offsets of the engine state ``z`` (see the module docstring)."""
+
+    sizes: tuple
+
+    NAMES = ("x", "xi", "dhat", "theta", "v_held", "u_cmd", "k_last", "fifo", "c", "p", "started", "dead")
+
+    @classmethod
+    def of(cls, model: LoopModel) -> "StateLayout":
+        m = model.m
+        d = model.actuator.delay_samples
+        return cls((model.nx, m, m, m, m, model.nu, m, d * model.width, model.nc, model.np, 1, 1))
+
+    @property
+    def size(self) -> int:
+        return int(sum(self.sizes))
+
+    def slices(self) -> dict:
+        out, k = {}, 0
+        for name, n in zip(self.NAMES, self.sizes):
+            out[name] = slice(k, k + n)
+            k += n
+        return out
+
+    def split(self, z):
+        return {name: z[s] for name, s in self.slices().items()}
+
+
+def record_sizes(model: LoopModel) -> dict:
+    """Rows of each field of the per-sample record."""
+    m = model.m
+    return {"x": model.nx, "u": model.nu, "u_star": m, "dhat": m, "theta": m, "event": m, "e1": m, "D": m, "fault": 1, "clipped": m}
+
+
+def _any(flags) -> ca.SX:
+    out = ca.SX(0)
+    for k in range(flags.numel()):
+        out = ca.logic_or(out, flags[k])
+    return out
+
+
+def build_step(model: LoopModel) -> ca.Function:
+    """Build the SX sample-step Function ``step(z, j) -> (z_next, y)``.
+
+    ``j`` is the sample index; the tick time is ``t_j = j * sample_time`` (computed,
+    not accumulated, so it carries no round-off drift).
+    """
+    lay = StateLayout.of(model)
+    z = ca.SX.sym("z", lay.size)
+    j = ca.SX.sym("j")
+    s = lay.split(z)
+    dt = float(model.sample_time)
+    t = j * dt
+    m, act = model.m, model.actuator
+    x, xi, dhat, theta, v_held, u_cmd = s["x"], s["xi"], s["dhat"], s["theta"], s["v_held"], s["u_cmd"]
+    k_last, fifo, c, p, started, dead = s["k_last"], s["fifo"], s["c"], s["p"], s["started"], s["dead"]
+
+    def inverse(tt, xx, uu):
+        return uu if model.identity_map else model.inverse_input_map(tt, xx, uu)
+
+    # 1-2. measure; observer output at this tick (its state was advanced last tick).
+    x_n, f_n, g_n = model.observer_terms(t, x)
+    # 3. ideal control.
+    u_star, e1, e_n, c_dot = model.law(t, x, dhat, c)
+    # 4. trigger. eps is the channel input the held command produces now, minus u*.
+    v_eff = inverse(t, x, u_cmd) if act.hold == "u" else v_held
+    eps = v_eff - u_star
+    want = wants_event(model.trigger, eps, e_n, theta)
+    if model.trigger.dwell_samples > 0:
+        want = ca.logic_and(want, (j - k_last) >= model.trigger.dwell_samples)
+    fire = ca.logic_or(want, started == 0)  # t = 0 always transmits
+    if model.trigger.settings.scope == "vector":
+        fire = ca.repmat(_any(fire), m, 1)
+    any_fire = _any(fire)
+    # 5. hold: refresh the transmitted channels, recompute the physical command.
+    v_held_new = ca.if_else(fire, u_star, v_held)
+    if act.hold == "u":
+        u_cmd_new = ca.if_else(any_fire, model.input_map(t, x, v_held_new), u_cmd)
+        v_eff_new = inverse(t, x, u_cmd_new)
+        sent = u_cmd_new
+    else:
+        u_cmd_new = u_cmd
+        v_eff_new = v_held_new
+        sent = v_held_new
+    eps_post = ca.if_else(fire, 0, v_eff_new - u_star)  # Algorithm 1, line 9: eps = 0
+    # 6. delay FIFO.
+    received, fifo_new = delay_fifo(fifo, sent, model.width, act.delay_samples)
+
+    # 7. saturation, as a function of (t, x) inside the sample (hold "v" recomputes Phi).
+    def applied(tt, xx):
+        u = received if act.hold == "u" else model.input_map(tt, xx, received)
+        return act.apply(u)
+
+    # 8. integrate the plant over one sample: RK4 with substeps, input held.
+    h = dt / model.substeps
+    d_ok = ca.SX(1)
+    xk = x
+    for i in range(model.substeps):
+        ti = t + i * h
+        ks = []
+        for (dtau, w) in ((0.0, None), (0.5, 0), (0.5, 1), (1.0, 2)):
+            xs = xk if w is None else xk + (dtau * h) * ks[w]
+            ts = ti + dtau * h
+            dist = model.disturbance(ts, xs)
+            d_ok = ca.logic_and(d_ok, all_finite(dist))
+            ks.append(model.rhs(ts, xs, applied(ts, xs), dist, p))
+        xk = xk + (h / 6.0) * (ks[0] + 2 * ks[1] + 2 * ks[2] + ks[3])
+
+    u_app = applied(t, x)
+    d_now = model.disturbance(t, x)
+    v_app = inverse(t, x, u_app)
+    # Observer: Euler step with this tick's measurement and applied input.
+    xi_new, dhat_new = ftdo_euler_step(model.observer, dt, xi, dhat, x_n, v_app, f_n, g_n)
+    c_new = c + dt * c_dot
+    # 9. theta, with the post-reset eps.
+    theta_new, clipped = theta_step(model.trigger, dt, theta, e_n, eps_post)
+    k_last_new = ca.if_else(fire, j, k_last)
+    lumped = model.lumped(t, x, u_app, d_now, p) if model.lumped is not None else ca.SX.zeros(m)
+
+    # Faults, by priority: bad u*, bad disturbance, bad state, state beyond bound, bad internal state.
+    over = _any(ca.fabs(xk) > model.divergence_bound)
+    internal_ok = all_finite(ca.vertcat(xi_new, dhat_new, theta_new, c_new))
+    fault = ca.if_else(
+        all_finite(u_star) == 0, 2,
+        ca.if_else(d_ok == 0, 1,
+                   ca.if_else(all_finite(xk) == 0, 3,
+                              ca.if_else(over, 4, ca.if_else(internal_ok == 0, 5, 0)))),
+    )
+    dead_new = ca.logic_or(dead, fault > 0)
+    z_cand = ca.vertcat(xk, xi_new, dhat_new, theta_new, v_held_new, u_cmd_new, k_last_new, fifo_new, c_new, p, ca.SX(1), ca.SX(0))
+    z_frozen = ca.vertcat(z[:-1], ca.SX(1))
+    z_next = ca.if_else(dead_new, z_frozen, z_cand)
+    y = ca.vertcat(x, u_app, u_star, dhat, theta, fire, e1, lumped, fault, clipped)
+    return ca.Function("sample_step", [z, j], [z_next, y], ["z", "j"], ["z_next", "y"])
+
+
+def initial_state(model: LoopModel, x0: Optional[Sequence[float]] = None, p: Optional[Sequence[float]] = None) -> np.ndarray:
+    """The engine state at ``t = 0`` (``xi(0) = x_n(0)``, ``Dhat(0) = 0``, ``theta(0) = theta0``)."""
+    lay = StateLayout.of(model)
+    sl = lay.slices()
+    z = np.zeros(lay.size)
+    x0 = np.asarray(model.x0 if x0 is None else x0, dtype=float).reshape(-1)
+    z[sl["x"]] = x0
+    x_n = np.asarray(model.observer_terms(0.0, x0)[0]).reshape(-1)
+    z[sl["xi"]] = x_n
+    z[sl["theta"]] = model.trigger.settings.theta0 if model.trigger.kind == "dynamic" else 0.0
+    z[sl["k_last"]] = -1e9
+    z[sl["c"]] = np.asarray(model.c0, dtype=float)
+    z[sl["p"]] = np.asarray(model.p0 if p is None else p, dtype=float)
+    return z
+
+
+def build_run(step: ca.Function, samples: int, state_size: int) -> ca.Function:
+    """``run(z0) -> Y``: ``samples`` steps by ``mapaccum``, ``Y`` one column per tick."""
+    acc = step.mapaccum("all_samples", samples)
+    z0 = ca.MX.sym("z0", state_size)
+    grid = ca.DM(np.arange(samples, dtype=float)).T
+    _, y = acc(z0, grid)
+    return ca.Function("run", [z0], [y], ["z0"], ["y"])
+
+
+_RUN_CACHE: dict = {}
+
+
+def _compile(fn: ca.Function, compiled: bool) -> ca.Function:
+    """Compile with `symbolic.compiler` (content-hash cached) or keep the VM."""
+    if not compiled:
+        return fn
+    from symbolic.compiler import compile_function
+
+    return compile_function(fn, "-O1")
+
+
+@dataclass(eq=False)
+class Engine:
+    """A loop model turned into a runnable, compiled simulation of ``samples`` ticks.
+
+    Parameters
+    ----------
+    model : LoopModel
+    samples : int
+        Number of controller ticks ``N``.
+    compiled : bool
+        Compile to C (default); ``False`` uses the CasADi VM.
+
+    Examples
+    --------
+    ``Engine(model, 10000).run()`` returns a dict of arrays, one column per tick.
+    """
+
+    model: LoopModel
+    samples: int
+    compiled: bool = True
+    step: ca.Function = field(init=False)
+    run_function: ca.Function = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.samples < 1:
+            raise ValueError("an engine needs at least one sample")
+        self.layout = StateLayout.of(self.model)
+        self.step = build_step(self.model)
+        self.run_function = _compile(build_run(self.step, self.samples, self.layout.size), self.compiled)
+
+    def _unpack(self, y: np.ndarray) -> dict:
+        out, k = {}, 0
+        for name, n in record_sizes(self.model).items():
+            out[name] = y[k : k + n, :]
+            k += n
+        return out
+
+    def run(self, x0: Optional[Sequence[float]] = None, p: Optional[Sequence[float]] = None) -> dict:
+        """Simulate once; returns the per-sample record (arrays shaped ``(rows, N)``)."""
+        z0 = initial_state(self.model, x0, p)
+        y = np.asarray(self.run_function(z0))
+        return self._unpack(y)
+
+    def run_batch(self, x0s: np.ndarray, ps: Optional[np.ndarray] = None) -> list:
+        """Simulate a batch of initial states (rows of ``x0s``) and parameters with ``map``."""
+        x0s = np.atleast_2d(np.asarray(x0s, dtype=float))
+        B = x0s.shape[0]
+        if ps is None:
+            ps = np.tile(np.asarray(self.model.p0, dtype=float), (B, 1))
+        Z0 = np.column_stack([initial_state(self.model, x0s[b], ps[b]) for b in range(B)])
+        batched = self.run_function.map(B)
+        Y = np.asarray(batched(Z0))
+        N = self.samples
+        return [self._unpack(Y[:, b * N : (b + 1) * N]) for b in range(B)]
+
+
+def first_fault(record: dict) -> tuple:
+    """``(index, code)`` of the first faulty tick, or ``(None, 0)``."""
+    codes = record["fault"][0]
+    bad = np.flatnonzero(codes != 0)
+    if bad.size == 0:
+        return None, 0
+    return int(bad[0]), int(codes[bad[0]])
+
+
+__all__ = ["FAULTS", "RECORD", "LoopModel", "StateLayout", "build_step", "build_run", "initial_state", "Engine", "first_fault", "record_sizes"]

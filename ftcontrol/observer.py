@@ -1,0 +1,119 @@
+"""The fixed-time disturbance observer (FTDO), Eqs. (7)-(9), as CasADi expressions.
+
+One observer per channel ``j`` estimates the lumped disturbance ``D_j`` in
+``x_n' = g_n v_j + f_n + D_j``:
+
+.. math::
+
+    z = x_n - \\xi \\qquad (7)
+
+    \\dot\\xi = g_n v + f_n(x) + \\hat D + l_1 [z]^{\\alpha_1} + l_2 [z]^{\\beta_1} \\qquad (8)
+
+    \\dot{\\hat D} = l_3 [z]^{\\alpha_2} + l_4 [z]^{\\beta_2} \\qquad (9)
+
+with ``[z]^a = sig(z, a) = |z|^a sgn(z)``. Eq. (8) is printed with ``u`` in the
+paper; with a known input gain the input term is ``g_n v`` (the channel's own
+Eq. (6)). Differences from the paper (math-audit section 5):
+
+* ``v`` is the channel input actually *applied* (held, delayed, saturated),
+  recovered as ``v = Phi^{-1}(t, x, u_applied)``; feeding ``u*`` instead would
+  make the observer attribute the hold and saturation error to ``D``.
+* Initialisation ``xi(0) = x_n(0)``, ``Dhat(0) = 0`` (Algorithm 1, line 1), so
+  ``z(0) = 0`` and ``e_D(0) = D(0)``.
+* Discretisation: explicit Euler at the controller sample time, evaluated with
+  the measurement and the applied input of the current tick (Algorithm 1,
+  line 4). The audit's section 5 checks the Euler bands: at 1 ms they are benign
+  for Table 3 gains.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from symbolic.settings import ObserverSettings
+
+
+def sig(x, a: float):
+    """``|x|^a sgn(x)``, never a fractional power of a negative number.
+
+    Works on CasADi SX/MX/DM and on floats (through ``casadi.DM``).
+    """
+    return ca.sign(x) * ca.fabs(x) ** a
+
+
+@dataclass(frozen=True)
+class ObserverGains:
+    """Gains and exponents of Eqs. (8)-(9) for one observer.
+
+    Attributes
+    ----------
+    l1, l2, l3, l4 : float
+        Injection gains.
+    alpha1, beta1, alpha2, beta2 : float
+        Exponents of ``sig(z, .)`` in Eq. (8) (``alpha1, beta1``) and Eq. (9).
+    enabled : bool
+        ``False`` keeps ``Dhat = 0`` (a controller without disturbance estimate).
+    """
+
+    l1: float
+    l2: float
+    l3: float
+    l4: float
+    alpha1: float
+    beta1: float
+    alpha2: float
+    beta2: float
+    enabled: bool = True
+
+    @classmethod
+    def from_settings(cls, s: ObserverSettings) -> "ObserverGains":
+        """The FTDO of a problem's ``[observer]`` section (``alpha1`` defaults to ``(1+alpha2)/2``)."""
+        return cls(s.l1, s.l2, s.l3, s.l4, s.a1, s.b1, s.alpha2, s.beta2, s.enabled)
+
+    @classmethod
+    def linear(cls, bandwidth: float) -> "ObserverGains":
+        """A linear (extended-state) disturbance observer with a double pole at ``-bandwidth``.
+
+        With all exponents 1, Eqs. (8)-(9) become ``z' = -(l1+l2) z + e_D`` and
+        ``e_D' = D' - (l3+l4) z``: characteristic polynomial ``s^2 + (l1+l2) s +
+        (l3+l4)``. ``l1 = 2 w``, ``l3 = w^2`` (``l2 = l4 = 0``) puts both poles at ``-w``.
+        """
+        w = float(bandwidth)
+        return cls(2.0 * w, 0.0, w * w, 0.0, 1.0, 1.0, 1.0, 1.0, True)
+
+
+def ftdo_rates(gains: ObserverGains, z, v_applied, f_n, g_n, dhat):
+    """Right-hand sides ``(xi', Dhat')`` of Eqs. (8)-(9) for one or several channels.
+
+    Parameters
+    ----------
+    gains : ObserverGains
+    z : casadi.SX
+        Output error ``x_n - xi`` (Eq. (7)).
+    v_applied, f_n, g_n, dhat : casadi.SX
+        Applied channel input, known drift and input gain of the last equation,
+        current estimate.
+    """
+    xi_dot = g_n * v_applied + f_n + dhat + gains.l1 * sig(z, gains.alpha1) + gains.l2 * sig(z, gains.beta1)
+    dhat_dot = gains.l3 * sig(z, gains.alpha2) + gains.l4 * sig(z, gains.beta2)
+    return xi_dot, dhat_dot
+
+
+def ftdo_euler_step(gains: ObserverGains, dt: float, xi, dhat, x_n, v_applied, f_n, g_n):
+    """One explicit-Euler step of the FTDO over a sample of length ``dt``.
+
+    Returns
+    -------
+    xi_next, dhat_next : casadi.SX
+        The state at the next tick. With ``gains.enabled = False``, ``xi`` tracks
+        the model without injection and ``Dhat`` stays 0.
+    """
+    z = x_n - xi
+    if not gains.enabled:
+        return xi + dt * (g_n * v_applied + f_n), dhat * 0
+    xi_dot, dhat_dot = ftdo_rates(gains, z, v_applied, f_n, g_n, dhat)
+    return xi + dt * xi_dot, dhat + dt * dhat_dot
+
+
+__all__ = ["sig", "ObserverGains", "ftdo_rates", "ftdo_euler_step"]
