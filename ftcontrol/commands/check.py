@@ -1,0 +1,48 @@
+"""``ftcontrol check``: verify gain conditions and settling-time bounds before simulating.
+
+Imports only the problem loader and `verification` (no CasADi, SciPy or
+Matplotlib), so that it answers in well under a second.
+"""
+from __future__ import annotations
+
+import argparse
+
+EPILOG = """\
+exit codes: 0 every necessary and sufficient condition passes; 1 one fails or is
+unknown; 2 bad input or usage. With --compare the verdict is the corrected one.
+"""
+
+
+def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
+    """Register ``check`` with its options."""
+    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
+    p.add_argument("--mode", choices=("corrected", "paper"), default="corrected", help="corrected conditions (default) or the paper's literal ones")
+    p.add_argument("--compare", action="store_true", help="show corrected and paper verdicts side by side")
+    p.add_argument("--format", choices=("table", "markdown", "json"), default="table", dest="fmt", help="output format (default: table)")
+    p.add_argument("--ignore", nargs="+", default=[], metavar="ID", help="finding ids to drop, e.g. D4 S1")
+    p.add_argument("--phi", type=float, default=0.9, help="factor of the practical bound T(phi), 0 < phi < 1 (default 0.9)")
+    p.add_argument("--rho-d", type=float, default=1.0, dest="rho_D", help="Young weight of e_n*e_D (default 1)")
+    p.add_argument("--settling-time", type=float, default=None, help="fail C5 if the bound exceeds this budget (seconds)")
+    p.add_argument("--bound", choices=("star", "L1"), default="star", help="bound compared with --settling-time (default star)")
+    p.add_argument("--theta-bar", type=float, default=None, help="sup of theta after T_obs, for the residual set")
+    p.add_argument("--observer-estimate", action="store_true", help="also simulate the observer error system for an empirical T_obs (slow)")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the check; print the report; return the exit code (0 ok, 1 failed)."""
+    from symbolic.problem_file import load_problem
+    from verification.report import check
+
+    problem = load_problem(args.problem)
+    mode = "compare" if args.compare else args.mode
+    report = check(problem, mode=mode, ignore=tuple(args.ignore), phi=args.phi, rho_D=args.rho_D, settling_time=args.settling_time,
+                   bound=args.bound, theta_bar=args.theta_bar, observer_estimate=args.observer_estimate)
+    if args.fmt == "json":
+        print(report.to_json())
+    elif args.fmt == "markdown":
+        print(report.to_markdown(), end="")
+    else:
+        print(report.to_table(), end="")
+    return 0 if report.ok else 1

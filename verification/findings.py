@@ -1,0 +1,251 @@
+"""Findings of the gain checker, and constraints declared as data.
+
+A `Finding` is one row of the checklist of math-audit section 6 (ids O1-O7, C1-C8,
+D1-D6, S1, T1) evaluated on numbers. Admissible ranges are declared as data in the
+style of scikit-learn's ``_parameter_constraints`` (an `Interval` per dotted
+field), and evaluated by one function, `interval_finding`, so that every range
+check prints the same kind of requirement and margin.
+
+Two layers are kept apart on purpose:
+
+* a value of the wrong *type* (missing, ``str``, ``bool``, NaN, inf) is bad input:
+  `require_number` raises `symbolic.errors.InputError` naming the dotted field;
+* a finite number *outside its range* (``gamma1 = 1.2``) is a verdict: a ``fail``
+  finding, never a crash.
+
+Ties are decided deterministically: two numbers closer than `REL_TOL` (relative,
+with an absolute floor of `REL_TOL` near zero) are treated as equal, so ``k >= c``
+passes and ``k > c`` fails at equality, whatever the last bits of rounding are.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from numbers import Real
+from typing import Any, Literal, Optional
+
+from symbolic.errors import InputError
+
+Status = Literal["pass", "fail", "unknown", "uncertified", "info"]
+Kind = Literal["necessary", "sufficient", "report-only", "estimate"]
+
+STATUSES = ("pass", "fail", "unknown", "uncertified", "info")
+KINDS = ("necessary", "sufficient", "report-only", "estimate")
+
+#: Relative tolerance of every comparison (documented in docs/verification.md).
+REL_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One evaluated checklist condition.
+
+    Attributes
+    ----------
+    id : str
+        Checklist id (``"C3"``); sub-conditions add a suffix (``"D3.38"``,
+        ``"C3[q2].2"`` names channel ``q2``, step 2).
+    status : {"pass", "fail", "unknown", "uncertified", "info"}
+    value : float or None
+        The quantity tested (the left-hand side).
+    requirement : str
+        The condition with numbers filled in, e.g. ``"k_23 >= c_2 = 1.65"``.
+    margin : float or None
+        ``value - threshold`` (positive is good), or None when not a comparison.
+    equation : str
+        Where the condition comes from (paper equation and/or audit section).
+    kind : {"necessary", "sufficient", "report-only", "estimate"}
+    message : str
+        One line a student understands.
+    """
+
+    id: str
+    status: Status
+    value: Optional[float]
+    requirement: str
+    margin: Optional[float]
+    equation: str
+    kind: Kind
+    message: str
+
+    def __post_init__(self) -> None:
+        if self.status not in STATUSES:
+            raise ValueError(f"Finding.status must be one of {STATUSES}, got {self.status!r}")
+        if self.kind not in KINDS:
+            raise ValueError(f"Finding.kind must be one of {KINDS}, got {self.kind!r}")
+
+    @property
+    def blocking(self) -> bool:
+        """True when this finding makes the report fail (exit code 1).
+
+        Only necessary and sufficient conditions block, and only when they
+        ``fail`` or cannot be decided (``unknown``).
+        """
+        return self.kind in ("necessary", "sufficient") and self.status in ("fail", "unknown")
+
+    def to_dict(self) -> dict:
+        """Plain dict with the JSON keys of the issue (non-finite numbers become None)."""
+        d = asdict(self)
+        for key in ("value", "margin"):
+            d[key] = finite_or_none(d[key])
+        return d
+
+
+def finite_or_none(x: Any) -> Any:
+    """Map NaN and infinities to None (JSON has no such numbers); keep other values."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def fmt(x: Optional[float]) -> str:
+    """Format a number for a requirement string (6 significant digits)."""
+    if x is None:
+        return "n/a"
+    if isinstance(x, float) and math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return f"{x:.6g}"
+
+
+def is_close(a: float, b: float, rel: float = REL_TOL) -> bool:
+    """``|a - b| <= rel * max(1, |a|, |b|)``: the tie rule of every comparison."""
+    return abs(a - b) <= rel * max(1.0, abs(a), abs(b))
+
+
+def compare(value: float, threshold: float, op: str) -> bool:
+    """Evaluate ``value op threshold`` with the tie rule of `is_close`.
+
+    Parameters
+    ----------
+    op : {">", ">=", "<", "<="}
+        Strict operators fail at (near-)equality, non-strict ones pass.
+    """
+    if is_close(value, threshold):
+        return op in (">=", "<=")
+    return {">": value > threshold, ">=": value > threshold, "<": value < threshold, "<=": value < threshold}[op]
+
+
+def require_number(value: Any, field: str, source: Optional[str] = None) -> float:
+    """Return ``value`` as a float, or raise `InputError` naming ``field``.
+
+    Booleans, strings, None, NaN and infinities are rejected: a gain must be a
+    finite real number.
+    """
+    if value is None:
+        raise InputError(field, "is missing; expected a finite number", source)
+    if isinstance(value, bool) or not isinstance(value, Real):
+        shown = f"{type(value).__name__} {value!r}"
+        raise InputError(field, f"expected a finite number, got {shown}", source)
+    x = float(value)
+    if not math.isfinite(x):
+        raise InputError(field, f"expected a finite number, got {x!r}", source)
+    return x
+
+
+@dataclass(frozen=True)
+class Interval:
+    """An admissible range, as in scikit-learn's ``Interval(Real, left, right, closed=...)``.
+
+    Parameters
+    ----------
+    left, right : float or None
+        Bounds; None means unbounded on that side.
+    closed : {"neither", "left", "right", "both"}
+    """
+
+    left: Optional[float]
+    right: Optional[float]
+    closed: Literal["neither", "left", "right", "both"] = "neither"
+
+    def _ops(self) -> tuple[str, str]:
+        lo = ">=" if self.closed in ("left", "both") else ">"
+        hi = "<=" if self.closed in ("right", "both") else "<"
+        return lo, hi
+
+    def contains(self, x: float) -> bool:
+        """Whether ``x`` lies in the interval (tie rule of `compare`)."""
+        lo, hi = self._ops()
+        ok = True
+        if self.left is not None:
+            ok = ok and compare(x, self.left, lo)
+        if self.right is not None:
+            ok = ok and compare(x, self.right, hi)
+        return ok
+
+    def margin(self, x: float) -> float:
+        """Signed distance to the nearest bound (positive inside)."""
+        parts = []
+        if self.left is not None:
+            parts.append(x - self.left)
+        if self.right is not None:
+            parts.append(self.right - x)
+        return min(parts) if parts else math.inf
+
+    def describe(self, name: str) -> str:
+        """``"0 < gamma1 < 1"`` style text."""
+        lo, hi = self._ops()
+        left = f"{fmt(self.left)} {'<=' if lo == '>=' else '<'} " if self.left is not None else ""
+        right = f" {'<=' if hi == '<=' else '<'} {fmt(self.right)}" if self.right is not None else ""
+        return f"{left}{name}{right}"
+
+
+POSITIVE = Interval(0.0, None, "neither")
+NONNEGATIVE = Interval(0.0, None, "left")
+
+#: Admissible ranges of the corrected design (math-audit section 6), as data.
+#: Keys are the dotted problem-file fields; ``[i]`` stands for every step.
+PARAMETER_CONSTRAINTS: dict[str, tuple[str, Interval, str]] = {
+    # field: (checklist id, interval, source equation)
+    "controller.gamma1": ("C1", Interval(0.0, 1.0, "neither"), "(21); audit 2.3"),
+    "controller.gamma2": ("C1", Interval(1.0, None, "neither"), "(21); audit 2.3"),
+    "controller.k1[i]": ("C2", POSITIVE, "(21)-(25)"),
+    "controller.k2[i]": ("C2", POSITIVE, "(21)-(25)"),
+    "controller.k3[i]": ("C2", NONNEGATIVE, "(21)-(25)"),
+    "observer.l1": ("O1", POSITIVE, "(8)-(9)"),
+    "observer.l2": ("O1", POSITIVE, "(8)-(9)"),
+    "observer.l3": ("O1", POSITIVE, "(8)-(9)"),
+    "observer.l4": ("O1", POSITIVE, "(8)-(9)"),
+    "observer.alpha2": ("O2", Interval(0.0, 1.0, "neither"), "Thm 1; audit 2.2, B9"),
+    "observer.beta2": ("O3", Interval(1.0, None, "neither"), "Thm 1; audit 2.2, B9"),
+    "trigger.eta": ("D1", POSITIVE, "(27)"),
+    "trigger.sigma": ("D1", POSITIVE, "(27)"),
+    "trigger.mu": ("D1", POSITIVE, "(28)"),
+    "trigger.theta0": ("D1", NONNEGATIVE, "(28)"),
+    "trigger.m": ("D1", NONNEGATIVE, "audit 2.4"),
+    "trigger.dwell": ("D1", NONNEGATIVE, "audit 2.4"),
+    "simulation.sample_time": ("S1", POSITIVE, "Alg. 1"),
+}
+
+#: The paper's own (narrower) ranges, used in ``mode="paper"``.
+PAPER_CONSTRAINTS: dict[str, tuple[str, Interval, str]] = {
+    **PARAMETER_CONSTRAINTS,
+    "observer.alpha2": ("O2", Interval(0.5, 1.0, "neither"), "Thm 1"),
+    "observer.beta2": ("O3", Interval(1.0, 1.5, "neither"), "Thm 1"),
+}
+
+
+def interval_finding(fid: str, name: str, value: float, interval: Interval, equation: str, kind: Kind = "necessary", why: str = "") -> Finding:
+    """Evaluate one range constraint as a `Finding`."""
+    ok = interval.contains(value)
+    req = interval.describe(name)
+    msg = f"{name} = {fmt(value)} {'satisfies' if ok else 'violates'} {req}"
+    if why:
+        msg += f" ({why})"
+    return Finding(fid, "pass" if ok else "fail", value, req, interval.margin(value), equation, kind, msg)
+
+
+__all__ = [
+    "Finding",
+    "Interval",
+    "KINDS",
+    "STATUSES",
+    "REL_TOL",
+    "PARAMETER_CONSTRAINTS",
+    "PAPER_CONSTRAINTS",
+    "compare",
+    "is_close",
+    "fmt",
+    "finite_or_none",
+    "interval_finding",
+    "require_number",
+]

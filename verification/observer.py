@@ -1,0 +1,180 @@
+"""FTDO conditions O1-O7 (Theorem 1 as the audit corrects it, section 2.2).
+
+The paper's proof of Theorem 1 fails (audit B2-B4): no closed-form ``T_obs`` is
+certified. What is checked is structural (O1-O3, necessary for the homogeneity
+argument with ``W = l3|e_z|^(1+a2)/(1+a2) + l4|e_z|^(1+b2)/(1+b2) + e_D^2/2``);
+the paper-literal window (O4) and the paper-intended formula (O6) are reported
+but never certify anything.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+from .findings import Finding, Interval, PAPER_CONSTRAINTS, PARAMETER_CONSTRAINTS, fmt, interval_finding, is_close
+from .inputs import Inputs
+
+
+def theorem1_window(l: tuple, alpha2: float, beta2: float) -> tuple[float, float]:
+    """Paper-literal Theorem 1 interval of ``D_bar``: ``((l2/l4)^(1/(b2-1)), (l3/l1)^(1/(1-a2)))``.
+
+    From ``l3 > l1 D^(1-a2)`` and ``l4 > l2 D^(1-b2)`` (audit B6).
+    """
+    l1, l2, l3, l4 = l
+    return (l2 / l4) ** (1 / (beta2 - 1)), (l3 / l1) ** (1 / (1 - alpha2))
+
+
+def positivity_window(l: tuple, alpha2: float, beta2: float) -> tuple[float, float]:
+    """Interval of ``D_bar`` where the paper's ``c_1, c_2 > 0`` (audit B6)."""
+    l1, l2, l3, l4 = l
+    return (2 * l2 / l4) ** (-1 / (beta2 - 1)), (2 * l1 / l3) ** (1 / (1 - alpha2))
+
+
+def paper_observer_time(l: tuple, alpha1: float, alpha2: float, beta1: float, beta2: float, dbar: float, literal: bool = False) -> float:
+    """``T_obs^pap(D_bar)`` of Eq. (12) with the constants of Eq. (17): NOT a bound.
+
+    ``c1 = 2^p1 min{l1 - l3/2 D^(1-a2), l3/2}``, ``c2 = 2 min{l2 - l4/2 D^(1-b2), l4/2}``
+    (the 2 is ``2^q1 2^(1-q1)``, audit 2.2). ``literal=True`` uses the printed
+    exponents ``p1 = a1 + 1/2``, ``q1 = b1 + 1/2`` (audit B1) and the printed
+    ``c2 = 2^((b1+1)/2) min{...}``; the corrected ones are ``(1 + a1)/2`` and ``(1 + b1)/2``.
+    Returns ``nan`` when a constant is not positive.
+    """
+    l1, l2, l3, l4 = l
+    if literal:
+        p1, q1 = alpha1 + 0.5, beta1 + 0.5
+        f2 = 2 ** ((beta1 + 1) / 2)
+    else:
+        p1, q1 = (1 + alpha1) / 2, (1 + beta1) / 2
+        f2 = 2.0
+    c1 = 2 ** ((alpha1 + 1) / 2) * min(l1 - l3 / 2 * dbar ** (1 - alpha2), l3 / 2)
+    c2 = f2 * min(l2 - l4 / 2 * dbar ** (1 - beta2), l4 / 2)
+    if c1 <= 0 or c2 <= 0:
+        return math.nan
+    return 1 / (c1 * (1 - p1)) + 1 / (c2 * (q1 - 1))
+
+
+def _golden_min(f, lo: float, hi: float, iters: int = 100) -> tuple[float, float]:
+    """Minimise a unimodal ``f`` on ``[lo, hi]`` in log-space (pure Python, no SciPy at import)."""
+    a, b = math.log(lo), math.log(hi)
+    r = (math.sqrt(5) - 1) / 2
+    c, d = b - r * (b - a), a + r * (b - a)
+    fc, fd = f(math.exp(c)), f(math.exp(d))
+    for _ in range(iters):
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - r * (b - a)
+            fc = f(math.exp(c))
+        else:
+            a, c, fc = c, d, fd
+            d = a + r * (b - a)
+            fd = f(math.exp(d))
+    x = math.exp((a + b) / 2)
+    return x, f(x)
+
+
+def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Finding], dict]:
+    """O1-O7 (corrected) or the paper's Theorem 1 conditions (``mode="paper"``).
+
+    Returns the findings and the observer part of the bounds.
+    """
+    out: list[Finding] = []
+    bounds: dict = {"T_obs": None, "T_obs_status": "uncertified"}
+    if not inp.observer_enabled:
+        out.append(Finding("O1", "info", None, "observer disabled", None, "(8)-(9)", "report-only", "the FTDO is disabled; D enters the loop uncompensated"))
+        bounds["T_obs_status"] = "disabled"
+        return out, bounds
+    cons = PAPER_CONSTRAINTS if mode == "paper" else PARAMETER_CONSTRAINTS
+    for i, li in enumerate(inp.l, start=1):
+        fid, iv, eq = cons[f"observer.l{i}"]
+        out.append(interval_finding(f"{fid}.l{i}", f"l{i}", li, iv, eq))
+    for fid_name, exp2, exp1, given, name1 in (("alpha2", inp.alpha2, inp.alpha1, inp.alpha1_given, "alpha1"), ("beta2", inp.beta2, inp.beta1, inp.beta1_given, "beta1")):
+        fid, iv, eq = cons[f"observer.{fid_name}"]
+        why = "the paper's range" if mode == "paper" else "needed for the homogeneity proof"
+        out.append(interval_finding(f"{fid}.{fid_name}", fid_name, exp2, iv, eq, why=why))
+        want = (1 + exp2) / 2
+        ok = is_close(exp1, want)
+        out.append(Finding(f"{fid}.{name1}", "pass" if ok else "fail", exp1, f"{name1} = (1 + {fid_name})/2 = {fmt(want)}", -abs(exp1 - want) if not ok else 0.0, eq, "necessary",
+                           f"{name1} {'matches' if ok else 'must equal'} (1 + {fid_name})/2 = {fmt(want)}" + ("" if given else " (derived)")))
+    struct_ok = all(f.status == "pass" for f in out)
+    if not struct_ok:
+        return out, bounds
+    lo, hi = theorem1_window(inp.l, inp.alpha2, inp.beta2)
+    dbar = inp.disturbance_bound
+    o4_kind = "sufficient" if mode == "paper" else "report-only"
+    req = f"{fmt(lo)} < D_bar < {fmt(hi)}"
+    bounds["observer_window"] = [lo, hi]
+    if dbar is None:
+        out.append(Finding("O4", "info", None, req, None, "Thm 1 (paper-literal); audit B6", o4_kind,
+                           f"Theorem 1 needs sup|D| < {fmt(hi)} (the lower limit {fmt(lo)} is vacuous: a bound may be inflated); give observer.disturbance_bound to test it"))
+    else:
+        iv = Interval(lo, hi, "neither")
+        ok = iv.contains(dbar)
+        out.append(Finding("O4", "pass" if ok else "fail", dbar, req, iv.margin(dbar), "Thm 1 (paper-literal); audit B6", o4_kind,
+                           f"D_bar = {fmt(dbar)} is {'inside' if ok else 'outside'} the paper's window" + ("" if mode == "paper" else "; this does not certify the observer (its proof fails)")))
+    if mode == "paper":
+        if dbar is not None:
+            t = paper_observer_time(inp.l, inp.alpha1, inp.alpha2, inp.beta1, inp.beta2, dbar, literal=True)
+            ok = math.isfinite(t) and t > 0
+            bounds["T_obs"] = t if math.isfinite(t) else None
+            bounds["T_obs_status"] = "paper-literal (not a bound)"
+            out.append(Finding("O6", "pass" if ok else "fail", t, "T_obs of Eq. (12) with p1 = alpha1 + 1/2 > 0", t if math.isfinite(t) else None, "(12), (17)", "sufficient",
+                               f"Eq. (12) as printed gives T_obs = {fmt(t)} s" + ("" if ok else ": p1 = alpha1 + 1/2 > 1 makes the 'time' negative (audit B1)")))
+        else:
+            bounds["T_obs_status"] = "paper-literal: needs observer.disturbance_bound"
+        return out, bounds
+    out.append(Finding("O5", "uncertified", None, "no closed-form T_obs (the proof of Theorem 1 fails)", None, "(12); audit 2.2, B2-B4", "estimate",
+                       "the observer converges in fixed time for all l_i > 0, but no bound on T_obs is proven; see the optional empirical estimate"))
+    plo, phi_ = positivity_window(inp.l, inp.alpha2, inp.beta2)
+    f = lambda d: paper_observer_time(inp.l, inp.alpha1, inp.alpha2, inp.beta1, inp.beta2, d)  # noqa: E731
+    if dbar is not None:
+        t = f(dbar)
+        out.append(Finding("O6", "info", t, f"T_obs^pap(D_bar = {fmt(dbar)})", None, "(12), (17) corrected exponents; audit 2.2", "estimate",
+                           f"the paper-intended formula gives {fmt(t)} s at D_bar = {fmt(dbar)}; NOT a bound (refuted by simulation)"))
+    elif plo < phi_:
+        dmin, tmin = _golden_min(lambda d: f(d) if math.isfinite(f(d)) else math.inf, plo * (1 + 1e-9), phi_ * (1 - 1e-9))
+        out.append(Finding("O6", "info", tmin, f"min over D_bar in ({fmt(plo)}, {fmt(phi_)}) of T_obs^pap", None, "(12), (17) corrected exponents; audit 2.2", "estimate",
+                           f"the paper-intended formula is at least {fmt(tmin)} s (at D_bar = {fmt(dmin)}); NOT a bound (refuted by simulation)"))
+    rate = inp.disturbance_rate_bound
+    out.append(Finding("O7", "info", rate, "residual e_D_bar from sup|dD/dt| (simulation only)", None, "audit 2.2", "estimate",
+                       "with |dD/dt| <= L the observer error is ultimately bounded, not convergent; |e_D| scales like L^(alpha1/alpha2) for small L"
+                       + ("" if rate is None else f" (L = {fmt(rate)})")))
+    return out, bounds
+
+
+def empirical_observer_time(inp: Inputs, radii=(1.0, 1e2, 1e4), angles: int = 12, eps: float = 1e-3, t_max: float = 60.0) -> Optional[float]:
+    """Empirical sup settling time of the nominal error system (10)-(11), ``dD/dt = 0``.
+
+    Integrates ``e_z' = e_D - l1 sig(e_z, a1) - l2 sig(e_z, b1)``,
+    ``e_D' = -l3 sig(e_z, a2) - l4 sig(e_z, b2)`` from initial conditions on circles of
+    the given radii until ``||e|| <= eps`` (SciPy ``solve_ivp`` with a terminal event).
+    An ESTIMATE (audit O5), never a bound; returns None if a run does not settle.
+    """
+    import numpy as np
+    from scipy.integrate import solve_ivp
+
+    l1, l2, l3, l4 = inp.l
+    a1, a2, b1, b2 = inp.alpha1, inp.alpha2, inp.beta1, inp.beta2
+
+    def sig(x, a):
+        return math.copysign(abs(x) ** a, x)
+
+    def rhs(t, y):
+        ez, ed = y
+        return [ed - l1 * sig(ez, a1) - l2 * sig(ez, b1), -l3 * sig(ez, a2) - l4 * sig(ez, b2)]
+
+    def reached(t, y):
+        return math.hypot(y[0], y[1]) - eps
+
+    reached.terminal = True
+    reached.direction = -1
+    worst = 0.0
+    for r in radii:
+        for th in np.linspace(0, 2 * math.pi, angles, endpoint=False):
+            sol = solve_ivp(rhs, (0, t_max), [r * math.cos(th), r * math.sin(th)], method="LSODA", events=reached, rtol=1e-8, atol=1e-12)
+            if not sol.t_events[0].size:
+                return None
+            worst = max(worst, float(sol.t_events[0][0]))
+    return worst
+
+
+__all__ = ["theorem1_window", "positivity_window", "paper_observer_time", "observer_findings", "empirical_observer_time"]

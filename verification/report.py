@@ -1,0 +1,402 @@
+"""`check(problem) -> GainReport`: every checklist condition and bound of a problem.
+
+Modes
+-----
+``"corrected"`` (default)
+    The conditions of math-audit section 2 (checklist section 6).
+``"paper"``
+    The paper's literal conditions: Eqs. (38), (39), ``eta < k_n3``, Theorem 1's
+    window and ranges, Eq. (12) as printed, Eq. (30) with the paper's constants.
+``"compare"``
+    Both; the verdict (`GainReport.ok`) is the corrected one.
+
+A report is ``ok`` when no necessary or sufficient finding fails or is
+``unknown``; ``report-only`` and ``estimate`` findings never block.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from dataclasses import dataclass, field
+from typing import Iterable, Optional
+
+from symbolic.errors import FtcontrolError, InputError
+
+from . import controller as ctl
+from . import observer as obs
+from . import sampling, trigger
+from .findings import Finding, compare, finite_or_none, fmt
+from .inputs import Inputs, read_inputs
+from .lemmas import patch_residual, residual_level, t_l1, t_phi, t_star
+
+MODES = ("corrected", "paper", "compare")
+
+#: Options of `check` with their defaults (documented in docs/verification.md).
+DEFAULT_OPTIONS = {
+    "phi": 0.9,  # factor of the practical bound T(phi), audit 2.1
+    "rho_D": 1.0,  # Young weight of e_n e_D
+    "theta_bar": None,  # sup of theta after T_obs (Girard sign); unknown by default
+    "observer_error_bound": None,  # e_D_bar after T_obs; unknown by default (O7)
+    "settling_time": None,  # a budget: C5 fails if the chosen bound exceeds it
+    "bound": "star",  # which bound the budget is compared with: "star" or "L1"
+    "observer_estimate": False,  # run the empirical T_obs estimate (SciPy; slow)
+    "theta_update": "euler",  # discretisation of theta for D5: "euler" or "exact"
+    "C_H": None,  # Hoelder constant of eps for the MIET (D4)
+    "L": None,  # Lipschitz constant of eps for the MIET (D4)
+}
+
+
+class GainConditionError(FtcontrolError, ValueError):
+    """Raised by `GainReport.raise_if_failed` when a blocking finding fails."""
+
+
+@dataclass(frozen=True)
+class GainReport:
+    """Findings and bounds of one `check` run.
+
+    Attributes
+    ----------
+    mode : {"corrected", "paper", "compare"}
+    findings : tuple of Finding
+    bounds : dict
+        ``T_L1``, ``T_star``, ``T_phi``, ``phi``, ``T_obs``, ``T_obs_status`` and
+        details (per channel, stacked, delta terms, rho and its source).
+    paper : GainReport or None
+        The paper-mode report (``mode="compare"`` only).
+    ignored : tuple of str
+        Ids dropped with ``ignore``.
+    """
+
+    mode: str
+    findings: tuple
+    bounds: dict
+    paper: Optional["GainReport"] = None
+    ignored: tuple = ()
+    source: Optional[str] = None
+
+    @property
+    def ok(self) -> bool:
+        """True when every necessary and sufficient finding passes (or is info/uncertified)."""
+        return not any(f.blocking for f in self.findings)
+
+    @property
+    def failures(self) -> tuple:
+        """The blocking findings."""
+        return tuple(f for f in self.findings if f.blocking)
+
+    def raise_if_failed(self) -> None:
+        """Raise `GainConditionError` listing the blocking findings, if any."""
+        if not self.ok:
+            lines = "; ".join(f"{f.id}: {f.message}" for f in self.failures)
+            raise GainConditionError(f"{len(self.failures)} condition(s) failed: {lines}")
+
+    def __getitem__(self, fid: str) -> Finding:
+        """The finding with id ``fid`` (KeyError if absent)."""
+        for f in self.findings:
+            if f.id == fid:
+                return f
+        raise KeyError(fid)
+
+    # ------------------------------------------------------------------ output
+    def to_dict(self) -> dict:
+        """The JSON structure of the issue: ``ok``, ``mode``, ``findings``, ``bounds`` (+ ``paper``)."""
+        d = {"ok": self.ok, "mode": self.mode, "findings": [f.to_dict() for f in self.findings], "bounds": _clean(self.bounds)}
+        if self.ignored:
+            d["ignored"] = list(self.ignored)
+        if self.paper is not None:
+            d["paper"] = self.paper.to_dict()
+        return d
+
+    def to_json(self, indent: Optional[int] = 2) -> str:
+        """JSON text; non-finite numbers become null (``allow_nan=False``)."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    def _bound_lines(self) -> list[str]:
+        b = self.bounds
+        out = []
+        for key, label in (("T_L1", "T_L1 (Lemma 1)"), ("T_star", "T* (tight)"), ("T_phi", f"T(phi={fmt(b.get('phi'))})"), ("T_obs", "T_obs")):
+            val = b.get(key)
+            extra = f" [{b.get('T_obs_status')}]" if key == "T_obs" else ""
+            out.append(f"{label}: {fmt(val) + ' s' if val is not None else 'n/a'}{extra}")
+        if "stacked" in b and b["stacked"]:
+            s = b["stacked"]
+            out.append(f"stacked (N={s['N']}): T_L1 {fmt(s['T_L1'])} s, T* {fmt(s['T_star'])} s")
+        if "rho" in b:
+            out.append(f"rho = {fmt(b['rho'])} ({b.get('rho_source')}), rho_D = {fmt(b.get('rho_D'))}")
+        if b.get("residual_level") is not None:
+            out.append(f"residual set: V_e <= {fmt(b['residual_level'])} (|e_i| <= {fmt(b.get('residual_error'))}){' + unknown terms' if b.get('delta_unknown') else ''}")
+        return out
+
+    def to_markdown(self) -> str:
+        """A Markdown table of the findings followed by the bounds."""
+        if self.paper is not None:
+            return _compare_markdown(self)
+        lines = [f"**{'OK' if self.ok else 'FAILED'}** (mode: {self.mode})", "", "| id | status | kind | value | requirement | margin | equation | message |", "|---|---|---|---|---|---|---|---|"]
+        for f in self.findings:
+            lines.append(f"| {f.id} | {f.status} | {f.kind} | {fmt(f.value)} | {_md(f.requirement)} | {fmt(f.margin)} | {_md(f.equation)} | {_md(f.message)} |")
+        lines += ["", *[f"- {s}" for s in self._bound_lines()]]
+        return "\n".join(lines) + "\n"
+
+    def to_table(self, color: Optional[bool] = None) -> str:
+        """A plain-text table for the terminal; colour only on a TTY without ``NO_COLOR``."""
+        if color is None:
+            color = sys.stdout.isatty() and "NO_COLOR" not in os.environ
+        paint = _painter(color)
+        if self.paper is not None:
+            rows = _compare_rows(self)
+            head = ("id", "corrected", "margin", "paper", "margin", "message")
+            body = [(r[0], r[1], r[2], r[3], r[4], r[5]) for r in rows]
+            status_cols = (1, 3)
+        else:
+            head = ("id", "status", "kind", "margin", "requirement", "message")
+            body = [(f.id, f.status, f.kind, fmt(f.margin), f.requirement, f.message) for f in self.findings]
+            status_cols = (1,)
+        widths = [max(len(str(r[i])) for r in (head, *body)) for i in range(len(head) - 1)]
+        out = ["  ".join(h.ljust(w) for h, w in zip(head[:-1], widths)) + "  " + head[-1]]
+        for r in body:
+            cells = [paint(str(c).ljust(w), str(c)) if i in status_cols else str(c).ljust(w) for i, (c, w) in enumerate(zip(r[:-1], widths))]
+            out.append("  ".join(cells) + "  " + str(r[-1]))
+        verdict = "OK" if self.ok else "FAILED"
+        out += ["", *self._bound_lines(), "", paint(verdict, "pass" if self.ok else "fail") + f" (mode: {self.mode})"]
+        return "\n".join(out) + "\n"
+
+
+_COLORS = {"pass": "32", "fail": "31", "unknown": "33", "uncertified": "33", "info": "36"}
+
+
+def _painter(color: bool):
+    def paint(text: str, status: str) -> str:
+        code = _COLORS.get(status.strip().split()[0] if status.strip() else "", None)
+        return f"\033[{code}m{text}\033[0m" if color and code else text
+
+    return paint
+
+
+def _md(s: str) -> str:
+    return str(s).replace("|", "\\|")
+
+
+def _clean(x):
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    return finite_or_none(x)
+
+
+def _compare_rows(rep: GainReport) -> list[tuple]:
+    paper = {f.id: f for f in rep.paper.findings}
+    seen, rows = set(), []
+    for f in rep.findings:
+        p = paper.get(f.id)
+        rows.append((f.id, f.status, fmt(f.margin), p.status if p else "-", fmt(p.margin) if p else "", f.message))
+        seen.add(f.id)
+    for f in rep.paper.findings:
+        if f.id not in seen:
+            rows.append((f.id, "-", "", f.status, fmt(f.margin), f.message))
+    b, pb = rep.bounds, rep.paper.bounds
+    for key in ("T_L1", "T_star", "T_obs"):
+        rows.append((key, fmt(b.get(key)), "", fmt(pb.get(key)), "", f"{key} in seconds (corrected vs paper constants)"))
+    return rows
+
+
+def _compare_markdown(rep: GainReport) -> str:
+    lines = [f"**{'OK' if rep.ok else 'FAILED'}** (corrected) / **{'OK' if rep.paper.ok else 'FAILED'}** (paper)", "",
+             "| id | corrected | margin | paper | margin | message |", "|---|---|---|---|---|---|"]
+    for r in _compare_rows(rep):
+        lines.append("| " + " | ".join(_md(c) for c in r) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _filter(findings: Iterable[Finding], ignore: Iterable[str]) -> tuple[tuple, tuple]:
+    ign = tuple(ignore)
+
+    def hit(fid: str) -> bool:
+        return any(fid == i or fid.startswith(i + ".") or fid.startswith(i + "[") for i in ign)
+
+    kept = tuple(f for f in findings if not hit(f.id))
+    return kept, ign
+
+
+def _options(options: dict, source) -> dict:
+    unknown = sorted(set(options) - set(DEFAULT_OPTIONS))
+    if unknown:
+        raise TypeError(f"check() got unknown option(s) {unknown}; allowed: {sorted(DEFAULT_OPTIONS)}")
+    opts = {**DEFAULT_OPTIONS, **options}
+    if not (isinstance(opts["phi"], (int, float)) and 0 < opts["phi"] < 1):
+        raise InputError("phi", f"must lie in (0, 1), got {opts['phi']!r}", source)
+    if opts["bound"] not in ("star", "L1"):
+        raise InputError("bound", f"must be 'star' or 'L1', got {opts['bound']!r}", source)
+    if opts["theta_update"] not in ("euler", "exact"):
+        raise InputError("theta_update", f"must be 'euler' or 'exact', got {opts['theta_update']!r}", source)
+    for key in ("rho_D",):
+        if not (isinstance(opts[key], (int, float)) and math.isfinite(opts[key]) and opts[key] > 0):
+            raise InputError(key, f"must be a finite number > 0, got {opts[key]!r}", source)
+    return opts
+
+
+def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), **options) -> GainReport:
+    """Check a problem's gains and compute its settling-time bounds.
+
+    Parameters
+    ----------
+    problem : symbolic.problem.Problem
+    mode : {"corrected", "paper", "compare"}
+    ignore : iterable of str
+        Finding ids to drop; ``"D3"`` drops ``D3.39`` and ``D3[q1].38`` too.
+    **options
+        See `DEFAULT_OPTIONS`.
+
+    Returns
+    -------
+    GainReport
+
+    Raises
+    ------
+    symbolic.errors.InputError
+        For a missing, non-finite or wrongly typed setting, naming its field.
+    """
+    if mode not in MODES:
+        raise InputError("mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
+    inp = read_inputs(problem)
+    opts = _options(options, inp.source)
+    if mode == "compare":
+        corr = _corrected(inp, opts)
+        pap = _paper(inp, opts)
+        kept, ign = _filter(corr[0], ignore)
+        pkept, _ = _filter(pap[0], ignore)
+        return GainReport("compare", kept, corr[1], GainReport("paper", pkept, pap[1], ignored=ign, source=inp.source), ign, inp.source)
+    findings, bounds = _corrected(inp, opts) if mode == "corrected" else _paper(inp, opts)
+    kept, ign = _filter(findings, ignore)
+    return GainReport(mode, kept, bounds, None, ign, inp.source)
+
+
+# ---------------------------------------------------------------------- corrected
+def _delta_terms(inp: Inputs, opts: dict, ch) -> tuple[dict, list]:
+    """The residual delta of audit 2.3 for one channel: known terms, and names of unknown ones."""
+    terms, unknown = {}, []
+    if inp.singularity == "patched" and 0 < inp.gamma1 < 1 and inp.patch_width > 0:
+        terms["patch"] = sum(ch.k1) * patch_residual(inp.patch_width, inp.gamma1)
+    elif inp.singularity == "filter":
+        unknown.append("command-filter residual O(tau sup|d alpha_1/dt|)")
+    if inp.kind != "periodic":
+        theta_term = 0.0
+        if inp.kind == "dynamic" and inp.sign != "ft":
+            if inp.sign == "paper" and inp.projection:
+                theta_term = inp.sigma * inp.theta0  # theta <= theta(0) exp(-(mu - sigma) t)
+            elif opts["theta_bar"] is not None:
+                theta_term = inp.sigma * float(opts["theta_bar"])
+            else:
+                unknown.append("sigma*theta_bar/(2 rho) (give theta_bar)")
+        terms["trigger"] = (theta_term + inp.m) / (2 * inp.rho)
+    if opts["observer_error_bound"] is not None:
+        terms["observer"] = float(opts["observer_error_bound"]) ** 2 / (2 * opts["rho_D"])
+    else:
+        unknown.append("e_D_bar^2/(2 rho_D) (observer residual, uncertified)")
+    return terms, unknown
+
+
+def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
+    phi, rho_D = float(opts["phi"]), float(opts["rho_D"])
+    findings, bounds = obs.observer_findings(inp, "corrected")
+    bounds = {"T_L1": None, "T_star": None, "T_phi": None, "phi": phi, **bounds}
+    bounds.update(rho=inp.rho, rho_source="given" if inp.rho_given else "sqrt(eta)", rho_D=rho_D, coupling=inp.coupling)
+    if opts["observer_estimate"] and all(f.status == "pass" for f in findings if f.id.startswith(("O1", "O2", "O3"))):
+        est = obs.empirical_observer_time(inp)
+        bounds["T_obs_estimate"] = est
+        findings.append(Finding("O5.estimate", "info", est, "sup over simulated circles of time to ||e|| <= 1e-3", None, "audit 2.2", "estimate",
+                                f"empirical observer settling time {fmt(est)} s (radii up to 1e4): an ESTIMATE, not a bound"))
+    c1 = ctl.exponent_findings(inp)
+    c2 = ctl.gain_sign_findings(inp)
+    findings += c1 + c2
+    precond = all(f.status == "pass" for f in c1 + c2)
+    bracket = ctl.detm_bracket(inp)
+    channel_bounds, k1_all, k2_all, absorbed_ok = [], [], [], precond
+    residuals = []
+    if precond:
+        for ch in inp.channels:
+            costs, known = ctl.coupling_costs(ch, inp.coupling, bracket, rho_D)
+            fs, k1t, k2t = ctl.absorb(ch, costs, ch.name)
+            if not known:
+                fs = [Finding(f.id, "unknown", f.value, f.requirement + " (|g_i| not constant)", f.margin, f.equation, f.kind,
+                              "a non-constant input gain g_i meets the paper coupling; its bound sup|g_i| is unknown: use coupling = \"standard\"") for f in fs]
+            findings += fs
+            if k1t is None:
+                absorbed_ok = False
+                continue
+            k1_all += k1t
+            k2_all += k2t
+            cb = ctl.channel_bound(ch.name, ch.n, k1t, k2t, inp, phi)
+            channel_bounds.append(cb)
+            findings.append(Finding(f"C4[{ch.name}]", "info", cb.a2, f"a1 = 2^p min k~1 = {fmt(cb.a1)}, a2 = 2^q N^(1-q) min k~2 = {fmt(cb.a2)} (N = {cb.N})", None, "(40) corrected; audit A3, C5", "report-only",
+                                    f"aggregation constants a1 = {fmt(cb.a1)}, a2 = {fmt(cb.a2)} for {cb.N} errors"))
+            terms, unknown = _delta_terms(inp, opts, ch)
+            p, q = (1 + inp.gamma1) / 2, (1 + inp.gamma2) / 2
+            delta = sum(terms.values())
+            level = residual_level(cb.a1, cb.a2, p, q, phi, delta)
+            residuals.append((level, delta, terms, unknown))
+    p, q = (1 + inp.gamma1) / 2, (1 + inp.gamma2) / 2
+    bounds.update(p=p, q=q, channels=[cb.to_dict() for cb in channel_bounds])
+    if precond and absorbed_ok and channel_bounds:
+        use_ft = inp.kind == "dynamic" and inp.sign == "ft" and inp.mu1 > 0 and inp.mu2 > 0
+        rows = []
+        for cb in channel_bounds:
+            a1, a2 = (trigger.ft_detm(cb.a1, cb.a2, p, q, inp.rho, inp.mu1, inp.mu2) if use_ft else (cb.a1, cb.a2))
+            rows.append((t_l1(a1, a2, p, q), t_star(a1, a2, p, q), t_phi(a1, a2, p, q, phi), a1, a2))
+            if use_ft:
+                findings.append(Finding(f"D6[{cb.name}]", "info", a2, f"A1 = min(a1, w^(1-p) mu1) = {fmt(a1)}, A2 = 2^(1-q) min(a2, w^(1-q) mu2) = {fmt(a2)}", None, "audit 2.4", "report-only",
+                                        f"FT-DETM constants for W = V_e + theta/(2 rho): A1 = {fmt(a1)}, A2 = {fmt(a2)}"))
+        bounds["T_L1"] = max(r[0] for r in rows)
+        bounds["T_star"] = max(r[1] for r in rows)
+        bounds["T_phi"] = max(r[2] for r in rows)
+        bounds["certificate"] = "FT-DETM (W = V_e + theta/(2 rho))" if use_ft else "V_e (cascade after T_obs)"
+        N = sum(inp.orders)
+        st = ctl.channel_bound("stacked", N, tuple(k1_all), tuple(k2_all), inp, phi)
+        sa1, sa2 = trigger.ft_detm(st.a1, st.a2, p, q, inp.rho, inp.mu1, inp.mu2) if use_ft else (st.a1, st.a2)
+        bounds["stacked"] = {"N": N, "a1": sa1, "a2": sa2, "T_L1": t_l1(sa1, sa2, p, q), "T_star": t_star(sa1, sa2, p, q)}
+        chosen = bounds["T_star"] if opts["bound"] == "star" else bounds["T_L1"]
+        budget = opts["settling_time"]
+        label = "T*" if opts["bound"] == "star" else "T_L1"
+        if budget is None:
+            findings.append(Finding("C5", "pass", chosen, f"T_L1 = {fmt(bounds['T_L1'])} s, T* = {fmt(bounds['T_star'])} s, T(phi={fmt(phi)}) = {fmt(bounds['T_phi'])} s", None, "(30), Lemma 1; audit A1, A2", "sufficient",
+                                    f"controller phase settles within T* = {fmt(bounds['T_star'])} s (conditional on |e_D| <= e_D_bar after T_obs)"))
+        else:
+            ok = compare(chosen, float(budget), "<=")
+            findings.append(Finding("C5", "pass" if ok else "fail", chosen, f"{label} <= settling_time = {fmt(budget)}", float(budget) - chosen, "(30), Lemma 1; audit A1, A2", "sufficient",
+                                    f"{label} = {fmt(chosen)} s {'meets' if ok else 'exceeds'} the budget {fmt(budget)} s"))
+        level, delta, terms, unknown = max(residuals, key=lambda r: r[0])
+        bounds.update(delta=delta, delta_terms=terms, delta_unknown=unknown, residual_level=level, residual_error=math.sqrt(2 * level))
+        findings.append(Finding("C6", "info", level, f"V_e <= min[(delta/((1-phi) a1))^(1/p), (delta/((1-phi) a2))^(1/q)], delta = {fmt(delta)}" + (" + unknown terms" if unknown else ""), None, "(41) corrected; audit 2.1, 2.3", "report-only",
+                                f"residual set V_e <= {fmt(level)} (|e_i| <= {fmt(math.sqrt(2 * level))}) from the known terms" + (f"; not included: {', '.join(unknown)}" if unknown else "")))
+        findings.append(Finding("T1", "uncertified", bounds["T_phi"], f"T_tot <= T_obs + T(phi) = T_obs + {fmt(bounds['T_phi'])} s (channel max)", None, "audit 2.3", "sufficient",
+                                "total settling time inherits the observer's uncertified T_obs"))
+    elif precond:
+        findings.append(Finding("C5", "fail", None, "C3 must hold (or its deficit be absorbable)", None, "(30)", "sufficient", "no settling-time bound: a linear-gain deficit cannot be absorbed"))
+    findings += ctl.smoothness_findings(inp)
+    findings += trigger.parameter_findings(inp) + trigger.sign_finding(inp) + trigger.paper_findings(inp, "corrected")
+    findings += trigger.zeno_finding(inp, opts["C_H"], opts["L"]) + sampling.theta_findings(inp, opts["theta_update"]) + trigger.ft_findings(inp)
+    findings += sampling.euler_findings(inp)
+    return findings, bounds
+
+
+# ---------------------------------------------------------------------- paper
+def _paper(inp: Inputs, opts: dict) -> tuple[list, dict]:
+    findings, bounds = obs.observer_findings(inp, "paper")
+    bounds = {"T_L1": None, "T_star": None, "T_phi": None, "phi": None, **bounds}
+    c1 = ctl.exponent_findings(inp)
+    c2 = [f for f in ctl.gain_sign_findings(inp) if not f.id.endswith(".k3")]
+    findings += c1 + c2
+    if all(f.status == "pass" for f in c1 + c2):
+        pb = ctl.paper_bounds(inp)
+        bounds.update(p=pb["p"], q=pb["q"], a1=pb["a1"], a2=pb["a2"], T_L1=pb["T_L1"], T_star=pb["T_star"])
+        findings.append(Finding("C4", "info", pb["a2"], f"a1 = 2^p min k1 = {fmt(pb['a1'])}, a2 = 2^q min k2 = {fmt(pb['a2'])}", None, "(40)", "report-only",
+                                "the paper's constants (a2 lacks the factor N^(1-q), audit C5)"))
+        findings.append(Finding("C5", "pass", pb["T_L1"], f"T_max = 1/(a1(1-p)) + 1/(a2(q-1)) = {fmt(pb['T_L1'])} s", None, "(30)", "sufficient",
+                                f"the paper's Eq. (30) gives T_max = {fmt(pb['T_L1'])} s"))
+    findings += trigger.parameter_findings(inp) + trigger.paper_findings(inp, "paper")
+    return findings, bounds
+
+
+__all__ = ["check", "GainReport", "GainConditionError", "MODES", "DEFAULT_OPTIONS"]

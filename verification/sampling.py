@@ -1,0 +1,75 @@
+"""Sampled-data warnings: S1 (explicit Euler bands) and D5 (discrete theta positivity).
+
+Math-audit section 5. For ``x' = -k sig(x, b)`` one explicit Euler step of size
+``dt`` overshoots zero (and diverges for ``b > 1``) when ``k |x|^(b-1) dt > 2``:
+``|x| > (2/(k dt))^(1/(b-1))`` for ``b > 1``, and it chatters inside
+``|x| < (k dt/2)^(1/(1-b))`` for ``b < 1``.
+"""
+from __future__ import annotations
+
+import math
+
+from .findings import Finding, compare, fmt
+from .inputs import Inputs
+
+
+def euler_divergence_radius(k: float, b: float, dt: float) -> float:
+    """``(2/(k dt))^(1/(b-1))`` for ``b > 1``: beyond it an Euler step of ``-k sig(x,b)`` diverges."""
+    return (2.0 / (k * dt)) ** (1.0 / (b - 1.0))
+
+
+def euler_chatter_band(k: float, g: float, dt: float) -> float:
+    """``(k dt/2)^(1/(1-g))`` for ``g < 1``: inside it an Euler step of ``-k sig(x,g)`` overshoots."""
+    return (k * dt / 2.0) ** (1.0 / (1.0 - g))
+
+
+def theta_step_bounds(mu: float, sigma: float) -> tuple[float, float]:
+    """Largest ``dt`` keeping theta >= 0 (Girard sign): Euler ``1/(mu+sigma)``, exact ``ln(1+mu/sigma)/mu``."""
+    return 1.0 / (mu + sigma), math.log1p(mu / sigma) / mu
+
+
+def euler_findings(inp: Inputs) -> list[Finding]:
+    """S1: flag the Euler bands when they reach the settle band or the divergence bound."""
+    dt = inp.dt
+    if not dt > 0:
+        return [Finding("S1", "fail", dt, "sample_time > 0", dt, "Alg. 1", "necessary", "simulation.sample_time must be > 0")]
+    fast, slow = [], []
+    if 1 < inp.gamma2:
+        for ch in inp.channels:
+            fast += [(f"controller k2 ({ch.name})", k, inp.gamma2) for k in ch.k2 if k > 0]
+    if 0 < inp.gamma1 < 1:
+        for ch in inp.channels:
+            slow += [(f"controller k1 ({ch.name})", k, inp.gamma1) for k in ch.k1 if k > 0]
+    l1, l2, l3, l4 = inp.l
+    if inp.observer_enabled and inp.beta1 > 1 and l2 > 0:
+        fast.append(("observer l2", l2, inp.beta1))
+    if inp.observer_enabled and 0 < inp.alpha1 < 1 and l1 > 0:
+        slow.append(("observer l1", l1, inp.alpha1))
+    out = []
+    if fast:
+        name, k, b = min(fast, key=lambda t: euler_divergence_radius(t[1], t[2], dt))
+        r = euler_divergence_radius(k, b, dt)
+        ok = compare(r, inp.divergence_bound, ">=")
+        out.append(Finding("S1.diverge", "pass" if ok else "fail", r, f"(2/(k dt))^(1/(b-1)) >= divergence_bound = {fmt(inp.divergence_bound)}", r - inp.divergence_bound, "audit 5", "report-only",
+                           f"{name}: an Euler step diverges only beyond |e| = {fmt(r)}" + ("" if ok else "; reduce sample_time or the gain")))
+    if slow:
+        name, k, g = max(slow, key=lambda t: euler_chatter_band(t[1], t[2], dt))
+        w = euler_chatter_band(k, g, dt)
+        ok = compare(w, inp.settle_band, "<=")
+        out.append(Finding("S1.chatter", "pass" if ok else "fail", w, f"(k dt/2)^(1/(1-g)) <= settle_band = {fmt(inp.settle_band)}", inp.settle_band - w, "audit 5", "report-only",
+                           f"{name}: Euler chatters inside |e| < {fmt(w)}" + ("" if ok else ", wider than the settle band")))
+    return out
+
+
+def theta_findings(inp: Inputs, update: str = "euler") -> list[Finding]:
+    """D5: discrete theta positivity, ``dt < 1/(mu+sigma)`` (Euler) or ``ln(1+mu/sigma)/mu`` (exact)."""
+    if inp.kind != "dynamic" or inp.sign == "paper" or not (inp.mu > 0 and inp.sigma > 0):
+        return []
+    euler, exact = theta_step_bounds(inp.mu, inp.sigma)
+    bound = euler if update == "euler" else exact
+    ok = compare(inp.dt, bound, "<")
+    return [Finding("D5", "pass" if ok else "fail", inp.dt, f"dt < {'1/(mu+sigma)' if update == 'euler' else 'ln(1+mu/sigma)/mu'} = {fmt(bound)} ({update} update)", bound - inp.dt, "Alg. 1; audit 5", "sufficient",
+                    f"sample_time {fmt(inp.dt)} s {'keeps' if ok else 'may not keep'} theta >= 0 (Euler bound {fmt(euler)} s, exact {fmt(exact)} s)")]
+
+
+__all__ = ["euler_divergence_radius", "euler_chatter_band", "theta_step_bounds", "euler_findings", "theta_findings"]

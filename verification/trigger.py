@@ -1,0 +1,110 @@
+"""DETM conditions D1-D4 and D6 (Eqs. 26-28, 38-39, 43; math-audit section 2.4)."""
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+from .findings import Finding, PARAMETER_CONSTRAINTS, compare, fmt, interval_finding
+from .inputs import Inputs
+from .lemmas import solve_increasing
+
+
+def parameter_findings(inp: Inputs) -> list[Finding]:
+    """D1: ``sigma, eta, mu > 0``, ``theta(0), m, dwell >= 0`` (Eqs. 27-28)."""
+    if inp.kind == "periodic":
+        return [Finding("D1", "info", None, "periodic transmission", None, "(27)-(28)", "report-only", "the trigger is periodic: every sample is transmitted, no DETM conditions apply")]
+    names = ("eta", "m", "dwell") if inp.kind == "static" else ("eta", "sigma", "mu", "theta0", "m", "dwell")
+    out = []
+    for name in names:
+        fid, iv, eq = PARAMETER_CONSTRAINTS[f"trigger.{name}"]
+        out.append(interval_finding(f"{fid}.{name}", name, getattr(inp, name), iv, eq))
+    return out
+
+
+def sign_finding(inp: Inputs) -> list[Finding]:
+    """D2: theta stays >= 0 (Girard or FT sign; or the paper's sign with projection and mu > sigma)."""
+    if inp.kind != "dynamic":
+        return []
+    eq = "(28), Thm 2 Part 2 corrected; audit D1, D2"
+    if inp.sign in ("girard", "ft"):
+        return [Finding("D2", "pass", inp.mu, "theta' = -mu theta + eta e_n^2 + m - eps^2 (mu > 0)", inp.mu, eq, "necessary",
+                        "with Girard's sign theta' >= 0 at theta = 0 between events, so theta stays non-negative")]
+    if inp.projection:
+        ok = compare(inp.mu, inp.sigma, ">")
+        return [Finding("D2", "pass" if ok else "fail", inp.mu, f"mu > sigma = {fmt(inp.sigma)} (paper sign with projection)", inp.mu - inp.sigma, eq, "necessary",
+                        "with projection theta <= theta(0) exp(-(mu - sigma) t): a decaying budget" if ok else "the paper's sign with projection needs mu > sigma")]
+    return [Finding("D2", "fail", None, "sign = \"girard\" or \"ft\", or projection = true", None, eq, "necessary",
+                    "the paper's sign of Eq. (28) drives theta negative right after every event (audit D1); use sign = \"girard\" or projection = true")]
+
+
+def paper_findings(inp: Inputs, mode: str) -> list[Finding]:
+    """D3: the paper-literal (38), (39) and ``eta < k_n3`` (sufficient in paper mode only)."""
+    if inp.kind == "periodic":
+        return []
+    kind = "sufficient" if mode == "paper" else "report-only"
+    s, e, mu = inp.sigma, inp.eta, inp.mu
+    out = []
+    thr38 = 0.5 + (1 + s) * e / 2 + s * e / 2
+    for ch in inp.channels:
+        kn3 = ch.k3[-1]
+        ok = compare(kn3, thr38, ">")
+        out.append(Finding(f"D3[{ch.name}].38", "pass" if ok else "fail", kn3, f"k_n3 > 1/2 + (1+sigma) eta/2 + sigma eta/2 = {fmt(thr38)}", kn3 - thr38, "(38)", kind,
+                           f"paper's condition (38): k_n3 = {fmt(kn3)} {'>' if ok else '<='} {fmt(thr38)}"))
+        ok = compare(e, kn3, "<")
+        out.append(Finding(f"D3[{ch.name}].eta", "pass" if ok else "fail", e, f"eta < k_n3 = {fmt(kn3)}", kn3 - e, "(27), Table 1", kind,
+                           f"paper's stated condition eta < k_n3 (not derived anywhere, audit D5): eta = {fmt(e)}"))
+    if inp.kind == "dynamic":
+        thr39 = 1 + s
+        ok = compare(mu, thr39, ">")
+        out.append(Finding("D3.39", "pass" if ok else "fail", mu, f"mu > 1 + sigma = {fmt(thr39)}", mu - thr39, "(39)", kind,
+                           f"paper's condition (39): mu = {fmt(mu)} {'>' if ok else '<='} {fmt(thr39)}"))
+    return out
+
+
+def miet(m: float, C_H: float, h: float, L: float) -> float:
+    """MIET lower bound ``tau`` with ``C_H tau^h + L tau = sqrt(m)`` (audit 2.4, corrected (43))."""
+    return solve_increasing(lambda t: C_H * t ** h + L * t, math.sqrt(m))
+
+
+def zeno_finding(inp: Inputs, C_H: Optional[float] = None, L: Optional[float] = None) -> list[Finding]:
+    """D4: a uniform MIET needs ``m > 0`` or a dwell time (audit D3)."""
+    if inp.kind == "periodic":
+        return []
+    eq = "(43) corrected; audit D3, 2.4"
+    if inp.dwell > 0:
+        return [Finding("D4", "pass", inp.dwell, "dwell > 0", inp.dwell, eq, "report-only", f"the dwell time {fmt(inp.dwell)} s is a MIET by construction")]
+    if inp.m > 0:
+        h = min(inp.gamma1, inp.gamma2 - 1)
+        if C_H is not None and L is not None and h > 0:
+            tau = miet(inp.m, C_H, h, L)
+            return [Finding("D4", "pass", tau, f"C_H tau^h + L tau = sqrt(m), h = {fmt(h)}", tau, eq, "report-only", f"MIET >= {fmt(tau)} s on the compact set where C_H, L hold")]
+        return [Finding("D4", "info", inp.m, "m > 0; MIET needs user bounds C_H, L", None, eq, "report-only", "m > 0 excludes Zeno given a patched law; MIET: not computable without C_H and L")]
+    return [Finding("D4", "info", inp.m, "m > 0 or dwell > 0", inp.m, eq, "report-only",
+                    "no uniform MIET is provable in continuous time (m = 0, no dwell); the sample grid still prevents Zeno in the implementation")]
+
+
+def ft_detm(a1: float, a2: float, p: float, q: float, rho: float, mu1: float, mu2: float) -> tuple[float, float]:
+    """D6: ``A1 = min(a1, w^(1-p) mu1)``, ``A2 = 2^(1-q) min(a2, w^(1-q) mu2)``, ``w = 1/(2 rho)``.
+
+    For ``W = V_e + w theta`` with ``theta' = ... - mu1 theta^p - mu2 theta^q``
+    (audit 2.4): ``w mu1 theta^p = w^(1-p) mu1 (w theta)^p``, and the sum of the
+    two ``V^q`` terms loses ``2^(1-q)``.
+    """
+    w = 1.0 / (2.0 * rho)
+    return min(a1, w ** (1 - p) * mu1), 2 ** (1 - q) * min(a2, w ** (1 - q) * mu2)
+
+
+def ft_findings(inp: Inputs) -> list[Finding]:
+    """D6: FT-DETM gains ``mu1, mu2 > 0`` when ``sign = "ft"``."""
+    if inp.kind != "dynamic" or inp.sign != "ft":
+        return []
+    out = []
+    for name in ("mu1", "mu2"):
+        v = getattr(inp, name)
+        ok = compare(v, 0.0, ">")
+        out.append(Finding(f"D6.{name}", "pass" if ok else "fail", v, f"{name} > 0", v, "audit 2.4", "necessary",
+                           f"FT-DETM gain {name} = {fmt(v)}" + ("" if ok else " must be > 0 for the theta^p, theta^q decay")))
+    return out
+
+
+__all__ = ["parameter_findings", "sign_finding", "paper_findings", "miet", "zeno_finding", "ft_detm", "ft_findings"]
