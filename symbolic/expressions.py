@@ -359,6 +359,8 @@ class _Builder:
                 raise self.fail(f"attribute access (a.b) is not allowed; {ALLOWED_SUMMARY}")
             raise self.fail(f"only the functions {', '.join(FUNCTIONS)} may be called")
         name = node.func.id
+        if name in self.names:
+            raise self.fail(f"'{name}' is a name, not a function; write {name}*(...) for a product")
         if name not in FUNCTIONS:
             raise self.fail(f"calling '{name[:40]}' is not allowed; allowed functions: {', '.join(FUNCTIONS)}{_hint(name, FUNCTIONS)}")
         if node.keywords:
