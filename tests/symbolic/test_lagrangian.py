@@ -175,3 +175,12 @@ def test_held_torque_adds_nothing_to_D():
         np.testing.assert_allclose(
             np.array(f_acc(*args), float), np.array(f_v(*args), float) + np.array(f_D(*args), float), rtol=1e-12, atol=1e-12
         )
+
+
+def test_docs_pendulum_example_has_the_textbook_terms():
+    """docs/models.md example: L = m l^2 thd^2/2 + m g l cos th gives M = m l^2, C = 0, G = m g l sin th."""
+    th, thd = sp.symbols("th thd", real=True)
+    m, l, gg = sp.symbols("m l g", positive=True)
+    M, C, G = euler_lagrange_from_lagrangian(m * l**2 * thd**2 / 2 + m * gg * l * sp.cos(th), [th], [thd])
+    assert M == sp.Matrix([[m * l**2]]) and C == sp.Matrix([[0]])
+    assert sp.simplify(G[0] - m * gg * l * sp.sin(th)) == 0
