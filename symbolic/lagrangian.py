@@ -102,7 +102,13 @@ class EulerLagrangeModel:
         return sum((self.M.diff(qi) * vi for qi, vi in zip(self.q, self.qd)), sp.zeros(self.dof, self.dof))
 
     def acceleration(self, tau: Optional[Sequence] = None, d: Optional[Sequence] = None) -> sp.Matrix:
-        """``q'' = M^{-1} (tau + d - C qd - G)`` (Eq. 44 solved for ``q''``)."""
+        """``q'' = M^{-1} (tau + d - C qd - G)`` (Eq. 44 solved for ``q''``).
+
+        Parameters
+        ----------
+        tau, d : sequence of sympy.Expr, optional
+            Applied torques and disturbances; default the model's symbols.
+        """
         tau = sp.Matrix(self.tau if tau is None else tau)
         d = sp.Matrix(self.d if d is None else d)
         return inverse_inertia(self.M) * (tau + d - self.C * sp.Matrix(self.qd) - self.G)
@@ -114,6 +120,11 @@ def inverse_inertia(M: sp.Matrix) -> sp.Matrix:
     Up to three degrees of freedom the adjugate over a simplified determinant is
     used (for the two-link arm ``det M = m2 l1^2 l2^2 (m1 + m2 sin^2 q2)``); larger
     systems use symbolic LU.
+
+    Parameters
+    ----------
+    M : sympy.Matrix
+        A square, symbolically invertible inertia matrix.
     """
     M = sp.Matrix(M)
     n = M.shape[0]
@@ -129,6 +140,13 @@ def christoffel_coriolis(M: sp.Matrix, q: Sequence[sp.Symbol], qd: Sequence[sp.S
     ``C_kj = sum_i c_ijk qd_i`` with
     ``c_ijk = (dM_kj/dq_i + dM_ki/dq_j - dM_ij/dq_k) / 2``. This is the factorisation of
     the velocity terms for which ``dM/dt - 2C`` is skew-symmetric (passivity).
+
+    Parameters
+    ----------
+    M : sympy.Matrix
+        Inertia matrix ``M(q)``.
+    q, qd : sequence of sympy.Symbol
+        Coordinates and their rates.
     """
     n = len(q)
     C = sp.zeros(n, n)

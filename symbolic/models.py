@@ -65,7 +65,15 @@ class Parameter:
     minimum_inclusive: bool = False
 
     def check(self, value: object, field: str) -> float:
-        """Return ``value`` as a float, or raise `InputError` naming ``field``."""
+        """Return ``value`` as a float, or raise `InputError` naming ``field``.
+
+        Parameters
+        ----------
+        value : object
+            The user's value (bools and strings are refused, not converted).
+        field : str
+            Dotted field for the message, e.g. ``"plant.parameters.m2"``.
+        """
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
             raise InputError(field, f"expected a number ({self.meaning}, {self.unit}), got {type(value).__name__}")
         x = float(value)
@@ -96,7 +104,13 @@ DOUBLE_INTEGRATOR_PARAMETERS: tuple = ()
 
 
 def double_integrator(values: Mapping[str, float]) -> MultiChannelPlant:
-    """``x1' = x2``, ``x2' = u + d``: the paper's Eq. 6 with ``n = 2``, ``f = 0``; ``D = d``."""
+    """``x1' = x2``, ``x2' = u + d``: the paper's Eq. 6 with ``n = 2``, ``f = 0``; ``D = d``.
+
+    Parameters
+    ----------
+    values : mapping of str to float
+        Validated parameter values by name (use `build_model`, which checks them).
+    """
     x1, x2, u, d = _real("x1", "x2", "u", "d")
     channel = StrictFeedbackPlant(states=(x1, x2), input=u, f=(0, 0), g=(1, 1), name="double-integrator")
     return MultiChannelPlant.from_channel(
@@ -123,6 +137,11 @@ def pendulum(values: Mapping[str, float]) -> MultiChannelPlant:
     Chain (``x1 = theta``, ``x2 = theta'``): ``g_1 = 1``, ``f_1 = 0``,
     ``g_2 = 1/(m l^2)``, ``f_2 = -(g/l) sin(theta) - b/(m l^2) theta'``; the
     torque disturbance enters as ``D = d/(m l^2)``.
+
+    Parameters
+    ----------
+    values : mapping of str to float
+        Validated parameter values by name (use `build_model`, which checks them).
     """
     theta, omega, u, d = _real("theta", "omega", "u", "d")
     params = _positive("m", "l", "g")
@@ -178,6 +197,11 @@ def flexible_joint(values: Mapping[str, float]) -> MultiChannelPlant:
     ``x2' = (k/I) x3 - (m g L/I) sin(x1) - (k/I) x1``, ``x3' = x4``,
     ``x4' = (1/J) u + (k/J)(x1 - x3) + d/J``: gains ``(1, k/I, 1, 1/J)``, each ``f_i``
     depends on ``x_1..x_i`` only, and ``D = d/J``.
+
+    Parameters
+    ----------
+    values : mapping of str to float
+        Validated parameter values by name (use `build_model`, which checks them).
     """
     x1, x2, x3, x4, u, d = _real("q1", "q1d", "q2", "q2d", "u", "d")
     params = _positive("I_link", "J_motor", "k_joint", "m_link", "l_com", "g")
@@ -268,6 +292,11 @@ def two_link_manipulator(values: Mapping[str, float]) -> MultiChannelPlant:
 
     ``x = (q1, q1', q2, q2')``; channel ``j`` is ``q_j'' = v_j + D_j`` with
     ``D = M(q)^{-1} d`` (math-audit F8). See `computed_torque_plant`.
+
+    Parameters
+    ----------
+    values : mapping of str to float
+        Validated parameter values by name (use `build_model`, which checks them).
     """
     model = two_link_equations()
     symbols = {s.name: s for s in model.parameters}
@@ -286,7 +315,17 @@ QUADROTOR_PARAMETERS = (
 
 
 def quadrotor_mass(t, m0: float = 1.5, amplitude: float = 0.3, frequency: float = 0.3):
-    """True mass ``m(t) = m0 (1 + a sin(w t))`` of Section 6.4 (SymPy or NumPy ``t``)."""
+    """True mass ``m(t) = m0 (1 + a sin(w t))`` of Section 6.4.
+
+    Parameters
+    ----------
+    t : sympy.Expr or array_like
+        Time (s); a SymPy expression gives a SymPy result, anything else NumPy.
+    m0 : float or sympy.Expr
+        Nominal mass (kg).
+    amplitude, frequency : float or sympy.Expr
+        Relative variation ``a`` and its frequency ``w`` (rad/s).
+    """
     sin = sp.sin if isinstance(t, sp.Basic) else np.sin
     return m0 * (1 + amplitude * sin(frequency * t))
 
@@ -305,6 +344,11 @@ def quadrotor(values: Mapping[str, float]) -> MultiChannelPlant:
     or, with ``u_pos = m0 (v + g e_z)`` substituted,
     ``D_j = d_j/m(t) - (a sin(w t)/(1 + a sin(w t))) (v_j + g e_z,j)``.
     States ``x = (px, px', py, py', pz, pz')``.
+
+    Parameters
+    ----------
+    values : mapping of str to float
+        Validated parameter values by name (use `build_model`, which checks them).
     """
     t = TIME
     px, pxd, py, pyd, pz, pzd = _real("px", "pxd", "py", "pyd", "pz", "pzd")

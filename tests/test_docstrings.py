@@ -39,8 +39,6 @@ INCOMPLETE: dict[str, str] = {
     "symbolic.casadi_convert": "being written in parallel; 5 gaps when the list was made",
     "symbolic.compiler": "being written in parallel; 7 gaps when the list was made",
     "symbolic.errors": "being written in parallel; 2 gaps when the list was made",
-    "symbolic.lagrangian": "being written in parallel; 6 gaps when the list was made",
-    "symbolic.models": "being written in parallel; 6 gaps when the list was made",
     "symbolic.plant": "being written in parallel; 5 gaps when the list was made",
     "symbolic.problem": "being written in parallel; 1 gaps when the list was made",
     "symbolic.problem_file": "being written in parallel; 5 gaps when the list was made",
