@@ -1,0 +1,576 @@
+"""Named CasADi Functions of a derived law, the CasADi-AD derivation route, and C emission.
+
+Three jobs, one data type (`LawFunctions`):
+
+* `law_functions` converts a SymPy `DerivedLaw` (`symbolic.backstepping`) with the
+  tree-walking converter of `symbolic.casadi_convert`;
+* `derive_ad` builds the same Functions independently: ``K_i`` and the sig patch are
+  written in CasADi directly and every ``alpha_{i-1}'`` is a CasADi forward-mode
+  directional derivative along the known dynamics, not a SymPy ``diff``;
+* `emit_c` writes CasADi-generated standalone C for an embedded target.
+
+Every Function of a channel of order ``n`` has the inputs ``t`` (1x1), ``x`` (nx1),
+``dhat`` (1x1) and, in ``"filter"`` mode, ``z`` (the filter states). The ``*_r``
+variants take the reference derivatives ``r = (y_r, y_r', ..., y_r^(n))`` as an
+input instead of computing them from ``t``, so that time-only signals can be
+evaluated once per batch; ``t`` remains an input for plants with explicit time
+dependence.
+"""
+from __future__ import annotations
+
+import keyword
+import os
+import re
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Optional, Sequence, Union
+
+import casadi as ca
+import sympy as sp
+
+from .casadi_convert import SympyToCasadi
+from .errors import DerivationError, InputError
+from .plant import MultiChannelPlant, StrictFeedbackPlant
+from .settings import ControllerSettings
+
+#: What CasADi may be given as a Function or IO name: it does not escape IO names
+#: in generated C (reliability-anchors section 2.3), so only plain identifiers pass.
+IDENTIFIER = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
+
+_C_KEYWORDS = frozenset(
+    "auto break case char const continue default do double else enum extern float for goto if inline int long "
+    "register restrict return short signed sizeof static struct switch typedef union unsigned void volatile while "
+    "casadi_real casadi_int".split()
+)
+
+
+def check_identifier(name: str, what: str = "name") -> str:
+    """Return ``name`` if it is a safe C/CasADi identifier, else raise `InputError`.
+
+    Allowed: ``^[A-Za-z][A-Za-z0-9_]{0,31}$``, not a C or Python keyword, no dunder.
+    """
+    if not isinstance(name, str) or not IDENTIFIER.match(name) or "__" in name:
+        raise InputError(what, f"{name!r} is not allowed; use a letter followed by up to 31 letters, digits or '_' (no '__')")
+    if name in _C_KEYWORDS or keyword.iskeyword(name):
+        raise InputError(what, f"{name!r} is a C or Python keyword")
+    return name
+
+
+# ---------------------------------------------------------------------------- data
+@dataclass(frozen=True)
+class LawFunctions:
+    """The named CasADi Functions of one channel's control law.
+
+    Attributes
+    ----------
+    n : int
+        Channel order.
+    route : {"sympy", "ad"}
+        How ``alpha_{i-1}'`` was obtained.
+    alphas : tuple of casadi.Function
+        ``alpha_1 .. alpha_{n-1}``: ``(t, x, dhat[, z]) -> alpha``, Eqs. (21)-(23).
+    u_star : casadi.Function
+        ``(t, x, dhat[, z]) -> u``, Eq. (25).
+    u_star_r : casadi.Function
+        ``(t, r, x, dhat[, z]) -> u`` with the reference derivatives as an input.
+    alphas_r : tuple of casadi.Function
+        ``(t, r, x, dhat[, z]) -> alpha`` variants.
+    errors : casadi.Function
+        ``(t, x, dhat[, z]) -> e``: tracking errors ``e_1..e_n``, Eq. (18).
+    errors_r : casadi.Function
+        ``(t, r, x, dhat[, z]) -> e``.
+    reference : casadi.Function
+        ``(t) -> r``, ``r_k = y_r^(k)(t)`` for ``k = 0..n``.
+    filter_rhs : casadi.Function or None
+        ``(t, x, dhat, z) -> z_dot`` of the command filter (``"filter"`` mode only).
+    filter_initial : tuple of float
+        Initial filter states (empty without a filter).
+    """
+
+    n: int
+    route: str
+    alphas: tuple
+    u_star: ca.Function
+    u_star_r: ca.Function
+    alphas_r: tuple
+    errors: ca.Function
+    errors_r: ca.Function
+    reference: ca.Function
+    filter_rhs: Optional[ca.Function] = None
+    filter_initial: tuple = ()
+
+    @property
+    def has_filter(self) -> bool:
+        """True when the law carries command-filter states ``z``."""
+        return self.filter_rhs is not None
+
+    def alpha(self, i: int) -> ca.Function:
+        """The virtual control ``alpha_i`` (1-based, ``1 <= i <= n - 1``)."""
+        if not 1 <= i <= len(self.alphas):
+            raise IndexError(f"alpha_{i} does not exist; a channel of order {self.n} has alpha_1..alpha_{self.n - 1}")
+        return self.alphas[i - 1]
+
+
+def _assemble(
+    route: str,
+    t: ca.SX,
+    r: ca.SX,
+    x: ca.SX,
+    dhat: ca.SX,
+    z: Optional[ca.SX],
+    r_of_t: ca.SX,
+    alphas: Sequence[ca.SX],
+    u: ca.SX,
+    errors: ca.SX,
+    z_dot: Optional[ca.SX] = None,
+    z0: Sequence[float] = (),
+) -> LawFunctions:
+    """Build every named Function from SX expressions in ``(t, r, x, dhat, z)``."""
+    n = x.numel()
+    extra, extra_names = ([z], ["z"]) if z is not None else ([], [])
+    ins_r = [t, r, x, dhat, *extra]
+    names_r = ["t", "r", "x", "dhat", *extra_names]
+    ins_t = [t, x, dhat, *extra]
+    names_t = ["t", "x", "dhat", *extra_names]
+    # A constant reference has structurally zero derivatives; substitute needs dense.
+    r_of_t = ca.densify(r_of_t)
+    reference = ca.Function("reference", [t], [r_of_t], ["t"], ["r"])
+
+    def pair(name: str, expr: ca.SX, out: str) -> tuple:
+        f_r = ca.Function(f"{name}_r", ins_r, [expr], names_r, [out])
+        # Substitute r = r(t) symbolically (an SX call inlines), so the t-variant
+        # depends on t only through y_r^(k)(t) and explicit time terms of the plant.
+        f_t = ca.Function(name, ins_t, [ca.substitute(expr, r, r_of_t)], names_t, [out])
+        return f_t, f_r
+
+    alpha_pairs = [pair(f"alpha_{i + 1}", a, "alpha") for i, a in enumerate(alphas)]
+    u_t, u_r = pair("u_star", u, "u")
+    e_t, e_r = pair("errors", errors, "e")
+    f_rhs = None
+    if z is not None and z_dot is not None:
+        f_rhs = ca.Function("filter_rhs", ins_t, [ca.substitute(z_dot, r, r_of_t)], names_t, ["z_dot"])
+    return LawFunctions(
+        n=n,
+        route=route,
+        alphas=tuple(p[0] for p in alpha_pairs),
+        u_star=u_t,
+        u_star_r=u_r,
+        alphas_r=tuple(p[1] for p in alpha_pairs),
+        errors=e_t,
+        errors_r=e_r,
+        reference=reference,
+        filter_rhs=f_rhs,
+        filter_initial=tuple(float(v) for v in z0),
+    )
+
+
+def _parameter_values(plant: StrictFeedbackPlant) -> dict:
+    out = {}
+    for sym, value in plant.parameters.items():
+        key = sym if isinstance(sym, sp.Symbol) else sp.Symbol(str(sym), real=True)
+        out[key] = float(value)
+    return out
+
+
+# ---------------------------------------------------------------------------- SymPy route
+def law_functions(law: Any) -> LawFunctions:
+    """Convert a SymPy `DerivedLaw` into named CasADi Functions.
+
+    Parameters
+    ----------
+    law : symbolic.backstepping.DerivedLaw
+        Uses ``plant, time, dhat, ref_symbols, ref_derivatives, errors, alphas,
+        u_star, filter_states, filter_rhs, filter_initial``. Parameters are replaced
+        by their nominal values (``law.plant.parameters``).
+
+    Returns
+    -------
+    LawFunctions
+    """
+    plant = law.plant
+    n = plant.n
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", n)
+    r = ca.SX.sym("r", n + 1)
+    dhat = ca.SX.sym("dhat")
+    zsyms = tuple(getattr(law, "filter_states", ()) or ())
+    z = ca.SX.sym("z", len(zsyms)) if zsyms else None
+    refs = tuple(law.ref_symbols)
+    if len(refs) != n + 1:
+        raise DerivationError(f"law has {len(refs)} reference symbols; order {n} needs {n + 1}")
+    mapping: dict = {law.time: t, law.dhat: dhat}
+    mapping.update(_parameter_values(plant))
+    mapping.update({s: x[k] for k, s in enumerate(plant.states)})
+    mapping.update({s: r[k] for k, s in enumerate(refs)})
+    if zsyms:
+        mapping.update({s: z[k] for k, s in enumerate(zsyms)})
+    conv = SympyToCasadi(mapping)
+    alphas = [conv(a, f"alpha_{i + 1}") for i, a in enumerate(law.alphas)]
+    u = conv(law.u_star, "u_star")
+    errors = ca.vertcat(*[conv(e, f"errors[{i}]") for i, e in enumerate(law.errors)])
+    z_dot = ca.vertcat(*[conv(e, f"filter_rhs[{i}]") for i, e in enumerate(law.filter_rhs)]) if zsyms else None
+    ref_conv = SympyToCasadi({law.time: t, **_parameter_values(plant)}, "reference")
+    r_of_t = ca.vertcat(*[ref_conv(d) for d in law.ref_derivatives])
+    z0 = tuple(float(sp.sympify(v).subs(plant.parameters)) for v in (getattr(law, "filter_initial", ()) or ()))
+    return _assemble("sympy", t, r, x, dhat, z, r_of_t, alphas, u, errors, z_dot, z0)
+
+
+def expr_function(
+    name: str,
+    exprs: Union[Sequence[sp.Expr], Mapping[str, Sequence[sp.Expr]]],
+    inputs: Mapping[str, Sequence[sp.Symbol]],
+    parameters: Optional[Mapping[sp.Symbol, float]] = None,
+    output: str = "out",
+) -> ca.Function:
+    """Build a named CasADi Function from SymPy expressions.
+
+    The general tool for plant dynamics, input maps and disturbances.
+
+    Parameters
+    ----------
+    name : str
+        Function name (a plain identifier).
+    exprs : sequence of sympy.Expr, or mapping of output name to sequence
+        One output (named ``output``) or several named outputs, each a column.
+    inputs : mapping of str to sequence of sympy.Symbol
+        Input name -> the symbols stacked in that input, in order
+        (e.g. ``{"t": [t], "x": states, "u": inputs}``).
+    parameters : mapping of sympy.Symbol to float, optional
+        Substituted as constants.
+    output : str
+        Output name when ``exprs`` is a sequence.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> x, a = sp.symbols("x a")
+    >>> f = expr_function("f", [a * x**2], {"x": [x]}, {a: 3.0})
+    >>> float(f(2.0))
+    12.0
+    """
+    check_identifier(name, "function name")
+    outputs = dict(exprs) if isinstance(exprs, Mapping) else {output: list(exprs)}
+    for key in (*inputs, *outputs):
+        check_identifier(key, f"{name}: input/output name")
+    if len(set(inputs) | set(outputs)) != len(inputs) + len(outputs):
+        raise InputError(f"{name}", "input and output names must be distinct")
+    mapping: dict = {sym: float(v) for sym, v in (parameters or {}).items()}
+    sx_in = []
+    for key, syms in inputs.items():
+        syms = list(syms)
+        var = ca.SX.sym(key, len(syms))
+        for k, s in enumerate(syms):
+            if s in mapping and not isinstance(mapping[s], float):
+                raise InputError(f"{name}.{key}", f"symbol {s} appears in two inputs")
+            mapping[s] = var[k]
+        sx_in.append(var)
+    conv = SympyToCasadi(mapping, name)
+    sx_out = []
+    for key, column in outputs.items():
+        column = [column] if isinstance(column, sp.Basic) else list(column)
+        sx_out.append(ca.vertcat(*[conv(e, f"{name}.{key}[{k}]") for k, e in enumerate(column)]) if column else ca.SX(0, 1))
+    return ca.Function(name, sx_in, sx_out, list(inputs), list(outputs))
+
+
+# ---------------------------------------------------------------------------- AD route
+def _sig_raw(e: ca.SX, a: float) -> ca.SX:
+    """``sig(e, a) = |e|^a sgn(e)``; never a fractional power of a negative number."""
+    return ca.sign(e) * ca.constpow(ca.fabs(e), a)
+
+
+def _falling(a: float, d: int) -> float:
+    out = 1.0
+    for j in range(d):
+        out *= a - j
+    return out
+
+
+def patch_coefficients_hermite(a: float, w: float, smoothness: int) -> tuple:
+    """Coefficients ``c_j`` of the odd patch ``s(e) = sum_{j<=m} c_j e^(2j+1)``.
+
+    Solved as a Hermite interpolation problem: ``s^(d)(w) = sig^(d)(w, a)`` for
+    ``d = 0..m`` (math-audit section 3; ``m = 1`` is the audit's cubic, ``m = 2`` its
+    quintic). Written with ``c_j = b_j w^(a - 2j - 1)``, the system for ``b`` is
+    ``sum_j (2j+1)_d b_j = (a)_d`` with falling factorials, independent of ``w``.
+    This is a separate construction from `symbolic.sig.patch_coefficients` (a Taylor
+    polynomial in ``e^2``), so the two routes check each other.
+    """
+    import numpy as np
+
+    m = int(smoothness)
+    if m < 1:
+        raise ValueError(f"smoothness must be >= 1, got {smoothness}")
+    A = np.array([[_falling(2 * j + 1, d) for j in range(m + 1)] for d in range(m + 1)])
+    rhs = np.array([_falling(a, d) for d in range(m + 1)])
+    b = np.linalg.solve(A, rhs)
+    return tuple(float(b[j]) * w ** (a - 2 * j - 1) for j in range(m + 1))
+
+
+def _patch_poly(e: ca.SX, a: float, w: float, smoothness: int) -> ca.SX:
+    """The odd polynomial of `patch_coefficients_hermite`, evaluated at ``e``."""
+    coeffs = patch_coefficients_hermite(a, w, smoothness)
+    e2 = e * e
+    acc = ca.SX(coeffs[-1])
+    for cj in reversed(coeffs[:-1]):  # Horner in e^2
+        acc = acc * e2 + cj
+    return acc * e
+
+
+def _sig_patched(e: ca.SX, a: float, w: float, smoothness: int) -> ca.SX:
+    """``sig(e, a)`` outside ``|e| < w``, the polynomial patch inside.
+
+    The outer branch is evaluated at ``w`` when unselected, so neither its value nor
+    its derivatives can be infinite at ``e = 0`` (SX ``if_else`` evaluates both).
+    """
+    inside = ca.fabs(e) < w
+    e_out = ca.if_else(inside, w, e)
+    return ca.if_else(inside, _patch_poly(e, a, w, smoothness), _sig_raw(e_out, a))
+
+
+def default_patch_smoothness(n: int) -> int:
+    """``m`` of the patch: 1 (C1 cubic) for ``n <= 2``, else ``n - 1``.
+
+    ``alpha_1`` is differentiated ``n - 1`` times on the way to ``u*``
+    (checklist C7: ``alpha_i`` must be ``C^(n-i)``). Same policy as
+    `symbolic.backstepping`, so that both routes derive the same law.
+    """
+    return 1 if n <= 2 else n - 1
+
+
+def patch_plan(n: int, gamma1: float, gamma2: float, smoothness: Optional[int] = None) -> tuple:
+    """Per step ``i = 1..n``: the patch smoothness of ``sig(., gamma1)`` and ``sig(., gamma2)``.
+
+    Returns a tuple of ``(m1, m2)`` pairs, ``None`` meaning "not patched":
+    ``gamma1 < 1`` is patched in every step, ``u*`` included (math-audit section 3);
+    for ``n >= 3``, ``gamma2`` is patched in step ``i < n`` when
+    ``gamma2 < n - i + 1`` (``alpha_i`` must be ``C^(n-i)``) unless it is an odd
+    integer (then ``sig(e, gamma2) = e^gamma2`` is a polynomial).
+
+    Raises
+    ------
+    DerivationError
+        When ``gamma2 >= 3`` would need a patch (the odd patch is monotone only below 3).
+    """
+    m = default_patch_smoothness(n) if smoothness is None else int(smoothness)
+    odd_int = float(gamma2).is_integer() and int(gamma2) % 2 == 1
+    plan = []
+    for i in range(1, n + 1):
+        m1 = m if gamma1 < 1 else None
+        m2 = None
+        if n >= 3 and i < n and gamma2 < n - i + 1 and not odd_int:
+            if gamma2 >= 3:
+                raise DerivationError(f"controller.gamma2: {gamma2:g} needs a patch in step {i}; choose gamma2 < 3")
+            m2 = m
+        plan.append((m1, m2))
+    return tuple(plan)
+
+
+def derive_ad(
+    plant: StrictFeedbackPlant,
+    reference: Union[sp.Expr, float],
+    settings: Optional[ControllerSettings] = None,
+    patch_smoothness: Optional[int] = None,
+) -> LawFunctions:
+    """Derive the law with CasADi: ``alpha_{i-1}'`` by forward-mode AD.
+
+    An implementation independent of `symbolic.backstepping`: only ``f_i``, ``g_i``
+    and ``y_r`` are converted from SymPy; the recursion, ``K_i``, the sig patch and
+    all derivatives are CasADi. With ``e_1 = x_1 - y_r``, ``e_i = x_i - alpha_{i-1}``:
+
+        alpha_i = (-f_i + alpha_{i-1}' - K_i(e_i) - c g_{i-1} e_{i-1}) / g_i
+        u*      = (-f_n + alpha_{n-1}' - dhat - K_n(e_n) - c g_{n-1} e_{n-1}) / g_n
+
+    (Eqs. (21)-(25) with input gains; ``c = 1`` for ``coupling = "standard"``,
+    ``0`` for ``"paper"``), and ``alpha_{i-1}' = d alpha_{i-1}/d(x, r, t) . (x_known',
+    r_{k+1}, 1)``, the exact total derivative along the known dynamics.
+
+    Parameters
+    ----------
+    plant : StrictFeedbackPlant
+    reference : sympy.Expr or float
+        ``y_r(t)``; its derivatives are taken by CasADi AD as well.
+    settings : ControllerSettings, optional
+    patch_smoothness : int, optional
+        ``m`` of the ``C^m`` patch; default `default_patch_smoothness`.
+
+    Raises
+    ------
+    DerivationError
+        For ``singularity = "filter"`` (it has no ``alpha'`` to differentiate; use
+        the SymPy route).
+    """
+    settings = settings or ControllerSettings()
+    if settings.singularity == "filter":
+        raise DerivationError("the AD route derives 'patched' and 'raw' laws; use route='sympy' for 'filter'")
+    if settings.coupling not in ("standard", "paper"):
+        raise DerivationError(f"unknown coupling {settings.coupling!r}")
+    n = plant.n
+    k1, k2, k3 = settings.gains_for(n)
+    g1, g2, w = settings.gamma1, settings.gamma2, settings.patch_width
+    c = 1.0 if settings.coupling == "standard" else 0.0
+    if settings.singularity == "patched":
+        if not w > 0:
+            raise DerivationError(f"controller.patch_width: must be positive, got {w}")
+        plan = patch_plan(n, g1, g2, patch_smoothness)
+    else:
+        plan = ((None, None),) * n
+
+    def sig(e: ca.SX, a: float, smooth: Optional[int]) -> ca.SX:
+        return _sig_raw(e, a) if smooth is None else _sig_patched(e, a, w, smooth)
+
+    def K(i: int, e: ca.SX) -> ca.SX:
+        m1, m2 = plan[i]
+        return k1[i] * sig(e, g1, m1) + k2[i] * sig(e, g2, m2) + k3[i] * e
+
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", n)
+    r = ca.SX.sym("r", n + 1)
+    dhat = ca.SX.sym("dhat")
+    mapping: dict = {plant.time: t, **_parameter_values(plant)}
+    mapping.update({s: x[k] for k, s in enumerate(plant.states)})
+    conv = SympyToCasadi(mapping, "plant")
+    f = [conv(e, f"plant.f[{i}]") for i, e in enumerate(plant.f)]
+    g = [conv(e, f"plant.g[{i}]") for i, e in enumerate(plant.g)]
+    # Known rates x_j' = g_j x_{j+1} + f_j (j < n); alpha_{i-1} never depends on x_n.
+    xdot = ca.vertcat(*[g[j] * x[j + 1] + f[j] for j in range(n - 1)], ca.SX(0.0))
+    rdot = ca.vertcat(r[1:], ca.SX(0.0))
+    z_all = ca.vertcat(x, r, t)
+    seed = ca.vertcat(xdot, rdot, ca.SX(1.0))
+
+    alphas: list = []
+    errors: list = []
+    prev = r[0]  # alpha_0 = y_r, so e_1 = x_1 - y_r and alpha_0' = y_r'
+    for i in range(n):
+        e = x[i] - prev
+        errors.append(e)
+        prev_dot = ca.jtimes(prev, z_all, seed)
+        coupling = c * g[i - 1] * errors[i - 1] if i > 0 else 0.0
+        num = -f[i] + prev_dot - K(i, e) - coupling
+        if i == n - 1:
+            u = (num - dhat) / g[i]
+        else:
+            prev = num / g[i]
+            alphas.append(prev)
+
+    tr = ca.SX.sym("t")
+    ref_conv = SympyToCasadi({plant.time: tr, **_parameter_values(plant)}, "reference")
+    ref = [ref_conv(sp.sympify(reference))]
+    for _ in range(n):
+        ref.append(ca.jacobian(ref[-1], tr))
+    r_of_t = ca.substitute(ca.vertcat(*ref), tr, t)
+    return _assemble("ad", t, r, x, dhat, None, r_of_t, alphas, u, ca.vertcat(*errors))
+
+
+# ---------------------------------------------------------------------------- multi-channel
+def stacked_u_star(plant: MultiChannelPlant, laws: Sequence[LawFunctions], name: str = "u_star") -> ca.Function:
+    """One Function for all channels: ``(t, x, dhat) -> u``, the physical input.
+
+    ``x`` is the physical state (``plant.states``), ``dhat`` has one entry per channel,
+    and ``u = Phi(t, x, v)`` (`MultiChannelPlant.input_map`) with ``v_j`` the output
+    of channel ``j``'s ``u_star`` on its own states. Filter states, if any, are
+    stacked channel by channel into an input ``z``.
+    """
+    check_identifier(name, "function name")
+    if len(laws) != len(plant.channels):
+        raise DerivationError(f"{len(laws)} laws for {len(plant.channels)} channels")
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", len(plant.states))
+    m = len(plant.channels)
+    dhat = ca.SX.sym("dhat", m)
+    nz = sum(len(law.filter_initial) for law in laws)
+    z = ca.SX.sym("z", nz) if nz else None
+    v, offset = [], 0
+    for j, (law, idx) in enumerate(zip(laws, plant.channel_state_index)):
+        xs = ca.vertcat(*[x[k] for k in idx])
+        args = [t, xs, dhat[j]]
+        if law.has_filter:
+            nzj = len(law.filter_initial)
+            args.append(z[offset : offset + nzj])
+            offset += nzj
+        v.append(law.u_star(*args))
+    phi = expr_function(
+        "input_map",
+        list(plant.input_map),
+        {"t": [plant.time], "x": list(plant.states), "v": list(plant.channel_inputs)},
+        plant.parameters,
+        output="u",
+    )
+    u = phi(t, x, ca.vertcat(*v))
+    ins, names = [t, x, dhat], ["t", "x", "dhat"]
+    if z is not None:
+        ins.append(z)
+        names.append("z")
+    return ca.Function(name, ins, [u], names, ["u"])
+
+
+# ---------------------------------------------------------------------------- C emission
+def _renamed(function: ca.Function, name: str) -> ca.Function:
+    if function.name() == name:
+        return function
+    ins = function.sx_in()
+    return ca.Function(name, ins, function.call(ins), function.name_in(), function.name_out())
+
+
+def emit_c(law_or_function: Any, directory: Union[str, Path], name: str = "u_star") -> Path:
+    """Write CasADi-generated C for the control law and return the ``.c`` path.
+
+    Writes ``DIR/<name>.c`` and ``DIR/<name>.h``. The C function ``<name>`` has the
+    inputs ``t`` (scalar), ``x`` (n x 1), ``dhat`` (one per channel) and, in filter
+    mode, ``z``; its output is ``u``. Both files are written to a temporary
+    directory inside ``DIR`` and moved into place with `os.replace`, so an error
+    never leaves a half-written file.
+
+    Parameters
+    ----------
+    law_or_function : LawFunctions, DerivedLaw or casadi.Function
+        A `LawFunctions` contributes its ``u_star``; a `DerivedLaw` is converted
+        first; a Function (e.g. from `stacked_u_star`) is emitted as given (renamed).
+    directory : str or pathlib.Path
+        Created if missing.
+    name : str
+        Name of the C function and of the files (a plain identifier).
+    """
+    check_identifier(name, "--emit-c function name")
+    if isinstance(law_or_function, ca.Function):
+        function = law_or_function
+    elif isinstance(law_or_function, LawFunctions):
+        function = law_or_function.u_star
+    else:
+        function = law_functions(law_or_function).u_star
+    function = _renamed(function, name)
+    for io in (*function.name_in(), *function.name_out()):
+        check_identifier(io, f"{name}: input/output name")
+    target = Path(directory)
+    if target.exists() and not target.is_dir():
+        raise InputError("--emit-c", f"{target} exists and is not a directory")
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError("--emit-c", f"cannot create directory {target}: {exc.strerror}") from None
+    scratch = Path(tempfile.mkdtemp(prefix=".emit-", dir=target))
+    try:
+        gen = ca.CodeGenerator(f"{name}.c", {"with_header": True, "verbose": False})
+        gen.add(function)
+        gen.generate(str(scratch) + os.sep)
+        for suffix in (".h", ".c"):  # the header first: a .c never refers to a missing .h
+            os.replace(scratch / f"{name}{suffix}", target / f"{name}{suffix}")
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return target / f"{name}.c"
+
+
+__all__ = [
+    "IDENTIFIER",
+    "check_identifier",
+    "LawFunctions",
+    "law_functions",
+    "expr_function",
+    "patch_plan",
+    "patch_coefficients_hermite",
+    "default_patch_smoothness",
+    "derive_ad",
+    "stacked_u_star",
+    "emit_c",
+]
