@@ -1,0 +1,153 @@
+"""Performance metrics of a sampled-data run, each defined in its function's docstring.
+
+All metrics use the tick grid ``t_j = j Delta t``, ``j = 0..N-1``, on which the
+engine records its signals. They are plain functions of arrays so that they can
+be tested against hand computations; `compute_metrics` gathers them into the
+dictionary printed by ``ftcontrol simulate`` (``{"metrics": {...}}``).
+"""
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+
+
+def event_counts(events: np.ndarray) -> tuple[int, list]:
+    """Transmissions and events per channel.
+
+    Parameters
+    ----------
+    events : ndarray, shape (m, N)
+        1 where channel ``i`` transmitted at tick ``j``.
+
+    Returns
+    -------
+    events : int
+        Ticks at which at least one channel transmitted (the union over channels:
+        one network message per such tick).
+    per_channel : list of int
+        Events of each channel.
+    """
+    ev = np.asarray(events) > 0.5
+    return int(ev.any(axis=0).sum()), [int(k) for k in ev.sum(axis=1)]
+
+
+def update_reduction(events: int, samples: int) -> float:
+    """``100 (1 - events / samples)``: the share of ticks without a transmission, in %."""
+    return 100.0 * (1.0 - events / samples) if samples else 0.0
+
+
+def settling_time(time: np.ndarray, e1: np.ndarray, band: float) -> Optional[float]:
+    """First tick time after which ``|e_1| < band`` in every channel for the rest of the run.
+
+    Returns ``None`` if the last tick is outside the band (the run never settled).
+    """
+    inside = np.all(np.abs(np.atleast_2d(e1)) < band, axis=0)
+    if inside.size == 0 or not inside[-1]:
+        return None
+    outside = np.flatnonzero(~inside)
+    return float(time[0]) if outside.size == 0 else float(time[outside[-1] + 1])
+
+
+def rms(e1: np.ndarray, mask: Optional[np.ndarray] = None) -> list:
+    """Root mean square of ``e_1`` per channel over the ticks selected by ``mask`` (all by default).
+
+    Returns ``None`` entries when no tick is selected.
+    """
+    e = np.atleast_2d(e1)
+    if mask is not None:
+        e = e[:, mask]
+    if e.shape[1] == 0:
+        return [None] * e.shape[0]
+    return [float(v) for v in np.sqrt(np.mean(e**2, axis=1))]
+
+
+def energy(inputs: np.ndarray, sample_time: float) -> float:
+    """``E_u = int ||u||^2 dt`` of the applied input, as ``sum_j ||u(t_j)||^2 Delta t``.
+
+    Exact when the applied input is held constant over each sample (``hold = "u"``);
+    with ``hold = "v"`` the tick value stands for the whole sample (rectangle rule).
+    """
+    return float(np.sum(np.asarray(inputs) ** 2) * sample_time)
+
+
+def inter_event_times(time: np.ndarray, events: np.ndarray) -> np.ndarray:
+    """Intervals between consecutive transmissions (union over channels), in seconds."""
+    ev = np.atleast_2d(np.asarray(events) > 0.5).any(axis=0)
+    return np.diff(np.asarray(time)[ev])
+
+
+def inter_event_histogram(intervals: np.ndarray, sample_time: float, bins: int = 20) -> dict:
+    """Histogram of inter-event intervals with bin edges on whole samples.
+
+    Returns ``{"bin_edges": [...], "counts": [...]}`` in seconds; empty lists when
+    fewer than two events occurred.
+    """
+    if intervals.size == 0:
+        return {"bin_edges": [], "counts": []}
+    k = np.rint(intervals / sample_time).astype(int)
+    width = max(1, int(np.ceil((k.max() - k.min() + 1) / bins)))
+    edges = np.arange(k.min(), k.max() + width + 1, width) - 0.5
+    counts, edges = np.histogram(k, bins=edges)
+    return {"bin_edges": [float(e * sample_time) for e in edges], "counts": [int(c) for c in counts]}
+
+
+def observer_convergence_time(time: np.ndarray, dhat: np.ndarray, D: np.ndarray, band: Optional[float] = None) -> Optional[float]:
+    """First time after which ``|Dhat_j - D_j| <= band_j`` in every channel until the end.
+
+    ``band`` defaults to 5 % of ``sup_t |D_j|`` per channel (floored at ``1e-9``).
+    With a time-varying ``D`` the FTDO error need not converge at all (math-audit B7,
+    §2.2), and then the answer is ``None``.
+    """
+    err = np.abs(np.atleast_2d(dhat) - np.atleast_2d(D))
+    if band is None:
+        b = np.maximum(0.05 * np.max(np.abs(np.atleast_2d(D)), axis=1), 1e-9)[:, None]
+    else:
+        b = float(band)
+    return settling_time(time, err / b, 1.0 + 1e-12)
+
+
+def compute_metrics(time: np.ndarray, inputs: np.ndarray, events: np.ndarray, e1: np.ndarray, dhat: np.ndarray, D: np.ndarray,
+                    sample_time: float, settle_band: float, metrics_from: float, status: str, samples: Optional[int] = None) -> dict:
+    """All metrics of a run as a JSON-ready dict.
+
+    Keys: ``samples, events, events_per_channel, update_reduction, settling_time,
+    rms_error, rms_error_after, peak_input, energy, mean_inter_event,
+    min_inter_event, inter_event_histogram, observer_convergence_time, status``
+    (see the functions of this module for the definitions). ``samples`` is the
+    number of ticks recorded (shorter than planned if the run stopped early).
+    """
+    time = np.asarray(time)
+    n = time.size if samples is None else samples
+    total, per_channel = event_counts(events)
+    intervals = inter_event_times(time, events)
+    u = np.asarray(inputs)
+    return {
+        "samples": int(n),
+        "events": total,
+        "events_per_channel": per_channel,
+        "update_reduction": update_reduction(total, n),
+        "settling_time": settling_time(time, e1, settle_band),
+        "rms_error": rms(e1),
+        "rms_error_after": rms(e1, time >= metrics_from - 1e-12),
+        "peak_input": float(np.max(np.abs(u))) if u.size else None,
+        "energy": energy(u, sample_time),
+        "mean_inter_event": float(intervals.mean()) if intervals.size else None,
+        "min_inter_event": float(intervals.min()) if intervals.size else None,
+        "inter_event_histogram": inter_event_histogram(intervals, sample_time),
+        "observer_convergence_time": observer_convergence_time(time, dhat, D),
+        "status": status,
+    }
+
+
+__all__ = [
+    "event_counts",
+    "update_reduction",
+    "settling_time",
+    "rms",
+    "energy",
+    "inter_event_times",
+    "inter_event_histogram",
+    "observer_convergence_time",
+    "compute_metrics",
+]

@@ -1,0 +1,313 @@
+"""`simulate(problem, controller="proposed", **overrides) -> SimulationResult`.
+
+Turns a `Problem` and a controller name into a `LoopModel` (plant, input maps,
+disturbances and lumped disturbance converted SymPy -> CasADi by
+`symbolic.casadi_codegen.expr_function`; the law from `ftcontrol.controllers`),
+validates the simulation settings, runs the compiled engine and labels the
+result. Engines are cached per loop within the process (and the compiled C per
+content hash by `symbolic.compiler`), so a second run of the same loop costs only
+the simulation itself.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from typing import Any, Optional
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from symbolic.errors import InputError
+from symbolic.problem import Problem
+from symbolic.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
+
+from .actuator import ActuatorSettings
+from .controllers import build_controller, check_controller_name
+from .engine import FAULTS, Engine, LoopModel, first_fault
+from .result import SimulationResult
+from .triggers import TriggerSpec
+
+_SECTIONS = {"simulation": SimulationSettings, "trigger": TriggerSettings, "observer": ObserverSettings, "controller": ControllerSettings}
+_ENGINE_OPTIONS = ("hold", "compiled", "parameters", "seed", "verify")
+_ENGINES: dict = {}
+_ARG = "simulate() argument"
+
+
+# ---------------------------------------------------------------------------- overrides
+def apply_overrides(problem: Problem, overrides: dict) -> tuple[Problem, dict]:
+    """Apply keyword overrides; return the new problem and the engine options.
+
+    Accepted keys: any `SimulationSettings` field (``duration=``, ``x0=``, ...);
+    whole sections ``trigger=TriggerSettings(...)``, ``observer=...``,
+    ``simulation=...``, ``controller_settings=ControllerSettings(...)``; dotted
+    fields such as ``"trigger.eta"`` (pass them as ``**{"trigger.eta": 0.1}``); and
+    the engine options ``hold`` (``"u"``/``"v"``), ``compiled``, ``parameters``,
+    ``seed``, ``verify``.
+
+    Raises
+    ------
+    InputError
+        For an unknown key, naming the allowed ones.
+    """
+    sections = {name: getattr(problem, name) for name in _SECTIONS}
+    options = {}
+    sim_fields = {f.name for f in dataclasses.fields(SimulationSettings)}
+    for key, value in overrides.items():
+        if key in _ENGINE_OPTIONS:
+            options[key] = value
+        elif key == "controller_settings":
+            sections["controller"] = value
+        elif key in ("trigger", "observer", "simulation"):
+            if not isinstance(value, _SECTIONS[key]):
+                raise InputError(key, f"expected a {_SECTIONS[key].__name__}, got {type(value).__name__}", _ARG)
+            sections[key] = value
+        elif key in sim_fields:
+            sections["simulation"] = dataclasses.replace(sections["simulation"], **{key: value})
+        elif "." in key and key.split(".", 1)[0] in _SECTIONS:
+            sec, name = key.split(".", 1)
+            names = {f.name for f in dataclasses.fields(_SECTIONS[sec])}
+            if name not in names:
+                raise InputError(key, f"unknown field of [{sec}]; allowed: {', '.join(sorted(names))}", _ARG)
+            sections[sec] = dataclasses.replace(sections[sec], **{name: value})
+        else:
+            allowed = sorted(sim_fields | set(_ENGINE_OPTIONS) | {"trigger", "observer", "simulation", "controller_settings"})
+            raise InputError(key, f"unknown override; allowed: {', '.join(allowed)} or a dotted field like 'trigger.eta'", _ARG)
+    return problem.replace(**sections), options
+
+
+def _positive_finite(value: Any, field: str, source: Optional[str]) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InputError(field, f"expected a positive finite number, got {type(value).__name__} {value!r}", source)
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise InputError(field, f"must be a positive finite number, got {value!r}", source)
+    return v
+
+
+def validate_simulation(problem: Problem, source: Optional[str] = None) -> SimulationSettings:
+    """Check the simulation settings against the plant; raise `InputError` naming the field.
+
+    Checks: ``sample_time`` and ``duration`` positive and finite, ``duration >=
+    sample_time``; ``substeps`` a whole number >= 1; ``delay`` >= 0 and a whole
+    number of samples; ``x0`` one finite number per physical state; ``saturation``
+    positive, one per input; ``divergence_bound`` positive.
+    """
+    s = problem.simulation
+    src = source or problem.source
+    dt = _positive_finite(s.sample_time, "simulation.sample_time", src)
+    T = _positive_finite(s.duration, "simulation.duration", src)
+    if T < dt:
+        raise InputError("simulation.duration", f"{T!r} s is shorter than one sample ({dt!r} s)", src)
+    if isinstance(s.substeps, bool) or not isinstance(s.substeps, (int, np.integer)) or s.substeps < 1:
+        raise InputError("simulation.substeps", f"must be a whole number >= 1, got {s.substeps!r}", src)
+    if isinstance(s.delay, bool) or not isinstance(s.delay, (int, float)) or not math.isfinite(float(s.delay)) or s.delay < 0:
+        raise InputError("simulation.delay", f"must be a finite number of seconds >= 0, got {s.delay!r}", src)
+    ratio = float(s.delay) / dt
+    if abs(ratio - round(ratio)) > 1e-6:
+        raise InputError("simulation.delay", f"{s.delay!r} s is not a whole number of samples of {dt!r} s; allowed: 0, {dt!r}, {2 * dt!r}, ...", src)
+    nx = len(problem.plant.states)
+    if s.x0 is not None:
+        x0 = np.asarray(s.x0, dtype=float).reshape(-1) if np.ndim(s.x0) <= 1 else None
+        names = ", ".join(map(str, problem.plant.states))
+        if x0 is None or x0.size != nx:
+            raise InputError("simulation.x0", f"needs {nx} numbers, one per physical state ({names}); got {len(np.atleast_1d(s.x0))}", src)
+        if not np.all(np.isfinite(x0)):
+            raise InputError("simulation.x0", f"must be finite, got {list(s.x0)!r}", src)
+    if s.saturation is not None:
+        for k, lim in enumerate(s.saturation):
+            if isinstance(lim, bool) or not isinstance(lim, (int, float)) or not float(lim) > 0:
+                raise InputError(f"simulation.saturation[{k}]", f"must be a positive number of input units (inf = no limit), got {lim!r}", src)
+    _positive_finite(s.divergence_bound, "simulation.divergence_bound", src)
+    return s
+
+
+# ---------------------------------------------------------------------------- loop
+def _is_identity(plant) -> bool:
+    v = list(plant.channel_inputs)
+    return list(plant.input_map) == v and list(plant.inverse_input_map) == list(plant.inputs) and list(plant.inputs) == v
+
+
+def _saturation_kind(problem: Problem) -> str:
+    try:
+        from symbolic.models import SATURATION_KIND
+    except ImportError:  # pragma: no cover
+        return "componentwise"
+    model = (problem.raw.get("plant") or {}).get("model") if isinstance(problem.raw, dict) else None
+    return SATURATION_KIND.get(model, "componentwise")
+
+
+def parameter_symbols(problem: Problem) -> list:
+    """Plant parameters in the order of the engine's ``p`` vector (sorted by name)."""
+    return sorted(problem.plant.parameters, key=str)
+
+
+def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") -> LoopModel:
+    """Assemble the `LoopModel` of ``problem`` under ``controller`` (no validation here)."""
+    from symbolic.casadi_codegen import expr_function
+
+    plant = problem.plant
+    t = plant.time
+    xs, us, ds, vs = list(plant.states), list(plant.inputs), list(plant.disturbances), list(plant.channel_inputs)
+    params = parameter_symbols(problem)
+    nominal = {k: float(v) for k, v in plant.parameters.items()}
+    rhs = expr_function("plant_rhs", list(plant.rhs), {"t": [t], "x": xs, "u": us, "d": ds, "p": params}, output="x_dot")
+    lumped = expr_function("lumped", list(plant.lumped_disturbance), {"t": [t], "x": xs, "u": us, "d": ds, "p": params}, output="D")
+    dist_exprs = list(problem.disturbance_exprs) or [sp.S.Zero] * len(ds)
+    dist = expr_function("disturbance", dist_exprs, {"t": [t], "x": xs}, nominal, output="d")
+    phi = expr_function("input_map", list(plant.input_map), {"t": [t], "x": xs, "v": vs}, nominal, output="u")
+    phi_inv = expr_function("inverse_input_map", list(plant.inverse_input_map), {"t": [t], "x": xs, "u": us}, nominal, output="v")
+    obs = expr_function(
+        "observer_terms",
+        {"x_n": [ch.states[-1] for ch in plant.channels], "f_n": [ch.f[-1] for ch in plant.channels], "g_n": [ch.g[-1] for ch in plant.channels]},
+        {"t": [t], "x": xs}, nominal,
+    )
+    parts = build_controller(problem, controller)
+    s = problem.simulation
+    dt = float(s.sample_time)
+    act = ActuatorSettings(hold=hold, delay_samples=int(round(s.delay / dt)), saturation=tuple(s.saturation) if s.saturation else None,
+                           saturation_kind=_saturation_kind(problem))
+    ctrl = problem.controller
+    return LoopModel(
+        name=problem.name, rhs=rhs, disturbance=dist, input_map=phi, inverse_input_map=phi_inv, law=parts.law,
+        observer_terms=obs, lumped=lumped, observer=parts.observer,
+        trigger=TriggerSpec.resolve(parts.trigger, dt, ctrl.gamma1, ctrl.gamma2), actuator=act, sample_time=dt,
+        substeps=int(s.substeps), divergence_bound=float(s.divergence_bound),
+        x0=tuple(s.x0) if s.x0 is not None else (0.0,) * len(xs), p0=tuple(float(plant.parameters[q]) for q in params),
+        c0=parts.c0, identity_map=_is_identity(plant),
+    )
+
+
+def problem_hash(problem: Problem) -> str:
+    """SHA-256 of the problem's canonical content (file content and all settings)."""
+    payload = {
+        "raw": problem.raw if isinstance(problem.raw, dict) else {},
+        "plant": repr(problem.plant), "rhs": [str(e) for e in problem.plant.rhs],
+        "references": [str(r) for r in problem.references], "disturbance": [str(d) for d in problem.disturbance_exprs],
+        **{k: dataclasses.asdict(getattr(problem, k)) for k in _SECTIONS},
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", compiled: bool = True) -> Engine:
+    """The (process-cached) engine of a problem + controller + hold mode."""
+    key = (problem_hash(problem), controller, hold, compiled)
+    eng = _ENGINES.get(key)
+    if eng is None:
+        model = build_loop(problem, controller, hold)
+        eng = Engine(model, problem.simulation.samples, compiled=compiled)
+        if len(_ENGINES) > 32:
+            _ENGINES.pop(next(iter(_ENGINES)))
+        _ENGINES[key] = eng
+    return eng
+
+
+# ---------------------------------------------------------------------------- result
+def _fault_message(problem: Problem, model: LoopModel, rec: dict, j: int, code: int) -> tuple[str, str, float]:
+    dt = model.sample_time
+    t_j = j * dt
+    names = [str(s) for s in problem.plant.states]
+    if code == 1:
+        texts = problem.simulation.disturbance or tuple(str(e) for e in problem.disturbance_exprs)
+        x = rec["x"][:, j]
+        bad = []
+        for tt in np.linspace(t_j, t_j + dt, 2 * model.substeps + 1):
+            d = np.asarray(model.disturbance(tt, x)).reshape(-1)
+            bad += [k for k in np.flatnonzero(~np.isfinite(d)) if k not in bad]
+        which = ", ".join(f"d[{k}] = {texts[k]!r}" if k < len(texts) else f"d[{k}]" for k in bad) or "a disturbance"
+        return "non-finite", f"simulation.disturbance: {which} became NaN or infinite during the sample starting at t = {t_j:.6g} s", t_j
+    if code == 2:
+        return "non-finite", (f"the control law returned a non-finite u* at t = {t_j:.6g} s (a singular law, e.g. "
+                              f"controller.singularity = 'raw' at e1 = 0, or a non-finite input to it)"), t_j
+    if code == 3:
+        return "non-finite", f"the plant state became NaN or infinite during the sample starting at t = {t_j:.6g} s", t_j + dt
+    if code == 4:
+        return "diverged", (f"the plant state left |x| <= simulation.divergence_bound = {model.divergence_bound:g} "
+                            f"at t = {t_j + dt:.6g} s (last finite state {dict(zip(names, np.round(rec['x'][:, j], 6).tolist()))})"), t_j + dt
+    return "non-finite", f"an observer, trigger or filter state became NaN or infinite at t = {t_j + dt:.6g} s", t_j + dt
+
+
+def _verdict(problem: Problem) -> str:
+    try:
+        from verification.report import check
+    except ImportError:  # pragma: no cover
+        return "verification: not available"
+    report = check(problem)
+    if report.ok:
+        return f"verification: ok ({len(report.findings)} findings, none blocking)"
+    return "verification: FAILED " + ", ".join(f.id for f in report.failures)
+
+
+def simulate(problem: Problem, controller: str = "proposed", **overrides) -> SimulationResult:
+    """Simulate the sampled-data closed loop of ``problem`` under a named controller.
+
+    Parameters
+    ----------
+    problem : symbolic.problem.Problem
+        E.g. ``ftcontrol.load_problem("manipulator")``.
+    controller : str
+        One of `ftcontrol.controllers.CONTROLLERS`.
+    **overrides
+        See `apply_overrides`: ``duration=``, ``sample_time=``, ``x0=``,
+        ``delay=``, ``trigger=TriggerSettings(...)``, ``**{"trigger.eta": 0.1}``,
+        ``hold="v"``, ``compiled=False``, ``parameters=[...]`` (true plant
+        parameters, in the order of `parameter_symbols`), ``seed=``.
+
+    Returns
+    -------
+    SimulationResult
+        With ``status`` ``"ok"``, ``"diverged"`` or ``"non-finite"``; a faulty run
+        keeps its trajectory up to the last healthy tick.
+
+    Raises
+    ------
+    InputError
+        Bad settings (the message names the dotted field) or an unknown controller.
+    """
+    check_controller_name(controller)
+    problem, opts = apply_overrides(problem, overrides)
+    validate_simulation(problem)
+    hold = opts.get("hold", "u")
+    if hold not in ("u", "v"):
+        raise InputError("hold", f"must be 'u' (hold the physical command) or 'v' (hold the channel commands), got {hold!r}", _ARG)
+    eng = engine_for(problem, controller, hold, bool(opts.get("compiled", True)))
+    model = eng.model
+    p = opts.get("parameters")
+    if p is not None:
+        p = np.asarray(p, dtype=float).reshape(-1)
+        if p.size != len(model.p0) or not np.all(np.isfinite(p)):
+            names = ", ".join(map(str, parameter_symbols(problem)))
+            raise InputError("parameters", f"needs {len(model.p0)} finite numbers ({names})", _ARG)
+    rec = eng.run(problem.simulation.x0, p)
+    return make_result(problem, controller, model, rec, seed=opts.get("seed"), info={"hold": hold, "compiled": eng.compiled,
+                       "verification": _verdict(problem) if opts.get("verify", True) else None,
+                       "trigger": dataclasses.asdict(eng.model.trigger.settings)})
+
+
+def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, seed=None, info=None) -> SimulationResult:
+    """Label an engine record; cut it at the first fault."""
+    N = rec["x"].shape[1]
+    j, code = first_fault(rec)
+    status, message, when = "ok", "completed", None
+    keep = N
+    if j is not None:
+        status, message, when = _fault_message(problem, model, rec, j, code)
+        keep = j if code == 2 else j + 1
+    plant = problem.plant
+    cut = {k: v[:, :keep] for k, v in rec.items()}
+    time = np.arange(keep) * model.sample_time
+    out_units = [plant.state_units[idx[0]] if plant.state_units else "" for idx in plant.channel_state_index]
+    return SimulationResult(
+        time=time, states=cut["x"], inputs=cut["u"], u_star=cut["u_star"], dhat=cut["dhat"], disturbance=cut["D"],
+        theta=cut["theta"], events=cut["event"] > 0.5, e1=cut["e1"],
+        state_labels=[str(s) for s in plant.states], input_labels=[str(u) for u in plant.inputs],
+        channel_labels=[ch.name for ch in plant.channels], state_units=list(plant.state_units), input_units=list(plant.input_units),
+        output_units=out_units, status=status, message=message, status_time=when, sample_time=model.sample_time,
+        settle_band=problem.simulation.settle_band, metrics_from=problem.simulation.metrics_from, planned_samples=N,
+        name=problem.name, controller=controller, problem_hash=problem_hash(problem), seed=seed, info=dict(info or {}),
+    )
+
+
+__all__ = ["simulate", "apply_overrides", "validate_simulation", "build_loop", "engine_for", "make_result", "problem_hash", "parameter_symbols"]
