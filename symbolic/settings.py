@@ -180,6 +180,9 @@ class SimulationSettings:
         One-way network delay in seconds; must be a whole number of samples.
     saturation : tuple of float or None
         Symmetric actuator limit per physical input (``None`` = no saturation).
+    saturation_kind : {"box", "norm"}
+        ``"box"`` clips each input to ``[-s_i, s_i]``; ``"norm"`` scales the input
+        vector so that ``||u|| <= s_1`` (the quadrotor's thrust limit).
     settle_band : float
         Band on ``|e_1|`` for the settling-time metric, in output units.
     metrics_from : float
@@ -195,6 +198,7 @@ class SimulationSettings:
     substeps: int = 4
     delay: float = 0.0
     saturation: Optional[tuple[float, ...]] = None
+    saturation_kind: Literal["box", "norm"] = "box"
     settle_band: float = 0.01
     metrics_from: float = 3.0
     divergence_bound: float = 1e6
