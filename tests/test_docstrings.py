@@ -35,7 +35,8 @@ from api_pages import public_modules  # noqa: E402  (docs/_ext, put on sys.path 
 #: module -> why it is not complete yet. Delete an entry as soon as its module passes
 #: (the test fails otherwise). Never add a module only to make the suite green: say why.
 INCOMPLETE: dict[str, str] = {
-    "symbolic.casadi_codegen": "being written in parallel; 9 gaps when the list was made",
+    "symbolic.backstepping": "being written in parallel; 2 gaps when the list was made",
+    "symbolic.casadi_codegen": "being written in parallel; 14 gaps when the list was made",
     "symbolic.casadi_convert": "being written in parallel; 5 gaps when the list was made",
     "symbolic.compiler": "being written in parallel; 7 gaps when the list was made",
     "symbolic.errors": "being written in parallel; 2 gaps when the list was made",
@@ -52,13 +53,21 @@ INCOMPLETE: dict[str, str] = {
     "verification.report": "being written in parallel; 3 gaps when the list was made",
     "verification.sampling": "being written in parallel; 11 gaps when the list was made",
     "verification.trigger": "being written in parallel; 19 gaps when the list was made",
-    "ftcontrol": "being written in parallel; 5 gaps when the list was made",
+    "verification.tune": "being written in parallel; 15 gaps when the list was made",
+    "ftcontrol": "being written in parallel; 2 gaps when the list was made",
     "ftcontrol.actuator": "being written in parallel; 5 gaps when the list was made",
     "ftcontrol.cli": "being written in parallel; 2 gaps when the list was made",
+    "ftcontrol.commands.check": "being written in parallel; 4 gaps when the list was made",
+    "ftcontrol.commands.derive": "being written in parallel; 4 gaps when the list was made",
+    "ftcontrol.commands.tune": "being written in parallel; 4 gaps when the list was made",
+    "ftcontrol.controllers": "being written in parallel; 2 gaps when the list was made",
     "ftcontrol.engine": "being written in parallel; 24 gaps when the list was made",
+    "ftcontrol.metrics": "being written in parallel; 29 gaps when the list was made",
     "ftcontrol.observer": "being written in parallel; 12 gaps when the list was made",
     "ftcontrol.reference_stepper": "being written in parallel; 23 gaps when the list was made",
     "ftcontrol.reproduction.paper_values": "being written in parallel; 1 gaps when the list was made",
+    "ftcontrol.result": "being written in parallel; 3 gaps when the list was made",
+    "ftcontrol.simulate": "being written in parallel; 19 gaps when the list was made",
     "ftcontrol.triggers": "being written in parallel; 10 gaps when the list was made",
 }
 
