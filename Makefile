@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install benchmarks clean
+.PHONY: demo test install docs benchmarks clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# -E: rebuild every page, so -W sees the warnings of unchanged pages too.
+docs: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[docs]'
+	$(VENV)/bin/sphinx-build -W --keep-going -E -b html docs docs/_build/html
 
 benchmarks: $(STAMP)
 	$(PY) benchmarks/derive.py
