@@ -47,6 +47,8 @@ MAX_EXPONENT = 64
 MAX_EXPONENT_PRODUCT = 64
 #: Longest integer literal, in digits (write larger numbers as floats, ``1e20``).
 MAX_INT_DIGITS = 18
+#: Largest numerator or denominator of an exact number after evaluation (about 1e300).
+MAX_NUMBER_BITS = 1000
 
 
 def _sig(x: sp.Expr, a: sp.Expr) -> sp.Expr:
@@ -229,8 +231,21 @@ def parse_expression(
     table.update(names)
     expr, _ = _Builder(table, field, source).build(tree.body, 0)
     if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
-        raise ExpressionError(field, f"expression evaluates to an infinite or undefined value ({expr}), e.g. a division by zero", source)
+        raise ExpressionError(field, "expression evaluates to an infinite or undefined value, e.g. a division by zero", source)
+    for number in expr.atoms(sp.Number):
+        _check_magnitude(number, field, source)
     return expr
+
+
+def _check_magnitude(number: sp.Number, field: str, source: Optional[str]) -> None:
+    """Refuse numbers no double can hold, or too long to print (``int`` -> ``str`` caps at 4300 digits)."""
+    too_long = isinstance(number, sp.Rational) and max(abs(number.p).bit_length(), number.q.bit_length()) > MAX_NUMBER_BITS
+    try:
+        finite = math.isfinite(float(number))
+    except (OverflowError, TypeError, ValueError):
+        finite = False
+    if too_long or not finite:
+        raise ExpressionError(field, "a constant in the expression is outside double precision range; keep constants between 1e-300 and 1e300", source)
 
 
 def _number(value: object, field: str, source: Optional[str]) -> sp.Expr:
@@ -323,18 +338,35 @@ class _Builder:
         while isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             sign = -sign if isinstance(node.op, ast.USub) else sign
             node = node.operand
+        if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div):
+            # A ratio of literals, x**(1/3), is an exact rational exponent.
+            num, den = self._literal(node.left), self._literal(node.right)
+            if den == 0:
+                raise self.fail("the exponent divides by zero")
+            value = num / den
+        else:
+            value = self._literal(node)
+        if abs(value) > MAX_EXPONENT:
+            raise self.fail(f"exponent {float(value)!r} is too large; |exponent| <= {MAX_EXPONENT} is allowed")
+        return sign * value
+
+    def _literal(self, node: ast.AST) -> sp.Rational:
+        """A (signed) number literal of an exponent as an exact Rational."""
+        if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+            inner = self._literal(node.operand)
+            return -inner if isinstance(node.op, ast.USub) else inner
         if not (isinstance(node, ast.Constant) and type(node.value) in (int, float)):
             raise self.fail(
-                "the exponent of ** must be a number literal such as 2, -1 or 0.5 "
+                "the exponent of ** must be a number literal such as 2, -1, 0.5 or (1/3) "
                 "(no names or expressions in exponents; nested powers need parentheses: (x**2)**3)"
             )
         value = node.value
         if isinstance(value, float) and not math.isfinite(value):
             raise self.fail(f"exponent {value!r} is not finite")
-        if abs(value) > MAX_EXPONENT:
+        if abs(value) > 10**MAX_INT_DIGITS:
             raise self.fail(f"exponent {value!r} is too large; |exponent| <= {MAX_EXPONENT} is allowed")
         # repr gives the shortest decimal that round-trips, so 0.6 becomes 3/5 exactly.
-        return sign * (sp.Integer(value) if isinstance(value, int) else sp.Rational(repr(value)))
+        return sp.Integer(value) if isinstance(value, int) else sp.Rational(repr(value))
 
     def _pow(self, node: ast.BinOp, depth: int) -> tuple[sp.Expr, int]:
         p = self._exponent(node.right)
@@ -342,15 +374,22 @@ class _Builder:
         weight = wb * max(1, math.ceil(abs(p)))
         if weight > MAX_EXPONENT_PRODUCT:
             raise self.fail(f"nested powers multiply to an exponent above {MAX_EXPONENT_PRODUCT}; this could explode")
+        if base.is_Number and base != 0 and abs(p) * _log10_magnitude(base) > 300:
+            # Checked before SymPy evaluates: a fractional power of a huge integer
+            # makes it search for perfect powers, which is slow.
+            raise self.fail("a constant in the expression is outside double precision range; keep constants between 1e-300 and 1e300")
         return self._checked_pow(base, p), weight
 
     def _checked_pow(self, base: sp.Expr, p: sp.Rational) -> sp.Expr:
         if not p.is_integer and base.is_nonnegative is not True:
-            a = repr(float(p))
+            a = _exponent_text(p)
             raise self.fail(
                 f"fractional power {a} of '{base}', which is not provably >= 0, would be complex for negative "
                 f"values; write sig({base}, {a}) for |x|^a*sign(x), or abs({base})**{a}"
             )
+        if base.is_Rational and not p.is_integer and max(abs(base.p).bit_length(), base.q.bit_length()) > 20:
+            # SymPy looks for perfect powers in a large exact base (slow); a float is exact enough.
+            base = sp.Float(base)
         return sp.Pow(base, p)
 
     def _call(self, node: ast.Call, depth: int) -> tuple[sp.Expr, int]:
@@ -379,6 +418,19 @@ class _Builder:
             except ImportError:
                 raise self.fail("sig(x, a) is not available in this installation (symbolic.sig is missing)") from None
         return make(*args), weight
+
+
+def _exponent_text(p: sp.Rational) -> str:
+    """``0.5`` for 1/2, ``(1/3)`` for 1/3: how a user would write the exponent."""
+    short = repr(float(p))
+    return short if sp.Rational(short) == p else f"({p})"
+
+
+def _log10_magnitude(number: sp.Number) -> float:
+    """``|log10 |number||``, cheaply (from bit lengths for exact numbers)."""
+    if isinstance(number, sp.Rational):
+        return abs(abs(number.p).bit_length() - number.q.bit_length()) * math.log10(2)
+    return abs(math.log10(abs(float(number))))
 
 
 def _op_text(op: ast.AST) -> str:

@@ -10,6 +10,7 @@ import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import symbolic.sig  # noqa: F401  (imported up front so that timings do not include it)
 from symbolic.errors import ExpressionError, InputError
 from symbolic.expressions import MAX_LENGTH, RESERVED, parse_expression, validate_identifier
 
@@ -21,6 +22,11 @@ SOURCE = "bad.toml"
 
 def parse(text):
     return parse_expression(text, NAMES, field=FIELD, source=SOURCE)
+
+
+# SymPy imports some modules lazily on first use (a Float in an Add pulls in
+# sympy.tensor); do that once here so that the timing assertions measure parsing.
+parse("0.5*x1 + 0.25*x2 + sig(x1, 0.5) + 2**0.5 + sin(1.5)")
 
 
 # ------------------------------------------------------------------ good input
@@ -43,6 +49,9 @@ def parse(text):
         ("pi*t", sp.pi * t),
         ("atan(x1) + asin(0.5) + acos(0.5) + tan(x2)", sp.atan(x1) + sp.asin(sp.Float(0.5)) + sp.acos(sp.Float(0.5)) + sp.tan(x2)),
         ("x1**2.0", x1**2),
+        ("abs(x1)**(1/3)", sp.Abs(x1) ** sp.Rational(1, 3)),
+        ("abs(x1)**-(1/2)", 1 / sp.sqrt(sp.Abs(x1))),
+        ("2**0.5", sp.sqrt(2)),
         ("7", sp.Integer(7)),
     ],
 )
@@ -152,6 +161,10 @@ ATTACKS = [
     ("1e999", "not finite"),
     ("1/0", "infinite or undefined"),
     ("123456789012345678901234567890", "more than 18 digits"),
+    ("(999999999999999989**16)**4", "outside double precision range"),
+    ("1e300*1e300", "outside double precision range"),
+    ("x1**(1/0)", "divides by zero"),
+    ("x1**(1/3)", "fractional power \\(1/3\\) of 'x1'"),
     ("x1**0.5", "fractional power 0.5 of 'x1'.*sig\\(x1, 0.5\\)"),
     ("sqrt(x1)", "fractional power 0.5 of 'x1'"),
     ("(x1 - 2)**1.5", "not provably >= 0"),
