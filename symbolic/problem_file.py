@@ -376,8 +376,8 @@ class _Reader:
             overrides[key] = self.number(val, f"plant.parameters.{key}")
         try:
             plant = build_model(name, **overrides)
-        except InputError as exc:
-            raise self.error("plant.parameters", f"model {name!r}: {exc.message}") from None
+        except InputError as exc:  # build_model names the field (plant.parameters.<name>)
+            raise exc.located(self.source) from None
         except TypeError as exc:
             raise self.error("plant.parameters", f"model {name!r} does not accept these parameters ({exc})") from None
         known = {str(s) for s in plant.parameters}
