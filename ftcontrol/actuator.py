@@ -155,8 +155,9 @@ def delay_fifo(buffer: ca.SX, command: ca.SX, width: int, depth: int) -> tuple[c
     """
     if depth == 0:
         return command, buffer
-    applied = buffer[:width]
-    new_buffer = ca.vertcat(buffer[width:], command)
+    applied = buffer[0:width]
+    # Explicit bounds: an open slice of a one-command buffer would not be empty.
+    new_buffer = command if depth == 1 else ca.vertcat(buffer[width : depth * width], command)
     return applied, new_buffer
 
 
