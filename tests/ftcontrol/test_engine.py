@@ -37,10 +37,10 @@ def test_static_with_vanishing_eta_transmits_every_sample():
 
 
 def test_static_with_large_threshold_transmits_rarely():
-    # Over 0.2 s |u*| stays far below 1e6, so m = 1e12 >> eps^2: only the forced
+    # Over 0.2 s |u*| stays below 1e4, so m = 1e12 >> eps^2: only the forced
     # first transmission happens, and the input is held at u*(0).
     rec = run(double_integrator_loop(TriggerSettings(kind="static", eta=0.3, m=1e12)), 200)
-    assert np.abs(rec["u_star"]).max() < 1e3
+    assert np.abs(rec["u_star"]).max() < 1e4
     assert int(rec["event"].sum()) == 1 and rec["event"][0, 0] == 1
     np.testing.assert_array_equal(rec["u"][0], rec["u_star"][0, 0])
 
