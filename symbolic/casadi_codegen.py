@@ -85,8 +85,11 @@ class LawFunctions:
         ``(t) -> r``, ``r_k = y_r^(k)(t)`` for ``k = 0..n``.
     filter_rhs : casadi.Function or None
         ``(t, x, dhat, z) -> z_dot`` of the command filter (``"filter"`` mode only).
-    filter_initial : tuple of float
-        Initial filter states (empty without a filter).
+    filter_initial : casadi.Function or None
+        ``(t, x) -> z0``: the filter states at time ``t`` for the plant state ``x``
+        (evaluate at ``t = 0``, ``x(0)``).
+    n_filter : int
+        Number of filter states (0 without a filter).
     """
 
     n: int
@@ -99,7 +102,8 @@ class LawFunctions:
     errors_r: ca.Function
     reference: ca.Function
     filter_rhs: Optional[ca.Function] = None
-    filter_initial: tuple = ()
+    filter_initial: Optional[ca.Function] = None
+    n_filter: int = 0
 
     @property
     def has_filter(self) -> bool:
@@ -125,7 +129,7 @@ def _assemble(
     u: ca.SX,
     errors: ca.SX,
     z_dot: Optional[ca.SX] = None,
-    z0: Sequence[float] = (),
+    z0: Optional[ca.SX] = None,
 ) -> LawFunctions:
     """Build every named Function from SX expressions in ``(t, r, x, dhat, z)``."""
     n = x.numel()
@@ -148,9 +152,10 @@ def _assemble(
     alpha_pairs = [pair(f"alpha_{i + 1}", a, "alpha") for i, a in enumerate(alphas)]
     u_t, u_r = pair("u_star", u, "u")
     e_t, e_r = pair("errors", errors, "e")
-    f_rhs = None
+    f_rhs = f_init = None
     if z is not None and z_dot is not None:
         f_rhs = ca.Function("filter_rhs", ins_t, [ca.substitute(z_dot, r, r_of_t)], names_t, ["z_dot"])
+        f_init = ca.Function("filter_initial", [t, x], [ca.substitute(z0, r, r_of_t)], ["t", "x"], ["z0"])
     return LawFunctions(
         n=n,
         route=route,
@@ -162,7 +167,8 @@ def _assemble(
         errors_r=e_r,
         reference=reference,
         filter_rhs=f_rhs,
-        filter_initial=tuple(float(v) for v in z0),
+        filter_initial=f_init,
+        n_filter=0 if z is None else z.numel(),
     )
 
 
@@ -213,7 +219,7 @@ def law_functions(law: Any) -> LawFunctions:
     z_dot = ca.vertcat(*[conv(e, f"filter_rhs[{i}]") for i, e in enumerate(law.filter_rhs)]) if zsyms else None
     ref_conv = SympyToCasadi({law.time: t, **_parameter_values(plant)}, "reference")
     r_of_t = ca.vertcat(*[ref_conv(d) for d in law.ref_derivatives])
-    z0 = tuple(float(sp.sympify(v).subs(plant.parameters)) for v in (getattr(law, "filter_initial", ()) or ()))
+    z0 = ca.vertcat(*[conv(e, f"filter_initial[{i}]") for i, e in enumerate(law.filter_initial)]) if zsyms else None
     return _assemble("sympy", t, r, x, dhat, z, r_of_t, alphas, u, errors, z_dot, z0)
 
 
@@ -479,14 +485,14 @@ def stacked_u_star(plant: MultiChannelPlant, laws: Sequence[LawFunctions], name:
     x = ca.SX.sym("x", len(plant.states))
     m = len(plant.channels)
     dhat = ca.SX.sym("dhat", m)
-    nz = sum(len(law.filter_initial) for law in laws)
+    nz = sum(law.n_filter for law in laws)
     z = ca.SX.sym("z", nz) if nz else None
     v, offset = [], 0
     for j, (law, idx) in enumerate(zip(laws, plant.channel_state_index)):
         xs = ca.vertcat(*[x[k] for k in idx])
         args = [t, xs, dhat[j]]
         if law.has_filter:
-            nzj = len(law.filter_initial)
+            nzj = law.n_filter
             args.append(z[offset : offset + nzj])
             offset += nzj
         v.append(law.u_star(*args))

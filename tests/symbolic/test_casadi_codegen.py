@@ -376,3 +376,41 @@ def test_stacked_u_star_applies_the_input_map():
     v1n = float(laws[0].u_star(0.3, xv[:2], dh[0]))
     v2n = float(laws[1].u_star(0.3, xv[2:], dh[1]))
     np.testing.assert_allclose(u, [2.0 * v1n, 2.0 * v2n + 0.1], rtol=1e-14)
+
+
+# ---------------------------------------------------------------------------- converter on real derived laws
+@pytest.mark.parametrize("mode", ["patched", "filter"])
+def test_law_functions_match_sympy_evaluation_of_the_derived_law(mode):
+    backstepping = pytest.importorskip("symbolic.backstepping")
+    from symbolic.casadi_codegen import law_functions
+
+    plant = random_plant(3, seed=1)
+    law = backstepping.derive(plant, 0.5 * sp.sin(TIME), ControllerSettings(singularity=mode))
+    fns = law_functions(law)
+    assert fns.n_filter == len(law.filter_states)
+    rng = np.random.default_rng(9)
+    for _ in range(4):
+        t0, x0, dh = rng.uniform(0, 2), rng.uniform(-1, 1, size=3), rng.uniform(-1, 1)
+        z0 = rng.uniform(-1, 1, size=fns.n_filter)
+        subs = {law.time: t0, law.dhat: dh, **law.parameters}
+        subs.update(dict(zip(plant.states, x0)))
+        subs.update(dict(zip(law.filter_states, z0)))
+        ref = float(law.with_reference(law.u_star).subs(subs).evalf(30))
+        args = (t0, x0, dh, z0) if fns.has_filter else (t0, x0, dh)
+        assert float(fns.u_star(*args)) == pytest.approx(ref, rel=1e-11, abs=1e-11)
+        if fns.has_filter:
+            zdot = [float(law.with_reference(e).subs(subs).evalf(30)) for e in law.filter_rhs]
+            np.testing.assert_allclose(np.array(fns.filter_rhs(*args)).ravel(), zdot, rtol=1e-11, atol=1e-11)
+
+
+def test_converted_patched_law_has_finite_gradient_at_zero_error():
+    backstepping = pytest.importorskip("symbolic.backstepping")
+    from symbolic.casadi_codegen import law_functions
+
+    plant = random_plant(3, seed=5)
+    fns = law_functions(backstepping.derive(plant, sp.Integer(0), ControllerSettings(gamma2=3.0)))
+    xs = ca.SX.sym("x", 3)
+    u = fns.u_star(0.0, xs, 0.0)
+    f = ca.Function("f", [xs], [u, ca.gradient(u, xs), ca.hessian(u, xs)[0]])
+    for v in (-1.0, 0.0, 1.0):
+        assert all(np.all(np.isfinite(np.array(o, dtype=float))) for o in f([v, 0.0, 0.0])), v
