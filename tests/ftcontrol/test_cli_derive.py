@@ -111,3 +111,25 @@ def test_emit_c_into_a_file_exits_2(problem, tmp_path, capsys):
     assert main(["derive", str(problem), "--emit-c", str(blocker)]) == 2
     assert "not a directory" in capsys.readouterr().err
     assert blocker.read_text() == "keep"
+
+
+@pytest.mark.skipif(find_compiler() is None, reason="needs a C compiler")
+def test_multichannel_emit_c_maps_to_the_physical_input(tmp_path, capsys):
+    """Built-in manipulator: u_star(t, x[4], dhat[2]) -> u[2] equals input_map(v)."""
+    from symbolic.backstepping import derive_channels
+    from symbolic.casadi_codegen import expr_function, law_functions
+    from symbolic.problem_file import load_problem
+
+    assert main(["derive", "manipulator", "--emit-c", str(tmp_path)]) == 0
+    lib = tmp_path / "lib.so"
+    subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(lib), str(tmp_path / "u_star.c"), "-lm"], check=True)
+    f = ca.external("u_star", str(lib))
+    assert f.size_in(1) == (4, 1) and f.size_in(2) == (2, 1) and f.size_out(0) == (2, 1)
+    problem = load_problem("manipulator")
+    plant = problem.plant
+    laws = [law_functions(law) for law in derive_channels(problem)]
+    phi = expr_function("phi", list(plant.input_map), {"t": [plant.time], "x": list(plant.states), "v": list(plant.channel_inputs)}, plant.parameters)
+    rng = np.random.default_rng(2)
+    t, x, d = 0.4, rng.uniform(-1, 1, size=4), rng.uniform(-1, 1, size=2)
+    v = [float(law.u_star(t, x[list(idx)], d[j])) for j, (law, idx) in enumerate(zip(laws, plant.channel_state_index))]
+    np.testing.assert_allclose(np.array(f(t, x, d)).ravel(), np.array(phi(t, x, v)).ravel(), rtol=1e-12)
