@@ -133,3 +133,9 @@ def test_multichannel_emit_c_maps_to_the_physical_input(tmp_path, capsys):
     t, x, d = 0.4, rng.uniform(-1, 1, size=4), rng.uniform(-1, 1, size=2)
     v = [float(law.u_star(t, x[list(idx)], d[j])) for j, (law, idx) in enumerate(zip(laws, plant.channel_state_index))]
     np.testing.assert_allclose(np.array(f(t, x, d)).ravel(), np.array(phi(t, x, v)).ravel(), rtol=1e-12)
+
+
+def test_latex_prints_the_derivation(problem, capsys):
+    pytest.importorskip("symbolic.latex")
+    assert main(["derive", str(problem), "--latex"]) == 0
+    assert "\\alpha" in capsys.readouterr().out
