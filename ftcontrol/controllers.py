@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Optional
 
 import casadi as ca
 import sympy as sp
@@ -44,8 +44,9 @@ class ControllerParts:
     name : str
     law : casadi.Function
         ``(t, x, dhat, c) -> (u_star, e1, e_n, c_dot)``, channels stacked.
-    c0 : tuple of float
-        Initial controller-internal states (command filters).
+    c_init : casadi.Function or None
+        ``(x0) -> c0``: initial controller-internal states (command filters) for the
+        physical initial state; ``None`` when there are none.
     trigger : TriggerSettings
     observer : ObserverGains
     warnings : tuple of str
@@ -54,7 +55,7 @@ class ControllerParts:
 
     name: str
     law: ca.Function
-    c0: tuple
+    c_init: Optional[ca.Function]
     trigger: TriggerSettings
     observer: ObserverGains
     warnings: tuple = ()
@@ -93,9 +94,13 @@ def _derived(problem, controller_settings, name: str):
 
     laws = derive_channels(problem.replace(controller=controller_settings))
     funcs = [law_functions(law) for law in laws]
-    per_channel, nc_list, c0, warns = [], [], [], []
-    for law, lf in zip(laws, funcs):
-        nzj = len(lf.filter_initial)
+    per_channel, nc_list, warns = [], [], []
+    x0 = ca.SX.sym("x0", len(problem.plant.states))
+    c0 = []
+    for law, lf, idx in zip(laws, funcs, problem.plant.channel_state_index):
+        nzj = int(lf.n_filter)
+        if nzj:
+            c0.append(lf.filter_initial(0.0, ca.vertcat(*[x0[i] for i in idx])))
 
         def channel(t, xs, dh, cz, lf=lf, n=law.plant.n, nzj=nzj):
             args = [t, xs, dh] + ([cz] if nzj else [])
@@ -106,9 +111,9 @@ def _derived(problem, controller_settings, name: str):
 
         per_channel.append(channel)
         nc_list.append(nzj)
-        c0.extend(lf.filter_initial)
         warns.extend(law.warnings)
-    return _stack(problem, per_channel, nc_list, name), tuple(c0), tuple(warns)
+    c_init = ca.Function("c_init", [x0], [ca.vertcat(*c0)], ["x0"], ["c0"]) if c0 else None
+    return _stack(problem, per_channel, nc_list, name), c_init, tuple(warns)
 
 
 # ---------------------------------------------------------------------------- SMC-DO
@@ -140,7 +145,7 @@ def smc_do(problem) -> tuple:
     Returns
     -------
     (casadi.Function, tuple, tuple)
-        The stacked law, ``c0 = ()`` and warnings.
+        The stacked law, no filter initialiser (``None``) and warnings.
 
     Raises
     ------
@@ -178,7 +183,7 @@ def smc_do(problem) -> tuple:
             return v, e1, s, ca.SX(0, 1)
 
         per_channel.append(channel)
-    return _stack(problem, per_channel, [0] * len(per_channel), "smc_do"), (), ()
+    return _stack(problem, per_channel, [0] * len(per_channel), "smc_do"), None, ()
 
 
 def build_controller(problem, name: str = "proposed") -> ControllerParts:
@@ -199,20 +204,20 @@ def build_controller(problem, name: str = "proposed") -> ControllerParts:
     trig = problem.trigger
     ftdo = ObserverGains.from_settings(problem.observer)
     if name == "smc-do":
-        law, c0, warns = smc_do(problem)
-        return ControllerParts(name, law, c0, dataclasses.replace(trig, kind="periodic"),
+        law, c_init, warns = smc_do(problem)
+        return ControllerParts(name, law, c_init, dataclasses.replace(trig, kind="periodic"),
                                ObserverGains.linear(SMC_GAINS["observer_bandwidth"]), warns)
     settings = problem.controller
     if name == "finite-time":
         settings = dataclasses.replace(settings, k2=(0.0,))
-    law, c0, warns = _derived(problem, settings, name.replace("-", "_"))
+    law, c_init, warns = _derived(problem, settings, name.replace("-", "_"))
     if name == "proposed":
         trigger = trig
     elif name == "set-ft":
         trigger = dataclasses.replace(trig, kind="static")
     else:
         trigger = dataclasses.replace(trig, kind="periodic")
-    return ControllerParts(name, law, c0, trigger, ftdo, warns)
+    return ControllerParts(name, law, c_init, trigger, ftdo, warns)
 
 
 #: name -> builder, for callers that want to list or extend the registry.

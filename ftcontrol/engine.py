@@ -75,8 +75,10 @@ class LoopModel:
     sample_time : float
     substeps : int
     divergence_bound : float
-    x0, p0, c0 : tuple of float
-        Default initial state, plant parameters and controller-internal states.
+    x0, p0 : tuple of float
+        Default initial state and plant parameters.
+    c_init : casadi.Function or None
+        ``(x0) -> c0``: controller-internal states at ``t = 0`` (none if ``None``).
     identity_map : bool
         True when ``Phi(t, x, v) = v`` (skips the inverse map).
     """
@@ -97,7 +99,7 @@ class LoopModel:
     divergence_bound: float
     x0: tuple
     p0: tuple = ()
-    c0: tuple = ()
+    c_init: Optional[ca.Function] = None
     identity_map: bool = False
 
     @property
@@ -278,7 +280,8 @@ def initial_state(model: LoopModel, x0: Optional[Sequence[float]] = None, p: Opt
     z[sl["xi"]] = x_n
     z[sl["theta"]] = model.trigger.settings.theta0 if model.trigger.kind == "dynamic" else 0.0
     z[sl["k_last"]] = -1e9
-    z[sl["c"]] = np.asarray(model.c0, dtype=float)
+    if model.c_init is not None:
+        z[sl["c"]] = np.asarray(model.c_init(x0), dtype=float).reshape(-1)
     z[sl["p"]] = np.asarray(model.p0 if p is None else p, dtype=float)
     return z
 

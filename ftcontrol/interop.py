@@ -109,7 +109,8 @@ def ft_cont_nlsys(problem, controller: str = "ft-cont"):
                         outputs=[f"e1[{k}]" for k in range(m)])
     x0 = np.asarray(model.x0, dtype=float)
     x_n0 = np.asarray(model.observer_terms(0.0, x0)[0]).reshape(-1)
-    return sys, np.concatenate([x0, x_n0, np.zeros(m), np.asarray(model.c0, dtype=float)])
+    c0 = np.asarray(model.c_init(x0), dtype=float).reshape(-1) if model.c_init is not None else np.zeros(0)
+    return sys, np.concatenate([x0, x_n0, np.zeros(m), c0])
 
 
 __all__ = ["to_nlsys", "ft_cont_nlsys"]

@@ -77,7 +77,26 @@ def _saturate(u: np.ndarray, act: ActuatorSettings) -> np.ndarray:
 
 
 def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0: Optional[float] = None) -> dict:
-    """Run ``samples`` ticks; returns ``x, u, u_star, dhat, theta, event, e1`` shaped ``(rows, N)``."""
+    """Run ``samples`` ticks of the loop from ``x0``.
+
+    Parameters
+    ----------
+    loop : NumericLoop
+    x0 : array_like
+        Physical initial state.
+    samples : int
+    p : array_like
+        Plant parameters passed to ``rhs``.
+    c0 : array_like
+        Initial controller-internal states.
+    theta0 : float, optional
+        Overrides ``trigger.theta0``.
+
+    Returns
+    -------
+    dict
+        ``x, u, u_star, dhat, theta, event, e1`` shaped ``(rows, N)``.
+    """
     dt, act, trg, obs = loop.sample_time, loop.actuator, loop.trigger, loop.observer
     x = np.asarray(x0, dtype=float).copy()
     p = np.asarray(p, dtype=float)

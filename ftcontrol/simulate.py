@@ -131,12 +131,8 @@ def _is_identity(plant) -> bool:
 
 
 def _saturation_kind(problem: Problem) -> str:
-    try:
-        from symbolic.models import SATURATION_KIND
-    except ImportError:  # pragma: no cover
-        return "componentwise"
-    model = (problem.raw.get("plant") or {}).get("model") if isinstance(problem.raw, dict) else None
-    return SATURATION_KIND.get(model, "componentwise")
+    kind = getattr(problem.simulation, "saturation_kind", "box")
+    return "norm" if kind == "norm" else "componentwise"
 
 
 def parameter_symbols(problem: Problem) -> list:
@@ -176,7 +172,7 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
         trigger=TriggerSpec.resolve(parts.trigger, dt, ctrl.gamma1, ctrl.gamma2), actuator=act, sample_time=dt,
         substeps=int(s.substeps), divergence_bound=float(s.divergence_bound),
         x0=tuple(s.x0) if s.x0 is not None else (0.0,) * len(xs), p0=tuple(float(plant.parameters[q]) for q in params),
-        c0=parts.c0, identity_map=_is_identity(plant),
+        c_init=parts.c_init, identity_map=_is_identity(plant),
     )
 
 
