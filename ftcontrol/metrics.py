@@ -71,10 +71,14 @@ def energy(inputs: np.ndarray, sample_time: float) -> float:
     return float(np.sum(np.asarray(inputs) ** 2) * sample_time)
 
 
-def inter_event_times(time: np.ndarray, events: np.ndarray) -> np.ndarray:
-    """Intervals between consecutive transmissions (union over channels), in seconds."""
+def inter_event_times(events: np.ndarray, sample_time: float) -> np.ndarray:
+    """Intervals between consecutive transmissions (union over channels), in seconds.
+
+    Computed from tick indices, so every interval is an exact multiple of the sample
+    time (audit section 5: events live on the sample grid).
+    """
     ev = np.atleast_2d(np.asarray(events) > 0.5).any(axis=0)
-    return np.diff(np.asarray(time)[ev])
+    return np.diff(np.flatnonzero(ev)) * sample_time
 
 
 def inter_event_histogram(intervals: np.ndarray, sample_time: float, bins: int = 20) -> dict:
@@ -120,7 +124,7 @@ def compute_metrics(time: np.ndarray, inputs: np.ndarray, events: np.ndarray, e1
     time = np.asarray(time)
     n = time.size if samples is None else samples
     total, per_channel = event_counts(events)
-    intervals = inter_event_times(time, events)
+    intervals = inter_event_times(events, sample_time)
     u = np.asarray(inputs)
     return {
         "samples": int(n),

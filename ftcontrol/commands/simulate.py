@@ -1,0 +1,90 @@
+"""``ftcontrol simulate``: run the sampled-data closed loop of a problem and report its metrics.
+
+Before simulating it runs `verification.report.check` and prints a one-line
+verdict to stderr; ``--strict`` refuses to simulate when a necessary or
+sufficient condition fails.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+EPILOG = """\
+exit codes: 0 the run completed (status ok); 1 the run diverged or became
+non-finite, or --strict refused a problem that fails verification; 2 bad input.
+"""
+
+
+def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
+    """Register ``simulate`` with its options."""
+    from ftcontrol.controllers import CONTROLLERS
+
+    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
+    p.add_argument("--controller", default="proposed", metavar="NAME", help=f"one of: {', '.join(CONTROLLERS)} (default: proposed)")
+    p.add_argument("--out", default=None, metavar="DIR", help="write result.npz and result.json (and the plot) into DIR")
+    p.add_argument("--format", choices=("table", "json"), default="table", dest="fmt", help="metrics output format (default: table)")
+    p.add_argument("--plot", action="store_true", help="save a plot (DIR/result.png with --out, else ./<problem>-<controller>.png)")
+    p.add_argument("--strict", action="store_true", help="refuse to simulate when a necessary or sufficient condition fails")
+    return p
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "never"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return ", ".join(_fmt(v) for v in value)
+    return str(value)
+
+
+def metrics_table(metrics: dict) -> str:
+    """The metrics as aligned ``key  value`` lines (the histogram summarised)."""
+    rows = []
+    for key, value in metrics.items():
+        if key == "inter_event_histogram":
+            value = f"{len(value['counts'])} bins" if value["counts"] else "none"
+        rows.append((key, _fmt(value)))
+    width = max(len(k) for k, _ in rows)
+    return "".join(f"{k.ljust(width)}  {v}\n" for k, v in rows)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Load, verify, simulate; print metrics; return the exit code."""
+    from ftcontrol.controllers import check_controller_name
+    from ftcontrol.result import _json_safe
+    from ftcontrol.simulate import simulate
+    from symbolic.problem_file import load_problem
+    from verification.report import check
+
+    check_controller_name(args.controller)
+    problem = load_problem(args.problem)
+    report = check(problem)
+    verdict = "ok" if report.ok else "FAILED " + ", ".join(f.id for f in report.failures)
+    print(f"verification: {verdict}", file=sys.stderr)
+    if args.strict and not report.ok:
+        print("ftcontrol simulate: --strict: not simulating a problem whose conditions fail (see `ftcontrol check`)", file=sys.stderr)
+        return 1
+    result = simulate(problem, args.controller, verify=False)
+    result.info["verification"] = f"verification: {verdict}"
+    metrics = result.metrics()
+    if args.fmt == "json":
+        print(json.dumps({"metrics": _json_safe(metrics)}, indent=2, allow_nan=False))
+    else:
+        print(f"{problem.name} / {args.controller}: {result.status} ({result.message})")
+        print(metrics_table(metrics), end="")
+    if args.out:
+        from pathlib import Path
+
+        out = Path(args.out)
+        result.save(out / "result")
+        if args.plot:
+            result.plot(out / "result.png")
+    elif args.plot:
+        result.plot(f"{problem.name}-{args.controller}.png")
+    if result.status != "ok":
+        print(f"ftcontrol simulate: {result.status}: {result.message}", file=sys.stderr)
+        return 1
+    return 0
