@@ -304,7 +304,8 @@ def _compile(fn: ca.Function, compiled: bool) -> ca.Function:
         return fn
     from symbolic.compiler import compile_function
 
-    return compile_function(fn, "-O1")
+    # -O2: measured on the manipulator run, 17 ms vs 31 ms at -O1 for ~0.7 s of gcc either way.
+    return compile_function(fn, "-O2")
 
 
 @dataclass(eq=False)
@@ -345,10 +346,30 @@ class Engine:
         return out
 
     def run(self, x0: Optional[Sequence[float]] = None, p: Optional[Sequence[float]] = None) -> dict:
-        """Simulate once; returns the per-sample record (arrays shaped ``(rows, N)``)."""
-        z0 = initial_state(self.model, x0, p)
-        y = np.asarray(self.run_function(z0))
-        return self._unpack(y)
+        """Simulate once.
+
+        Parameters
+        ----------
+        x0 : sequence of float, optional
+            Physical initial state (default ``model.x0``).
+        p : sequence of float, optional
+            True plant parameters (default ``model.p0``).
+
+        Returns
+        -------
+        dict
+            The per-sample record, arrays shaped ``(rows, N)`` (see `RECORD`).
+        """
+        z0 = np.ascontiguousarray(initial_state(self.model, x0, p), dtype=float)
+        # CasADi's buffer interface writes the result straight into a NumPy array
+        # (column-major (ny, N) = row-major (N, ny)); converting the returned DM would
+        # cost about half as much again as the simulation itself.
+        buf, evaluate = self.run_function.buffer()
+        out = np.empty((self.samples, self.run_function.size1_out(0)))
+        buf.set_arg(0, memoryview(z0))
+        buf.set_res(0, memoryview(out))
+        evaluate()
+        return self._unpack(out.T)
 
     def run_batch(self, x0s: np.ndarray, ps: Optional[np.ndarray] = None) -> list:
         """Simulate a batch of initial states (rows of ``x0s``) and parameters with ``map``."""

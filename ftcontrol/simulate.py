@@ -14,6 +14,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import weakref
 from typing import Any, Optional
 
 import casadi as ca
@@ -176,20 +177,43 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
     )
 
 
+_PLANT_TEXT: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def _plant_text(plant) -> str:
+    """Printed dynamics of a plant, memoised per plant object (printing is the slow part)."""
+    text = _PLANT_TEXT.get(plant)
+    if text is None:
+        parts = (plant.rhs, plant.input_map, plant.inverse_input_map, plant.lumped_disturbance)
+        text = repr(plant) + "|".join(str(e) for group in parts for e in group) + repr(sorted((str(k), v) for k, v in plant.parameters.items()))
+        _PLANT_TEXT[plant] = text
+    return text
+
+
 def problem_hash(problem: Problem) -> str:
-    """SHA-256 of the problem's canonical content (file content and all settings)."""
+    """SHA-256 of the problem's canonical content: dynamics, references and all settings.
+
+    Parameters
+    ----------
+    problem : Problem
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits; equal for problems that simulate identically.
+    """
     payload = {
-        "raw": problem.raw if isinstance(problem.raw, dict) else {},
-        "plant": repr(problem.plant), "rhs": [str(e) for e in problem.plant.rhs],
+        "plant": _plant_text(problem.plant),
+        "channels": [(repr(ch), [str(e) for e in (*ch.f, *ch.g)]) for ch in problem.plant.channels],
         "references": [str(r) for r in problem.references], "disturbance": [str(d) for d in problem.disturbance_exprs],
         **{k: dataclasses.asdict(getattr(problem, k)) for k in _SECTIONS},
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", compiled: bool = True) -> Engine:
+def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", compiled: bool = True, digest: Optional[str] = None) -> Engine:
     """The (process-cached) engine of a problem + controller + hold mode."""
-    key = (problem_hash(problem), controller, hold, compiled)
+    key = (problem_hash(problem) if digest is None else digest, controller, hold, compiled)
     eng = _ENGINES.get(key)
     if eng is None:
         model = build_loop(problem, controller, hold)
@@ -268,7 +292,8 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
     hold = opts.get("hold", "u")
     if hold not in ("u", "v"):
         raise InputError("hold", f"must be 'u' (hold the physical command) or 'v' (hold the channel commands), got {hold!r}", _ARG)
-    eng = engine_for(problem, controller, hold, bool(opts.get("compiled", True)))
+    digest = problem_hash(problem)
+    eng = engine_for(problem, controller, hold, bool(opts.get("compiled", True)), digest)
     model = eng.model
     p = opts.get("parameters")
     if p is not None:
@@ -277,12 +302,12 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
             names = ", ".join(map(str, parameter_symbols(problem)))
             raise InputError("parameters", f"needs {len(model.p0)} finite numbers ({names})", _ARG)
     rec = eng.run(problem.simulation.x0, p)
-    return make_result(problem, controller, model, rec, seed=opts.get("seed"), info={"hold": hold, "compiled": eng.compiled,
+    return make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, info={"hold": hold, "compiled": eng.compiled,
                        "verification": _verdict(problem) if opts.get("verify", True) else None,
                        "trigger": dataclasses.asdict(eng.model.trigger.settings)})
 
 
-def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, seed=None, info=None) -> SimulationResult:
+def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, seed=None, info=None, digest: Optional[str] = None) -> SimulationResult:
     """Label an engine record; cut it at the first fault."""
     N = rec["x"].shape[1]
     j, code = first_fault(rec)
@@ -302,7 +327,7 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
         channel_labels=[ch.name for ch in plant.channels], state_units=list(plant.state_units), input_units=list(plant.input_units),
         output_units=out_units, status=status, message=message, status_time=when, sample_time=model.sample_time,
         settle_band=problem.simulation.settle_band, metrics_from=problem.simulation.metrics_from, planned_samples=N,
-        name=problem.name, controller=controller, problem_hash=problem_hash(problem), seed=seed, info=dict(info or {}),
+        name=problem.name, controller=controller, problem_hash=digest or problem_hash(problem), seed=seed, info=dict(info or {}),
     )
 
 
