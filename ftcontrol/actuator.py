@@ -72,7 +72,13 @@ class ActuatorSettings:
     saturation_kind: Literal["componentwise", "norm"] = "componentwise"
 
     def apply(self, u: ca.SX) -> ca.SX:
-        """Saturate a physical command (see `saturate` and `saturate_norm`)."""
+        """Saturate a physical command (see `saturate` and `saturate_norm`).
+
+        Parameters
+        ----------
+        u : casadi.SX
+            Column of physical commands.
+        """
         if self.saturation is None:
             return u
         if self.saturation_kind == "norm":
@@ -81,13 +87,23 @@ class ActuatorSettings:
 
 
 def is_finite(x: ca.SX) -> ca.SX:
-    """Elementwise 1 where ``x`` is finite (not NaN, not +-inf), else 0."""
+    """Elementwise 1 where ``x`` is finite (not NaN, not +-inf), else 0.
+
+    Parameters
+    ----------
+    x : casadi.SX
+    """
     # x == x is false only for NaN; fabs(x) < inf is false for +-inf and NaN.
     return ca.logic_and(x == x, ca.fabs(x) < ca.inf)
 
 
 def all_finite(x: ca.SX) -> ca.SX:
-    """Scalar 1 when every entry of ``x`` is finite."""
+    """Scalar 1 when every entry of ``x`` is finite.
+
+    Parameters
+    ----------
+    x : casadi.SX
+    """
     flags = is_finite(x)
     out = ca.SX(1)
     for k in range(flags.numel()):
@@ -126,7 +142,17 @@ def saturate(u: ca.SX, limits: Optional[Sequence[float]]) -> ca.SX:
 def saturate_norm(u: ca.SX, limit: float) -> ca.SX:
     """Scale ``u`` onto the ball ``||u|| <= limit`` (a thrust vector), never hiding a NaN.
 
-    A non-finite ``u`` is returned unchanged.
+    Parameters
+    ----------
+    u : casadi.SX
+        Column of physical commands.
+    limit : float
+        Positive bound on the Euclidean norm.
+
+    Returns
+    -------
+    casadi.SX
+        ``u`` scaled by ``min(1, limit/||u||)``; a non-finite ``u`` unchanged.
     """
     norm = ca.norm_2(u)
     scale = ca.if_else(norm > float(limit), float(limit) / ca.if_else(norm > 0, norm, 1), 1)

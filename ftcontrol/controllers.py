@@ -62,7 +62,13 @@ class ControllerParts:
 
 
 def check_controller_name(name: object) -> str:
-    """Return ``name`` if it is registered, else raise `InputError` listing the allowed names."""
+    """Return ``name`` if it is registered, else raise `InputError` listing the allowed names.
+
+    Parameters
+    ----------
+    name : object
+        The requested controller name.
+    """
     if not isinstance(name, str) or name not in CONTROLLERS:
         raise InputError("controller", f"unknown controller {name!r}; allowed: {', '.join(CONTROLLERS)}")
     return name
@@ -136,6 +142,11 @@ def smc_do(problem) -> tuple:
       g1 (D - Dhat)``;
     * ``Dhat`` from Eqs. (8)-(9) with all exponents 1 (a linear extended-state
       observer, `ObserverGains.linear`), double pole at ``-observer_bandwidth``.
+
+    Parameters
+    ----------
+    problem : symbolic.problem.Problem
+        Every channel must be of order 2.
 
     Gains (`SMC_GAINS`): ``lam = 5``, ``k = 5``, ``K = 2``, boundary layer ``width =
     0.05``, observer bandwidth 20 rad/s. Inside the boundary layer the loop is linear

@@ -104,26 +104,32 @@ class LoopModel:
 
     @property
     def nx(self) -> int:
+        """Number of physical states."""
         return self.rhs.size1_in(1)
 
     @property
     def nu(self) -> int:
+        """Number of physical inputs."""
         return self.rhs.size1_in(2)
 
     @property
     def nd(self) -> int:
+        """Number of physical disturbance inputs."""
         return self.rhs.size1_in(3)
 
     @property
     def np(self) -> int:
+        """Number of plant parameters carried in ``p``."""
         return self.rhs.size1_in(4)
 
     @property
     def m(self) -> int:
+        """Number of channels."""
         return self.law.size1_out(0)
 
     @property
     def nc(self) -> int:
+        """Number of controller-internal states."""
         return self.law.size1_in(3)
 
     @property
@@ -134,7 +140,13 @@ class LoopModel:
 
 @dataclass(frozen=True)
 class StateLayout:
-    """Offsets of the engine state ``z`` (see the module docstring)."""
+    """Offsets of the engine state ``z`` (see the module docstring).
+
+    Attributes
+    ----------
+    sizes : tuple of int
+        Length of each block, in the order of `NAMES`.
+    """
 
     sizes: tuple
 
@@ -142,15 +154,23 @@ class StateLayout:
 
     @classmethod
     def of(cls, model: LoopModel) -> "StateLayout":
+        """The layout of ``model``'s engine state.
+
+        Parameters
+        ----------
+        model : LoopModel
+        """
         m = model.m
         d = model.actuator.delay_samples
         return cls((model.nx, m, m, m, m, model.nu, m, d * model.width, model.nc, model.np, 1, 1))
 
     @property
     def size(self) -> int:
+        """Total length of ``z``."""
         return int(sum(self.sizes))
 
     def slices(self) -> dict:
+        """Block name -> `slice` into ``z``."""
         out, k = {}, 0
         for name, n in zip(self.NAMES, self.sizes):
             out[name] = slice(k, k + n)
@@ -158,11 +178,22 @@ class StateLayout:
         return out
 
     def split(self, z):
+        """Block name -> the part of ``z`` (SX, MX or NumPy).
+
+        Parameters
+        ----------
+        z : casadi.SX or numpy.ndarray
+        """
         return {name: z[s] for name, s in self.slices().items()}
 
 
 def record_sizes(model: LoopModel) -> dict:
-    """Rows of each field of the per-sample record."""
+    """Rows of each field of the per-sample record.
+
+    Parameters
+    ----------
+    model : LoopModel
+    """
     m = model.m
     return {"x": model.nx, "u": model.nu, "u_star": m, "dhat": m, "theta": m, "event": m, "e1": m, "D": m, "fault": 1, "clipped": m}
 
@@ -176,6 +207,10 @@ def _any(flags) -> ca.SX:
 
 def build_step(model: LoopModel) -> ca.Function:
     """Build the SX sample-step Function ``step(z, j) -> (z_next, y)``.
+
+    Parameters
+    ----------
+    model : LoopModel
 
     ``j`` is the sample index; the tick time is ``t_j = j * sample_time`` (computed,
     not accumulated, so it carries no round-off drift).
@@ -270,7 +305,20 @@ def build_step(model: LoopModel) -> ca.Function:
 
 
 def initial_state(model: LoopModel, x0: Optional[Sequence[float]] = None, p: Optional[Sequence[float]] = None) -> np.ndarray:
-    """The engine state at ``t = 0`` (``xi(0) = x_n(0)``, ``Dhat(0) = 0``, ``theta(0) = theta0``)."""
+    """The engine state at ``t = 0`` (``xi(0) = x_n(0)``, ``Dhat(0) = 0``, ``theta(0) = theta0``).
+
+    Parameters
+    ----------
+    model : LoopModel
+    x0 : sequence of float, optional
+        Physical initial state (default ``model.x0``).
+    p : sequence of float, optional
+        Plant parameters (default ``model.p0``).
+
+    Returns
+    -------
+    numpy.ndarray
+    """
     lay = StateLayout.of(model)
     sl = lay.slices()
     z = np.zeros(lay.size)
@@ -287,7 +335,17 @@ def initial_state(model: LoopModel, x0: Optional[Sequence[float]] = None, p: Opt
 
 
 def build_run(step: ca.Function, samples: int, state_size: int) -> ca.Function:
-    """``run(z0) -> Y``: ``samples`` steps by ``mapaccum``, ``Y`` one column per tick."""
+    """``run(z0) -> Y``: ``samples`` steps by ``mapaccum``, ``Y`` one column per tick.
+
+    Parameters
+    ----------
+    step : casadi.Function
+        The sample step of `build_step`.
+    samples : int
+        Number of ticks ``N``.
+    state_size : int
+        Length of ``z``.
+    """
     acc = step.mapaccum("all_samples", samples)
     z0 = ca.MX.sym("z0", state_size)
     grid = ca.DM(np.arange(samples, dtype=float)).T
@@ -372,7 +430,20 @@ class Engine:
         return self._unpack(out.T)
 
     def run_batch(self, x0s: np.ndarray, ps: Optional[np.ndarray] = None) -> list:
-        """Simulate a batch of initial states (rows of ``x0s``) and parameters with ``map``."""
+        """Simulate a batch of initial states and parameters with CasADi ``map``.
+
+        Parameters
+        ----------
+        x0s : array_like, shape (B, nx)
+            One initial state per row.
+        ps : array_like, shape (B, np), optional
+            One parameter vector per row (default ``model.p0`` for all).
+
+        Returns
+        -------
+        list of dict
+            One record per row, as `run` returns.
+        """
         x0s = np.atleast_2d(np.asarray(x0s, dtype=float))
         B = x0s.shape[0]
         if ps is None:
@@ -385,7 +456,13 @@ class Engine:
 
 
 def first_fault(record: dict) -> tuple:
-    """``(index, code)`` of the first faulty tick, or ``(None, 0)``."""
+    """``(index, code)`` of the first faulty tick, or ``(None, 0)``.
+
+    Parameters
+    ----------
+    record : dict
+        A record from `Engine.run` (uses ``record["fault"]``).
+    """
     codes = record["fault"][0]
     bad = np.flatnonzero(codes != 0)
     if bad.size == 0:

@@ -33,14 +33,33 @@ def event_counts(events: np.ndarray) -> tuple[int, list]:
 
 
 def update_reduction(events: int, samples: int) -> float:
-    """``100 (1 - events / samples)``: the share of ticks without a transmission, in %."""
+    """``100 (1 - events / samples)``: the share of ticks without a transmission, in %.
+
+    Parameters
+    ----------
+    events : int
+        Ticks with a transmission.
+    samples : int
+        Ticks in the run.
+    """
     return 100.0 * (1.0 - events / samples) if samples else 0.0
 
 
 def settling_time(time: np.ndarray, e1: np.ndarray, band: float) -> Optional[float]:
     """First tick time after which ``|e_1| < band`` in every channel for the rest of the run.
 
-    Returns ``None`` if the last tick is outside the band (the run never settled).
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+    e1 : ndarray, shape (m, N)
+        Tracking errors.
+    band : float
+        Band, in output units (``simulation.settle_band``, default 0.01).
+
+    Returns
+    -------
+    float or None
+        ``None`` if the last tick is outside the band (the run never settled).
     """
     inside = np.all(np.abs(np.atleast_2d(e1)) < band, axis=0)
     if inside.size == 0 or not inside[-1]:
@@ -50,9 +69,18 @@ def settling_time(time: np.ndarray, e1: np.ndarray, band: float) -> Optional[flo
 
 
 def rms(e1: np.ndarray, mask: Optional[np.ndarray] = None) -> list:
-    """Root mean square of ``e_1`` per channel over the ticks selected by ``mask`` (all by default).
+    """Root mean square of ``e_1`` per channel over the ticks selected by ``mask``.
 
-    Returns ``None`` entries when no tick is selected.
+    Parameters
+    ----------
+    e1 : ndarray, shape (m, N)
+    mask : ndarray of bool, shape (N,), optional
+        Ticks to include (all by default); ``t >= metrics_from`` gives ``rms_error_after``.
+
+    Returns
+    -------
+    list of float or None
+        ``None`` entries when no tick is selected.
     """
     e = np.atleast_2d(e1)
     if mask is not None:
@@ -67,6 +95,12 @@ def energy(inputs: np.ndarray, sample_time: float) -> float:
 
     Exact when the applied input is held constant over each sample (``hold = "u"``);
     with ``hold = "v"`` the tick value stands for the whole sample (rectangle rule).
+
+    Parameters
+    ----------
+    inputs : ndarray, shape (nu, N)
+        Applied physical input at each tick.
+    sample_time : float
     """
     return float(np.sum(np.asarray(inputs) ** 2) * sample_time)
 
@@ -76,6 +110,11 @@ def inter_event_times(events: np.ndarray, sample_time: float) -> np.ndarray:
 
     Computed from tick indices, so every interval is an exact multiple of the sample
     time (audit section 5: events live on the sample grid).
+
+    Parameters
+    ----------
+    events : ndarray, shape (m, N)
+    sample_time : float
     """
     ev = np.atleast_2d(np.asarray(events) > 0.5).any(axis=0)
     return np.diff(np.flatnonzero(ev)) * sample_time
@@ -84,8 +123,19 @@ def inter_event_times(events: np.ndarray, sample_time: float) -> np.ndarray:
 def inter_event_histogram(intervals: np.ndarray, sample_time: float, bins: int = 20) -> dict:
     """Histogram of inter-event intervals with bin edges on whole samples.
 
-    Returns ``{"bin_edges": [...], "counts": [...]}`` in seconds; empty lists when
-    fewer than two events occurred.
+    Parameters
+    ----------
+    intervals : ndarray
+        Inter-event times in seconds (`inter_event_times`).
+    sample_time : float
+    bins : int
+        At most this many bins (each a whole number of samples wide).
+
+    Returns
+    -------
+    dict
+        ``{"bin_edges": [...], "counts": [...]}`` in seconds; empty lists when fewer
+        than two events occurred.
     """
     if intervals.size == 0:
         return {"bin_edges": [], "counts": []}
@@ -102,6 +152,14 @@ def observer_convergence_time(time: np.ndarray, dhat: np.ndarray, D: np.ndarray,
     ``band`` defaults to 5 % of ``sup_t |D_j|`` per channel (floored at ``1e-9``).
     With a time-varying ``D`` the FTDO error need not converge at all (math-audit B7,
     §2.2), and then the answer is ``None``.
+
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+    dhat, D : ndarray, shape (m, N)
+        Estimates and true lumped disturbances.
+    band : float, optional
+        Absolute band for every channel instead of the 5 % default.
     """
     err = np.abs(np.atleast_2d(dhat) - np.atleast_2d(D))
     if band is None:
@@ -118,8 +176,23 @@ def compute_metrics(time: np.ndarray, inputs: np.ndarray, events: np.ndarray, e1
     Keys: ``samples, events, events_per_channel, update_reduction, settling_time,
     rms_error, rms_error_after, peak_input, energy, mean_inter_event,
     min_inter_event, inter_event_histogram, observer_convergence_time, status``
-    (see the functions of this module for the definitions). ``samples`` is the
-    number of ticks recorded (shorter than planned if the run stopped early).
+    (see the functions of this module for the definitions).
+
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+    inputs : ndarray, shape (nu, N)
+        Applied input.
+    events : ndarray, shape (m, N)
+    e1, dhat, D : ndarray, shape (m, N)
+    sample_time : float
+    settle_band : float
+    metrics_from : float
+        Start of ``rms_error_after``.
+    status : str
+    samples : int, optional
+        Ticks of the run; default the number recorded (shorter than planned if the
+        run stopped early).
     """
     time = np.asarray(time)
     n = time.size if samples is None else samples

@@ -37,7 +37,11 @@ from symbolic.settings import ObserverSettings
 def sig(x, a: float):
     """``|x|^a sgn(x)``, never a fractional power of a negative number.
 
-    Works on CasADi SX/MX/DM and on floats (through ``casadi.DM``).
+    Parameters
+    ----------
+    x : casadi.SX, casadi.MX, casadi.DM or float
+    a : float
+        Exponent.
     """
     return ca.sign(x) * ca.fabs(x) ** a
 
@@ -68,7 +72,12 @@ class ObserverGains:
 
     @classmethod
     def from_settings(cls, s: ObserverSettings) -> "ObserverGains":
-        """The FTDO of a problem's ``[observer]`` section (``alpha1`` defaults to ``(1+alpha2)/2``)."""
+        """The FTDO of a problem's ``[observer]`` section (``alpha1`` defaults to ``(1+alpha2)/2``).
+
+        Parameters
+        ----------
+        s : ObserverSettings
+        """
         return cls(s.l1, s.l2, s.l3, s.l4, s.a1, s.b1, s.alpha2, s.beta2, s.enabled)
 
     @classmethod
@@ -78,6 +87,11 @@ class ObserverGains:
         With all exponents 1, Eqs. (8)-(9) become ``z' = -(l1+l2) z + e_D`` and
         ``e_D' = D' - (l3+l4) z``: characteristic polynomial ``s^2 + (l1+l2) s +
         (l3+l4)``. ``l1 = 2 w``, ``l3 = w^2`` (``l2 = l4 = 0``) puts both poles at ``-w``.
+
+        Parameters
+        ----------
+        bandwidth : float
+            ``w`` in rad/s.
         """
         w = float(bandwidth)
         return cls(2.0 * w, 0.0, w * w, 0.0, 1.0, 1.0, 1.0, 1.0, True)
@@ -102,6 +116,18 @@ def ftdo_rates(gains: ObserverGains, z, v_applied, f_n, g_n, dhat):
 
 def ftdo_euler_step(gains: ObserverGains, dt: float, xi, dhat, x_n, v_applied, f_n, g_n):
     """One explicit-Euler step of the FTDO over a sample of length ``dt``.
+
+    Parameters
+    ----------
+    gains : ObserverGains
+    dt : float
+        Sample time.
+    xi, dhat : casadi.SX
+        Observer state at this tick.
+    x_n : casadi.SX
+        Measured last state of each channel.
+    v_applied, f_n, g_n : casadi.SX
+        Applied channel input, known drift and input gain of the last equation.
 
     Returns
     -------

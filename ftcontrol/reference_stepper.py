@@ -21,13 +21,35 @@ from .observer import ObserverGains
 
 
 def sig(x: np.ndarray, a: float) -> np.ndarray:
-    """``|x|^a sgn(x)`` on arrays (no fractional power of a negative number)."""
+    """``|x|^a sgn(x)`` on arrays (no fractional power of a negative number).
+
+    Parameters
+    ----------
+    x : array_like
+    a : float
+    """
     return np.sign(x) * np.abs(x) ** a
 
 
 @dataclass
 class NumericLoop:
-    """The loop's parts as NumPy callables (same signatures as `ftcontrol.engine.LoopModel`)."""
+    """The loop's parts as NumPy callables (same signatures as `ftcontrol.engine.LoopModel`).
+
+    Attributes
+    ----------
+    rhs, disturbance, input_map, inverse_input_map, law, observer_terms : callable
+        ``rhs(t, x, u, d, p)``, ``disturbance(t, x)``, ``input_map(t, x, v)``,
+        ``inverse_input_map(t, x, u)``, ``law(t, x, dhat, c) -> (u*, e1, e_n, c')``,
+        ``observer_terms(t, x) -> (x_n, f_n, g_n)``, all on 1-D arrays.
+    observer : ObserverGains
+    trigger : TriggerSettings
+    dwell_samples : int
+    actuator : ActuatorSettings
+    sample_time : float
+    substeps : int
+    p_exp, q_exp : float
+        FT-DETM exponents.
+    """
 
     rhs: Callable
     disturbance: Callable
@@ -46,7 +68,12 @@ class NumericLoop:
 
 
 def from_loop_model(model) -> NumericLoop:
-    """Wrap a `LoopModel`'s CasADi Functions as NumPy callables (numeric calls only)."""
+    """Wrap a `LoopModel`'s CasADi Functions as NumPy callables (numeric calls only).
+
+    Parameters
+    ----------
+    model : ftcontrol.engine.LoopModel
+    """
 
     def vec(fn):
         def call(*args):

@@ -53,6 +53,8 @@ class SimulationResult:
     status_time : float or None
         When the fault happened (None when ``status == "ok"``).
     sample_time, settle_band, metrics_from : float
+    planned_samples : int or None
+        Ticks the run was meant to have (more than ``time.size`` if it stopped early).
     name, controller : str
     problem_hash : str
     seed : int or None
@@ -206,6 +208,11 @@ class SimulationResult:
     def save(self, path: str) -> tuple[Path, Path]:
         """Write ``<path>.npz`` (arrays, no pickle) and ``<path>.json`` (metadata), atomically.
 
+        Parameters
+        ----------
+        path : str or path-like
+            Base name; a ``.npz``/``.json`` suffix is dropped.
+
         Each file is written to a temporary file in the same directory and moved into
         place with `os.replace`; the metadata is written last.
 
@@ -228,7 +235,13 @@ class SimulationResult:
 
     @classmethod
     def load_arrays(cls, path: str) -> dict:
-        """Read the arrays written by `save` (``allow_pickle=False``)."""
+        """Read the arrays written by `save` (``allow_pickle=False``).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The ``.npz`` file or its base name.
+        """
         with np.load(Path(path).with_suffix(".npz"), allow_pickle=False) as data:
             return {k: data[k] for k in data.files}
 

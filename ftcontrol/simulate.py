@@ -14,6 +14,8 @@ import dataclasses
 import hashlib
 import json
 import math
+import sys
+import types
 import weakref
 from typing import Any, Optional
 
@@ -47,6 +49,16 @@ def apply_overrides(problem: Problem, overrides: dict) -> tuple[Problem, dict]:
     fields such as ``"trigger.eta"`` (pass them as ``**{"trigger.eta": 0.1}``); and
     the engine options ``hold`` (``"u"``/``"v"``), ``compiled``, ``parameters``,
     ``seed``, ``verify``.
+
+    Parameters
+    ----------
+    problem : Problem
+    overrides : dict
+        Key -> value, as passed to `simulate`.
+
+    Returns
+    -------
+    (Problem, dict)
 
     Raises
     ------
@@ -95,6 +107,12 @@ def validate_simulation(problem: Problem, source: Optional[str] = None) -> Simul
     sample_time``; ``substeps`` a whole number >= 1; ``delay`` >= 0 and a whole
     number of samples; ``x0`` one finite number per physical state; ``saturation``
     positive, one per input; ``divergence_bound`` positive.
+
+    Parameters
+    ----------
+    problem : Problem
+    source : str, optional
+        Where the settings came from (default ``problem.source``), for messages.
     """
     s = problem.simulation
     src = source or problem.source
@@ -137,12 +155,26 @@ def _saturation_kind(problem: Problem) -> str:
 
 
 def parameter_symbols(problem: Problem) -> list:
-    """Plant parameters in the order of the engine's ``p`` vector (sorted by name)."""
+    """Plant parameters in the order of the engine's ``p`` vector (sorted by name).
+
+    Parameters
+    ----------
+    problem : Problem
+    """
     return sorted(problem.plant.parameters, key=str)
 
 
 def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") -> LoopModel:
-    """Assemble the `LoopModel` of ``problem`` under ``controller`` (no validation here)."""
+    """Assemble the `LoopModel` of ``problem`` under ``controller`` (no validation here).
+
+    Parameters
+    ----------
+    problem : Problem
+    controller : str
+        A name of `ftcontrol.controllers.CONTROLLERS`.
+    hold : {"u", "v"}
+        What the actuator holds (see `ftcontrol.actuator`).
+    """
     from symbolic.casadi_codegen import expr_function
 
     plant = problem.plant
@@ -212,7 +244,18 @@ def problem_hash(problem: Problem) -> str:
 
 
 def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", compiled: bool = True, digest: Optional[str] = None) -> Engine:
-    """The (process-cached) engine of a problem + controller + hold mode."""
+    """The (process-cached) engine of a problem + controller + hold mode.
+
+    Parameters
+    ----------
+    problem : Problem
+    controller : str
+    hold : {"u", "v"}
+    compiled : bool
+        Compile to C (default) or use the CasADi VM.
+    digest : str, optional
+        `problem_hash` of ``problem``, if already computed.
+    """
     key = (problem_hash(problem) if digest is None else digest, controller, hold, compiled)
     eng = _ENGINES.get(key)
     if eng is None:
@@ -308,7 +351,21 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
 
 
 def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, seed=None, info=None, digest: Optional[str] = None) -> SimulationResult:
-    """Label an engine record; cut it at the first fault."""
+    """Label an engine record; cut it at the first fault.
+
+    Parameters
+    ----------
+    problem : Problem
+    controller : str
+    model : LoopModel
+    rec : dict
+        The record of `Engine.run`.
+    seed : int, optional
+    info : dict, optional
+        Extra metadata.
+    digest : str, optional
+        `problem_hash` of ``problem``, if already computed.
+    """
     N = rec["x"].shape[1]
     j, code = first_fault(rec)
     status, message, when = "ok", "completed", None
@@ -332,3 +389,20 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
 
 
 __all__ = ["simulate", "apply_overrides", "validate_simulation", "build_loop", "engine_for", "make_result", "problem_hash", "parameter_symbols"]
+
+
+class _CallableModule(types.ModuleType):
+    """This module, callable as `simulate`.
+
+    ``ftcontrol.simulate`` is both this submodule and (lazily, via the package's
+    ``__getattr__``) the function. Importing the submodule makes Python bind the
+    *module* as the package attribute, which would turn ``ftcontrol.simulate(problem)``
+    into "module is not callable" after the first import. Calling the module calls
+    the function, so both spellings keep working.
+    """
+
+    def __call__(self, problem, controller: str = "proposed", **overrides):
+        return simulate(problem, controller, **overrides)
+
+
+sys.modules[__name__].__class__ = _CallableModule

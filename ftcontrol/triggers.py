@@ -70,12 +70,21 @@ class TriggerSpec:
 
     @classmethod
     def resolve(cls, settings: TriggerSettings, sample_time: float, gamma1: float = 0.6, gamma2: float = 1.4) -> "TriggerSpec":
-        """Build a spec; the dwell time is rounded *up* to whole samples."""
+        """Build a spec; the dwell time is rounded *up* to whole samples.
+
+        Parameters
+        ----------
+        settings : TriggerSettings
+        sample_time : float
+        gamma1, gamma2 : float
+            Controller exponents; the FT-DETM uses ``p = (1+gamma1)/2``, ``q = (1+gamma2)/2``.
+        """
         dwell = max(0, math.ceil(settings.dwell / sample_time - 1e-9)) if settings.dwell > 0 else 0
         return cls(settings, dwell, (1.0 + gamma1) / 2.0, (1.0 + gamma2) / 2.0)
 
     @property
     def kind(self) -> str:
+        """``"periodic"``, ``"static"`` or ``"dynamic"``."""
         return self.settings.kind
 
     @property
@@ -88,7 +97,20 @@ class TriggerSpec:
 def wants_event(spec: TriggerSpec, eps, e_n, theta):
     """The per-channel triggering condition (without dwell and scope), Eq. (27).
 
-    Returns a CasADi expression, 1 for "transmit".
+    Parameters
+    ----------
+    spec : TriggerSpec
+    eps : casadi.SX
+        Measurement error ``eps`` per channel (pre-reset).
+    e_n : casadi.SX
+        Last backstepping error per channel.
+    theta : casadi.SX
+        Dynamic-trigger state per channel.
+
+    Returns
+    -------
+    casadi.SX
+        1 for "transmit", per channel.
     """
     s = spec.settings
     if s.kind == "periodic":
@@ -136,7 +158,12 @@ def theta_step(spec: TriggerSpec, dt: float, theta, e_n, eps_post):
 
 
 def euler_positivity_limit(settings: TriggerSettings) -> float:
-    """Largest sample time for which Euler keeps a Girard ``theta`` nonnegative: ``1/(mu+sigma)``."""
+    """Largest sample time for which Euler keeps a Girard ``theta`` nonnegative: ``1/(mu+sigma)``.
+
+    Parameters
+    ----------
+    settings : TriggerSettings
+    """
     return 1.0 / (settings.mu + settings.sigma)
 
 

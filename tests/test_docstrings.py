@@ -55,20 +55,11 @@ INCOMPLETE: dict[str, str] = {
     "verification.trigger": "being written in parallel; 19 gaps when the list was made",
     "verification.tune": "being written in parallel; 15 gaps when the list was made",
     "ftcontrol": "being written in parallel; 2 gaps when the list was made",
-    "ftcontrol.actuator": "being written in parallel; 5 gaps when the list was made",
     "ftcontrol.cli": "being written in parallel; 2 gaps when the list was made",
     "ftcontrol.commands.check": "being written in parallel; 4 gaps when the list was made",
     "ftcontrol.commands.derive": "being written in parallel; 4 gaps when the list was made",
     "ftcontrol.commands.tune": "being written in parallel; 4 gaps when the list was made",
-    "ftcontrol.controllers": "being written in parallel; 2 gaps when the list was made",
-    "ftcontrol.engine": "being written in parallel; 24 gaps when the list was made",
-    "ftcontrol.metrics": "being written in parallel; 29 gaps when the list was made",
-    "ftcontrol.observer": "being written in parallel; 12 gaps when the list was made",
-    "ftcontrol.reference_stepper": "being written in parallel; 23 gaps when the list was made",
     "ftcontrol.reproduction.paper_values": "being written in parallel; 1 gaps when the list was made",
-    "ftcontrol.result": "being written in parallel; 3 gaps when the list was made",
-    "ftcontrol.simulate": "being written in parallel; 19 gaps when the list was made",
-    "ftcontrol.triggers": "being written in parallel; 10 gaps when the list was made",
 }
 
 _SECTIONS = ("Parameters", "Other Parameters")

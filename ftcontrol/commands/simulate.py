@@ -17,7 +17,16 @@ non-finite, or --strict refused a problem that fails verification; 2 bad input.
 
 
 def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``simulate`` with its options."""
+    """Register ``simulate`` with its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+    name : str
+        The subcommand name.
+    helptext : str
+        One-line help.
+    """
     from ftcontrol.controllers import CONTROLLERS
 
     p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -41,7 +50,13 @@ def _fmt(value) -> str:
 
 
 def metrics_table(metrics: dict) -> str:
-    """The metrics as aligned ``key  value`` lines (the histogram summarised)."""
+    """The metrics as aligned ``key  value`` lines (the histogram summarised).
+
+    Parameters
+    ----------
+    metrics : dict
+        As `SimulationResult.metrics` returns.
+    """
     rows = []
     for key, value in metrics.items():
         if key == "inter_event_histogram":
@@ -52,7 +67,13 @@ def metrics_table(metrics: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Load, verify, simulate; print metrics; return the exit code."""
+    """Load, verify, simulate; print metrics; return the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     from ftcontrol.controllers import check_controller_name
     from ftcontrol.result import _json_safe
     from ftcontrol.simulate import simulate

@@ -180,3 +180,11 @@ def test_plant_that_blows_up_is_diverged_with_partial_data():
     assert res.time.size == round(res.status_time / 1e-3)
     assert np.abs(res.states).max() <= 50.0
     assert res.metrics()["status"] == "diverged"
+
+
+def test_package_level_simulate_stays_callable():
+    # Importing the submodule rebinds ftcontrol.simulate to the module; it must still run.
+    import ftcontrol
+    import ftcontrol.simulate  # noqa: F401
+
+    assert ftcontrol.simulate(di_problem(duration=0.1)).status == "ok"
