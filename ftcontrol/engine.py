@@ -26,8 +26,13 @@ D, fault, clipped`` (see `RECORD`).
 """
 from __future__ import annotations
 
-import math
+import hashlib
+import os
+import shutil
+import stat
+import tempfile
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Optional, Sequence
 
 import casadi as ca
@@ -353,17 +358,67 @@ def build_run(step: ca.Function, samples: int, state_size: int) -> ca.Function:
     return ca.Function("run", [z0], [y], ["z0"], ["y"])
 
 
-_RUN_CACHE: dict = {}
+def cache_directory() -> Optional[Path]:
+    """The private on-disk cache of compiled loops, or None if it cannot be trusted.
+
+    ``$FTCONTROL_CACHE_DIR`` if set, else ``<tempdir>/ftcontrol-cache-<uid>``. The
+    directory is created with mode 0700; it is used only if it is a real directory
+    owned by this user and not accessible to group or others (a directory planted by
+    someone else in a shared temp dir is refused, so no foreign library is loaded).
+    """
+    root = os.environ.get("FTCONTROL_CACHE_DIR") or os.path.join(tempfile.gettempdir(), f"ftcontrol-cache-{os.getuid()}")
+    path = Path(root)
+    try:
+        path.mkdir(mode=0o700, parents=True, exist_ok=True)
+        st = os.lstat(path)
+    except OSError:
+        return None
+    if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o077:
+        return None
+    return path
+
+
+def _trusted_file(path: Path) -> bool:
+    try:
+        st = os.lstat(path)
+    except OSError:
+        return False
+    return stat.S_ISREG(st.st_mode) and st.st_uid == os.getuid() and not st.st_mode & 0o022
+
+
+_OPT = "-O2"  # measured on the manipulator run: 17 ms vs 31 ms at -O1, ~0.7 s of gcc either way
 
 
 def _compile(fn: ca.Function, compiled: bool) -> ca.Function:
-    """Compile with `symbolic.compiler` (content-hash cached) or keep the VM."""
+    """Compile ``fn`` to C, cached by the SHA-256 of the generated C on disk and in-process.
+
+    Uses `symbolic.compiler` (fixed gcc options, private build directory). Without a
+    compiler, or with ``compiled=False``, the CasADi VM Function is returned (the
+    former with a `CompilerNotice`). Without a trustworthy cache directory only the
+    in-process cache of `symbolic.compiler.compile_function` is used.
+    """
     if not compiled:
         return fn
-    from symbolic.compiler import compile_function
+    from symbolic import compiler as cc
 
-    # -O2: measured on the manipulator run, 17 ms vs 31 ms at -O1 for ~0.7 s of gcc either way.
-    return compile_function(fn, "-O2")
+    cache = cache_directory()
+    if cc.find_compiler() is None or cache is None:
+        return cc.compile_function(fn, _OPT)
+    scratch = Path(tempfile.mkdtemp(dir=cc.private_directory()))
+    try:
+        source = cc.generate_c(fn, scratch, "fn")
+        digest = hashlib.sha256(source.read_bytes() + _OPT.encode() + ca.__version__.encode()).hexdigest()[:32]
+        library = cache / f"loop_{digest}.so"
+        if not _trusted_file(library):
+            built = scratch / "fn.so"
+            cc.build_shared_library(source, built, _OPT)
+            staged = cache / f".loop_{digest}.{os.getpid()}.tmp"
+            shutil.copyfile(built, staged)
+            os.chmod(staged, 0o700)
+            os.replace(staged, library)  # atomic: a half-written library is never visible
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return ca.external(fn.name(), str(library))
 
 
 @dataclass(eq=False)
@@ -394,7 +449,8 @@ class Engine:
             raise ValueError("an engine needs at least one sample")
         self.layout = StateLayout.of(self.model)
         self.step = build_step(self.model)
-        self.run_function = _compile(build_run(self.step, self.samples, self.layout.size), self.compiled)
+        run = build_run(self.step, self.samples, self.layout.size)
+        self.run_function = _compile(run, self.compiled)
 
     def _unpack(self, y: np.ndarray) -> dict:
         out, k = {}, 0
@@ -470,4 +526,4 @@ def first_fault(record: dict) -> tuple:
     return int(bad[0]), int(codes[bad[0]])
 
 
-__all__ = ["FAULTS", "RECORD", "LoopModel", "StateLayout", "build_step", "build_run", "initial_state", "Engine", "first_fault", "record_sizes"]
+__all__ = ["FAULTS", "RECORD", "cache_directory", "LoopModel", "StateLayout", "build_step", "build_run", "initial_state", "Engine", "first_fault", "record_sizes"]

@@ -182,3 +182,27 @@ def test_nan_command_is_not_hidden_by_saturation():
     # plain fmin/fmax would have hidden the NaN (the hazard this guards against)
     g = ca.Function("g", [u], [ca.fmin(ca.fmax(u, -1), 1)])
     assert not np.isnan(np.asarray(g([np.nan, 0, 0]))[0, 0])
+
+
+def test_cache_directory_is_private_or_refused(tmp_path, monkeypatch):
+    from ftcontrol.engine import cache_directory
+
+    private = tmp_path / "cache"
+    monkeypatch.setenv("FTCONTROL_CACHE_DIR", str(private))
+    assert cache_directory() == private and (private.stat().st_mode & 0o777) == 0o700
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    monkeypatch.setenv("FTCONTROL_CACHE_DIR", str(shared))
+    assert cache_directory() is None  # a group/world-accessible directory is never trusted
+
+
+def test_compiled_run_writes_nothing_in_the_working_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("FTCONTROL_CACHE_DIR", str(tmp_path / ".." / f"{tmp_path.name}-cache"))
+    model = double_integrator_loop(TriggerSettings(), dist_freq=2.0)
+    compiled = Engine(model, 500, compiled=True).run()
+    vm = Engine(model, 500, compiled=False).run()
+    for key in vm:
+        np.testing.assert_allclose(compiled[key], vm[key], rtol=0, atol=1e-12)
+    assert list(tmp_path.iterdir()) == []

@@ -188,3 +188,12 @@ def test_package_level_simulate_stays_callable():
     import ftcontrol.simulate  # noqa: F401
 
     assert ftcontrol.simulate(di_problem(duration=0.1)).status == "ok"
+
+
+def test_quadrotor_norm_saturation_and_event_ordering():
+    problem = load_problem("quadrotor")
+    prop = simulate(problem, "proposed", duration=3.0)
+    static = simulate(problem, "set-ft", duration=3.0)
+    assert prop.status == static.status == "ok"
+    assert prop.metrics()["events"] < static.metrics()["events"] < 3000
+    assert np.linalg.norm(prop.inputs, axis=0).max() <= 35.0 + 1e-9  # |u_pos| <= 35 N
