@@ -197,3 +197,15 @@ def test_quadrotor_norm_saturation_and_event_ordering():
     assert prop.status == static.status == "ok"
     assert prop.metrics()["events"] < static.metrics()["events"] < 3000
     assert np.linalg.norm(prop.inputs, axis=0).max() <= 35.0 + 1e-9  # |u_pos| <= 35 N
+
+
+def test_to_nlsys_linearises_the_double_integrator_exactly():
+    import control
+
+    from ftcontrol.interop import to_nlsys
+
+    sys = to_nlsys(di_problem().plant)
+    lin = control.linearize(sys, [0.3, -0.2], [0.0, 0.0])
+    np.testing.assert_allclose(lin.A, [[0, 1], [0, 0]], atol=1e-9)
+    np.testing.assert_allclose(lin.B, [[0, 0], [1, 1]], atol=1e-9)  # inputs u, d
+    np.testing.assert_allclose(sys.dynamics(0.0, [1.0, 2.0], [3.0, 0.5]), [2.0, 3.5])
