@@ -43,7 +43,7 @@ def main(argv=None) -> int:
 
     from ftcontrol.engine import build_run, initial_state
     from ftcontrol.reference_stepper import from_loop_model, simulate_reference
-    from ftcontrol.simulate import engine_for, simulate
+    from ftcontrol.simulation import engine_for, simulate
     from symbolic.compiler import jit_options
     from symbolic.problem_file import load_problem
 

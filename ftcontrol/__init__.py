@@ -18,7 +18,7 @@ _LAZY = {
     "load_problem": "symbolic.problem_file",
     "derive": "symbolic.backstepping",
     "check": "verification.report",
-    "simulate": "ftcontrol.simulate",
+    "simulate": "ftcontrol.simulation",
     "SimulationResult": "ftcontrol.result",
     "monte_carlo": "ftcontrol.montecarlo",
     "sweep": "ftcontrol.sweep",

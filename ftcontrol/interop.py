@@ -82,7 +82,7 @@ def ft_cont_nlsys(problem, controller: str = "ft-cont"):
     import control
 
     from .observer import ftdo_rates
-    from .simulate import build_loop
+    from .simulation import build_loop
 
     model = build_loop(problem, controller, hold="u")
     nx, m, nc = model.nx, model.m, model.nc

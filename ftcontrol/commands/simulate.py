@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from ftcontrol.controllers import check_controller_name
     from ftcontrol.result import _json_safe
-    from ftcontrol.simulate import simulate
+    from ftcontrol.simulation import simulate
     from symbolic.problem_file import load_problem
     from verification.report import check
 

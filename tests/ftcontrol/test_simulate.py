@@ -8,7 +8,7 @@ import pytest
 
 from ftcontrol.controllers import CONTROLLERS
 from ftcontrol.reference_stepper import from_loop_model, simulate_reference
-from ftcontrol.simulate import engine_for, simulate
+from ftcontrol.simulation import engine_for, simulate
 from symbolic.errors import InputError
 from symbolic.problem_file import load_problem, loads_problem
 from symbolic.settings import TriggerSettings
@@ -183,9 +183,10 @@ def test_plant_that_blows_up_is_diverged_with_partial_data():
 
 
 def test_package_level_simulate_stays_callable():
-    # Importing the submodule rebinds ftcontrol.simulate to the module; it must still run.
+    # The function lives in ftcontrol.simulation, so importing that submodule must not
+    # shadow the lazily exported name ftcontrol.simulate.
     import ftcontrol
-    import ftcontrol.simulate  # noqa: F401
+    import ftcontrol.simulation  # noqa: F401
 
     assert ftcontrol.simulate(di_problem(duration=0.1)).status == "ok"
 

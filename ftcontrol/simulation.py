@@ -14,8 +14,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import sys
-import types
 import weakref
 from typing import Any, Optional
 
@@ -390,19 +388,3 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
 
 __all__ = ["simulate", "apply_overrides", "validate_simulation", "build_loop", "engine_for", "make_result", "problem_hash", "parameter_symbols"]
 
-
-class _CallableModule(types.ModuleType):
-    """This module, callable as `simulate`.
-
-    ``ftcontrol.simulate`` is both this submodule and (lazily, via the package's
-    ``__getattr__``) the function. Importing the submodule makes Python bind the
-    *module* as the package attribute, which would turn ``ftcontrol.simulate(problem)``
-    into "module is not callable" after the first import. Calling the module calls
-    the function, so both spellings keep working.
-    """
-
-    def __call__(self, problem, controller: str = "proposed", **overrides):
-        return simulate(problem, controller, **overrides)
-
-
-sys.modules[__name__].__class__ = _CallableModule
