@@ -1,0 +1,242 @@
+"""Sections 6.1-6.3: the two-link manipulator under five controllers and the paper's theta sign.
+
+Writes under ``out/``: ``metrics.json`` (controller -> `SimulationResult.metrics`
+keys), ``table5.{csv,md}``, ``trigger_sign.{csv,md}``, ``observer.{csv,md}``,
+the figures (PNG + PDF), ``ours.json`` (the values of the report's "ours"
+column) and ``report.md``.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from symbolic.problem_file import load_problem
+
+from . import figures
+from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, markdown_table, progress
+from .paper_values import PaperValue, values_for
+from .runs import CONTROLLERS, PAPER_SIGN, commanded_inputs, observer_error, run, steady_state_error
+
+#: Names of the runs, in report order.
+RUNS = (*CONTROLLERS, PAPER_SIGN)
+#: Figures this experiment writes (stems), with one-line captions.
+FIGURES = {
+    "tracking": "joint angles of every controller against the references",
+    "errors": "tracking errors |e1| (log scale) with the settle band",
+    "torques": "proposed: applied (held, saturated) vs commanded torques, first 2 s",
+    "observer": "proposed: FTDO estimate vs the true lumped disturbance D = M(q)^-1 d",
+    "triggering": "triggering instants and theta(t): Girard sign vs the paper's sign",
+    "cumulative_events": "cumulative transmissions of every controller",
+    "inter_event_histogram": "inter-event times, DETM (proposed) vs static (set-ft)",
+}
+
+
+def ours_values(results: dict, duration: float) -> dict:
+    """The numbers the report compares with the paper, keyed ``"controller|metric"``.
+
+    Parameters
+    ----------
+    results : dict
+        Run name -> `SimulationResult`.
+    duration : float
+        Simulated time in seconds (for ``energy_per_time``).
+
+    Returns
+    -------
+    dict
+        Derived only from each run's `SimulationResult.metrics` and trajectory:
+        ``rms_error_q1/q2`` are ``rms_error_after`` per joint, ``steady_state_error``
+        the largest ``|e1|`` after ``metrics_from``, ``energy_per_time`` the energy
+        over the duration.
+    """
+    out = {}
+    for name, r in results.items():
+        m = r.metrics()
+        vals = {k: m[k] for k in ("settling_time", "peak_input", "energy", "events", "update_reduction", "mean_inter_event",
+                                   "min_inter_event", "observer_convergence_time")}
+        vals["rms_error_q1"], vals["rms_error_q2"] = m["rms_error_after"][0], m["rms_error_after"][1]
+        vals["steady_state_error"] = steady_state_error(r)
+        vals["energy_per_time"] = m["energy"] / duration
+        out.update({f"{name}|{k}": v for k, v in vals.items()})
+    return out
+
+
+def reason(pv: PaperValue) -> str:
+    """Why our value differs from the paper's, for one manipulator number.
+
+    Parameters
+    ----------
+    pv : PaperValue
+    """
+    c, k = pv.controller, pv.metric
+    if k == "settling_time":
+        return ("first time after which |e1| stays inside the settle band on both joints (the paper does not define its criterion); "
+                "the transient is dominated by the torque limit, which the fixed-time bound does not cover (C8)")
+    if k.startswith("rms_error"):
+        return "RMS of e1 after metrics_from (the paper's window is undeclared); the paper's Tables 5 and 6 disagree for the same setup (F2)"
+    if k == "peak_input":
+        return "largest applied torque; the law asks for far more than the limit at t = 0, so the applied peak sits at the limit (C8)"
+    if k == "energy":
+        return "integral of the squared applied torque norm over the run (N^2 m^2 s); the paper's units are undeclared (E2)"
+    if k == "energy_per_time":
+        return "our energy divided by the duration; the paper's own Table 5 energy contradicts this text value (E2)"
+    if k in ("events", "update_reduction"):
+        if c in ("ft-cont", "finite-time"):
+            return "periodic: every sample transmits"
+        if c == "proposed":
+            return "Girard's theta sign (D1, D2); the paper's two event counts contradict each other (F1)"
+        return "static trigger with the same eta; the paper's set-ft numbers sit in misplaced rows (F3)"
+    if k == "mean_inter_event":
+        return "mean gap between ticks with a transmission (whole multiples of the sample time)"
+    if k == "observer_convergence_time":
+        return ("first time after which |D - D-hat| stays within 5 % of sup|D|; n/a = never: with Table 3's gains and a "
+                "time-varying D the FTDO error stays bounded away from zero (B7, B10, F8)")
+    if k == "steady_state_error":
+        return "largest |e1| over both joints after metrics_from"
+    return ""
+
+
+def _observer_study(problem, quick: bool, show: bool) -> tuple[list, dict]:
+    """FTDO accuracy with Table 3's gains, with `verification.tune` gains, and with faster FTDO gains."""
+    from verification.report import check
+    from verification.tune import tune
+
+    budget = check(problem).bounds["T_star"]
+    tuned = tune(problem, budget).problem
+    cases = {"Table 3 gains": (problem, {}), f"tuned controller gains (same T*)": (tuned, {}),
+             "Table 3 gains, FTDO gains x10": (problem, {f"observer.{g}": 10 * getattr(problem.observer, g) for g in ("l1", "l2", "l3", "l4")})}
+    rows, data = [], {}
+    for label, (prob, ov) in progress(cases.items(), len(cases), "observer study", show):
+        r, _ = run(prob, "proposed", duration=4.0 if quick else problem.simulation.duration, **ov)
+        err = observer_error(r)
+        gains = dict(k1=prob.controller.k1[0], k2=prob.controller.k2[0], k3=prob.controller.k3[0])
+        data[label] = {**err, **gains, "observer_convergence_time": r.metrics()["observer_convergence_time"], "status": r.status}
+        for j in range(len(err["sup_D"])):
+            rows.append((label, f"q{j + 1}", gains["k1"], gains["k2"], err["sup_D"][j], err["sup_error"][j], err["rms_D"][j], err["rms_error"][j]))
+    return rows, data
+
+
+def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
+    """Reproduce Sections 6.1-6.3 and write every artefact under ``out``.
+
+    Parameters
+    ----------
+    out : str or path-like
+        Output directory (created).
+    quick : bool
+        4 s instead of the problem's 10 s (for tests); the report says so.
+    progress_bar : bool
+        Show progress bars.
+
+    Returns
+    -------
+    dict
+        ``{"metrics": ..., "ours": ..., "report": Path}``.
+    """
+    art = Artefacts(out)
+    problem = load_problem("manipulator")
+    sim = problem.simulation
+    duration = 4.0 if quick else float(sim.duration)
+    results, ran = {}, {}
+    for name in progress(RUNS, len(RUNS), "manipulator runs", progress_bar):
+        results[name], ran[name] = run(problem, name, duration=duration)
+    metrics = {n: r.metrics() for n, r in results.items()}
+    art.json("metrics.json", metrics)
+    ours = ours_values(results, duration)
+    art.json("ours.json", ours)
+
+    # Table 5 for every run.
+    t5_keys = ("settling_time", "rms_error_q1", "rms_error_q2", "peak_input", "energy", "events", "update_reduction", "mean_inter_event")
+    t5_header = ("controller", "settling [s]", "RMS e1 q1 [rad]", "RMS e1 q2 [rad]", "peak |tau| [N m]", "energy [N^2 m^2 s]",
+                 "events", "update reduction [%]", "mean inter-event [s]")
+    t5_rows = [(n, *[ours[f"{n}|{k}"] for k in t5_keys]) for n in RUNS]
+    art.table("table5", t5_header, t5_rows)
+
+    # Trigger sign side by side.
+    ts_header = ("run", "theta sign", "events", "update reduction [%]", "min theta", "samples with theta < 0", "settling [s]")
+    ts_rows = []
+    for n in ("proposed", PAPER_SIGN, "set-ft"):
+        r = results[n]
+        sign = ran[n].trigger.sign if n != "set-ft" else "none (static)"
+        ts_rows.append((n, sign, metrics[n]["events"], metrics[n]["update_reduction"], float(r.theta.min()),
+                        int(np.sum(np.any(r.theta < 0, axis=0))), metrics[n]["settling_time"]))
+    art.table("trigger_sign", ts_header, ts_rows)
+
+    obs_header = ("case", "joint", "k1", "k2", "sup |D|", "sup |D - D-hat|", "RMS D", "RMS (D - D-hat)")
+    obs_rows, obs_data = _observer_study(problem, quick, progress_bar)
+    art.table("observer", obs_header, obs_rows)
+
+    # Figures.
+    p = results["proposed"]
+    idx = [ix[0] for ix in problem.plant.channel_state_index]
+    labels = ["q1", "q2"]
+    art.figure(figures.tracking(results, idx, labels, "rad", "Manipulator: joint tracking (Section 6.3)"), "tracking")
+    art.figure(figures.errors(results, labels, "rad", "Manipulator: tracking errors", sim.settle_band), "errors")
+    cmd = commanded_inputs(ran["proposed"], "proposed", p)
+    lim = float(sim.saturation[0]) if sim.saturation else None
+    art.figure(figures.inputs(p.time, p.inputs, cmd, ["tau1", "tau2"], "N m", "Manipulator (proposed): torques", lim, t_max=2.0), "torques")
+    art.figure(figures.observer(p, labels, "rad/s^2", "Manipulator (proposed): FTDO estimate vs true D = M(q)^-1 d"), "observer")
+    art.figure(figures.triggering({"proposed": p, PAPER_SIGN: results[PAPER_SIGN]}, labels,
+                                  "Manipulator: triggering instants and theta (Girard vs paper sign)"), "triggering")
+    art.figure(figures.cumulative_events(results, "Manipulator: cumulative events"), "cumulative_events")
+    art.figure(figures.inter_event_histogram({"proposed": p, "set-ft": results["set-ft"]}, p.sample_time,
+                                             "Manipulator: inter-event times, DETM vs static trigger"), "inter_event_histogram")
+
+    from verification.report import check
+
+    rep = check(problem)
+    b = rep.bounds
+    paper = values_for("manipulator")
+    cmp_rows = comparison_rows(paper, ours, reason)
+    theta_min = float(results[PAPER_SIGN].theta.min())
+    lines = [
+        "# Manipulator (Sections 6.1-6.3): paper vs ftcontrol",
+        "",
+        f"Problem `manipulator` (Table 3 gains), {fmt(duration)} s at {fmt(sim.sample_time * 1e3)} ms, torque limit "
+        f"{fmt(lim)} N m, q(0) = [{fmt(sim.x0[0])}, {fmt(sim.x0[2])}] rad." + (" **Quick run: shortened horizon; not the paper's setup.**" if quick else ""),
+        "Every number in the *ours* column is computed by this run (`ours.json`, derived from `metrics.json`); the *paper* column "
+        "is the paper's own (ftcontrol/reproduction/paper_values.py).",
+        "",
+        "## Every number the paper reports, beside ours",
+        "",
+        markdown_table(COMPARE_HEADER, cmp_rows),
+        "",
+        "## Table 5 for all runs (ours)",
+        "",
+        markdown_table(t5_header, t5_rows),
+        "",
+        "## Trigger sign: Girard vs the paper's Eq. (28)",
+        "",
+        markdown_table(ts_header, ts_rows),
+        "",
+        f"With the paper's sign theta goes negative (minimum {fmt(theta_min)}), the threshold sigma*theta + eta*e_n^2 drops below zero "
+        f"and the loop transmits on more ticks than the static trigger ({metrics[PAPER_SIGN]['events']} vs {metrics['set-ft']['events']}); "
+        f"with Girard's sign theta stays >= {fmt(float(p.theta.min()))} and the dynamic trigger transmits least "
+        f"({metrics['proposed']['events']}). Audit D1, D2.",
+        "",
+        "## Observer accuracy (after metrics_from)",
+        "",
+        markdown_table(obs_header, obs_rows),
+        "",
+        "`verification.tune` tunes the *controller* gains (here: the smallest gains with the same verified T*); the FTDO gains are "
+        "unchanged, so its accuracy changes only through the trajectory. With a time-varying D and continuous injection the FTDO "
+        "error is ultimately bounded, not zero (audit B7, B10): it cannot track D = M(q)^-1 d exactly with any finite gains, and "
+        "faster gains shrink the residual (last rows).",
+        "",
+        "## Verified bound and what it covers",
+        "",
+        f"`verification.check` (corrected): T* = {fmt(b['T_star'])} s, T_L1 = {fmt(b['T_L1'])} s, T(phi = {fmt(b['phi'])}) = "
+        f"{fmt(b['T_phi'])} s for the error system after the observer has converged (T_obs uncertified). The bound assumes no "
+        "saturation; here the torque limit is active from t = 0, so measured settling times are not covered by it (C8).",
+        "",
+        "## Figures",
+        "",
+        *[f"- `{stem}.png` / `{stem}.pdf`: {cap}" for stem, cap in FIGURES.items()],
+        "",
+    ]
+    report = art.text("report.md", "\n".join(lines))
+    return {"metrics": metrics, "ours": ours, "report": report, "observer": obs_data}
+
+
+__all__ = ["RUNS", "FIGURES", "manipulator", "ours_values", "reason"]
