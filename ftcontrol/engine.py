@@ -306,7 +306,10 @@ def build_step(model: LoopModel) -> ca.Function:
     z_frozen = ca.vertcat(z[:-1], ca.SX(1))
     z_next = ca.if_else(dead_new, z_frozen, z_cand)
     y = ca.vertcat(x, u_app, u_star, dhat, theta, fire, e1, lumped, fault, clipped)
-    return ca.Function("sample_step", [z, j], [z_next, y], ["z", "j"], ["z_next", "y"])
+    # cse: common-subexpression elimination merges the repeated plant, map and
+    # disturbance evaluations of the RK stages (3021 -> 2013 instructions on the
+    # manipulator, about 25 % less CPU per run; identical values, no reassociation).
+    return ca.Function("sample_step", [z, j], [z_next, y], ["z", "j"], ["z_next", "y"], {"cse": True})
 
 
 def initial_state(model: LoopModel, x0: Optional[Sequence[float]] = None, p: Optional[Sequence[float]] = None) -> np.ndarray:
@@ -443,6 +446,7 @@ class Engine:
     compiled: bool = True
     step: ca.Function = field(init=False)
     run_function: ca.Function = field(init=False)
+    _summary: dict = field(init=False, default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         if self.samples < 1:
@@ -451,6 +455,97 @@ class Engine:
         self.step = build_step(self.model)
         run = build_run(self.step, self.samples, self.layout.size)
         self.run_function = _compile(run, self.compiled)
+
+    def summary_function(self, lanes: int, band: float, groups: int = 1, threads: int = 1) -> ca.Function:
+        """The compiled lock-step summary run, mapped over ``groups`` groups.
+
+        Parameters
+        ----------
+        lanes : int
+            Runs per lock-step group (`build_lockstep`).
+        band : float
+            Settling band.
+        groups : int
+            Groups per call (CasADi ``map``; input ``(nz, lanes * groups)``).
+        threads : int
+            Threads of the map (``"thread"`` parallelization when > 1).
+
+        The compiled group function is cached per ``(lanes, band)`` (and its C on
+        disk by content hash); the maps around it cost nothing to build.
+        """
+        key = (int(lanes), float(band))
+        base = self._summary.get(key)
+        if base is None:
+            run = build_summary_run(build_lockstep(self.step, self.model, int(lanes), float(band)), self.samples)
+            base = self._summary[key] = _compile(run, self.compiled)
+        if groups == 1:
+            return base
+        mkey = key + (int(groups), int(threads))
+        mapped = self._summary.get(mkey)
+        if mapped is None:
+            mapped = base.map(int(groups), "thread", int(threads)) if threads > 1 else base.map(int(groups))
+            if len(self._summary) > 64:  # chunk sizes vary at most at the tail; keep the cache small anyway
+                self._summary = {k: v for k, v in self._summary.items() if len(k) == 2}
+            self._summary[mkey] = mapped
+        return mapped
+
+    def summaries(self, x0s: np.ndarray, ps: Optional[np.ndarray] = None, *, band: float, metrics_from: float,
+                  lanes: int = 4, threads: int = 1) -> dict:
+        """Simulate a batch and return per-run summaries only (no trajectories).
+
+        Parameters
+        ----------
+        x0s : array_like, shape (B, nx)
+            One initial state per row.
+        ps : array_like, shape (B, np), optional
+            One parameter vector per row (default ``model.p0``).
+        band : float
+            Settling band (``simulation.settle_band``).
+        metrics_from : float
+            Start of the RMS window, in seconds.
+        lanes : int
+            Runs advanced in lock-step by one compiled group function (time-only
+            signals shared across the lanes; `build_lockstep`).
+        threads : int
+            CasADi ``map`` threads over the groups.
+
+        Returns
+        -------
+        dict
+            As `summarise`, each array over the ``B`` runs in input order.
+
+        Notes
+        -----
+        The initial states go in and the summary signals come out through
+        `casadi.Function.buffer` (NumPy memory handed to the compiled code: no
+        copies); both arrays are locals that outlive the single ``evaluate`` call.
+        The last group is padded with copies of the last run, whose rows are dropped.
+        """
+        x0s = np.atleast_2d(np.asarray(x0s, dtype=float))
+        B = x0s.shape[0]
+        if B == 0:
+            raise ValueError("summaries() needs at least one run")
+        if ps is None:
+            ps = np.tile(np.asarray(self.model.p0, dtype=float), (B, 1))
+        ps = np.atleast_2d(np.asarray(ps, dtype=float))
+        L = max(1, min(int(lanes), B))
+        G = -(-B // L)
+        Z0 = np.empty((G * L, self.layout.size))  # row-major (runs, nz) == column-major (nz, runs)
+        for b in range(B):
+            Z0[b] = initial_state(self.model, x0s[b], ps[b] if ps.shape[1] else None)
+        Z0[B:] = Z0[B - 1]
+        fn = self.summary_function(L, band, G, max(1, min(int(threads), G)))
+        k = self.model.m + 3
+        out = np.empty((G, self.samples, L, k))
+        buf, evaluate = fn.buffer()
+        buf.set_arg(0, memoryview(Z0))
+        buf.set_res(0, memoryview(out))
+        evaluate()
+        del buf, evaluate
+        parts = [summarise(out[g], self.model.sample_time, metrics_from, self.model.m) for g in range(G)]
+        merged = {name: np.concatenate([p[name] for p in parts])[:B] for name in parts[0] if name != "ticks_after"}
+        merged["ticks_after"] = parts[0]["ticks_after"]
+        return merged
 
     def _unpack(self, y: np.ndarray) -> dict:
         out, k = {}, 0
@@ -511,6 +606,108 @@ class Engine:
         return [self._unpack(Y[:, b * N : (b + 1) * N]) for b in range(B)]
 
 
+#: Per-tick, per-run signals of the summary path (`build_summary_run`), in order.
+SUMMARY_SIGNALS = ("outside", "e1", "event", "fault")
+
+
+def build_lockstep(step: ca.Function, model: LoopModel, lanes: int, band: float) -> ca.Function:
+    """``wide(Z, j) -> (Z_next, S)``: ``lanes`` runs advanced in lock-step by one tick.
+
+    Parameters
+    ----------
+    step : casadi.Function
+        The sample step of `build_step`.
+    model : LoopModel
+    lanes : int
+        Runs per lock-step group (columns of ``Z``).
+    band : float
+        Settling band: ``outside = any_i |e1_i| >= band`` (as `ftcontrol.metrics.settling_time`).
+
+    Notes
+    -----
+    All lanes share the tick index ``j``, so after common-subexpression elimination
+    every signal that depends on time only (references and their derivatives,
+    time-only disturbances) is evaluated once per tick for the whole group. ``S``
+    keeps only what a run summary needs, per lane: ``outside, e1 (m), event (any
+    channel), fault`` (`SUMMARY_SIGNALS`), instead of the full record.
+    """
+    nz = step.size1_in(0)
+    sizes = record_sizes(model)
+    offs, k = {}, 0
+    for name, n in sizes.items():
+        offs[name] = slice(k, k + n)
+        k += n
+    Z = ca.SX.sym("Z", nz, lanes)
+    j = ca.SX.sym("j")
+    z_next, s_cols = [], []
+    for b in range(lanes):
+        zn, y = step(Z[:, b], j)
+        e1 = y[offs["e1"]]
+        z_next.append(zn)
+        s_cols.append(ca.vertcat(_any(ca.fabs(e1) >= band), e1, _any(y[offs["event"]] > 0.5), y[offs["fault"]]))
+    return ca.Function("lockstep", [Z, j], [ca.horzcat(*z_next), ca.horzcat(*s_cols)], ["Z", "j"], ["Z_next", "S"], {"cse": True})
+
+
+def build_summary_run(wide: ca.Function, samples: int) -> ca.Function:
+    """``run(Z0) -> S``: ``samples`` lock-step ticks by ``mapaccum``.
+
+    Parameters
+    ----------
+    wide : casadi.Function
+        From `build_lockstep`.
+    samples : int
+        Ticks ``N``.
+
+    ``S`` is ``(k, lanes * N)``: column-major, so a NumPy result buffer of shape
+    ``(N, lanes, k)`` (row-major) receives it without any copy.
+    """
+    acc = wide.mapaccum("all_samples", samples)
+    Z0 = ca.MX.sym("Z0", wide.size1_in(0), wide.size2_in(0))
+    _, S = acc(Z0, ca.DM(np.arange(samples, dtype=float)).T)
+    return ca.Function("summary_run", [Z0], [S], ["Z0"], ["S"])
+
+
+def summarise(S: np.ndarray, sample_time: float, metrics_from: float, m: int) -> dict:
+    """Per-run summary of lock-step output, vectorised over runs.
+
+    Parameters
+    ----------
+    S : ndarray, shape (N, B, m + 3)
+        Per tick and run: ``outside, e1 (m), event, fault`` (`SUMMARY_SIGNALS`).
+    sample_time : float
+    metrics_from : float
+        Start of the RMS window (ticks with ``t >= metrics_from``).
+    m : int
+        Channels.
+
+    Returns
+    -------
+    dict
+        Arrays over runs ``B``: ``fault_index`` (first faulty tick, -1 if none),
+        ``fault_code``, ``settle_index`` (first tick after the last one outside
+        the band, -1 if the last tick is outside: never settled), ``events`` (ticks
+        with a transmission, up to the fault), ``sum_sq_after`` (``(B, m)``, sum
+        of ``e1**2`` over the RMS window), ``ticks_after``.
+    """
+    N, B, _ = S.shape
+    fault = S[:, :, m + 2]
+    faulty = fault != 0
+    any_fault = faulty.any(axis=0)
+    fault_index = np.where(any_fault, faulty.argmax(axis=0), -1)
+    fault_code = np.where(any_fault, fault[np.maximum(fault_index, 0), np.arange(B)], 0).astype(np.int64)
+    outside = S[:, :, 0] > 0.5
+    last_out = N - 1 - outside[::-1].argmax(axis=0)
+    settle_index = np.where(outside.any(axis=0), last_out + 1, 0)
+    settle_index = np.where(outside[-1], -1, settle_index)
+    ticks = np.arange(N)
+    live = ticks[:, None] < np.where(any_fault, fault_index, N)[None, :]
+    events = np.count_nonzero((S[:, :, m + 1] > 0.5) & live, axis=0)
+    first = int(np.searchsorted(ticks * sample_time, metrics_from - 1e-12))
+    e1 = S[first:, :, 1 : m + 1]
+    return {"fault_index": fault_index.astype(np.int64), "fault_code": fault_code, "settle_index": settle_index.astype(np.int64),
+            "events": events.astype(np.int64), "sum_sq_after": np.einsum("nbm,nbm->bm", e1, e1), "ticks_after": N - first}
+
+
 def first_fault(record: dict) -> tuple:
     """``(index, code)`` of the first faulty tick, or ``(None, 0)``.
 
@@ -526,4 +723,4 @@ def first_fault(record: dict) -> tuple:
     return int(bad[0]), int(codes[bad[0]])
 
 
-__all__ = ["FAULTS", "RECORD", "cache_directory", "LoopModel", "StateLayout", "build_step", "build_run", "initial_state", "Engine", "first_fault", "record_sizes"]
+__all__ = ["FAULTS", "RECORD", "SUMMARY_SIGNALS", "build_lockstep", "build_summary_run", "summarise", "cache_directory", "LoopModel", "StateLayout", "build_step", "build_run", "initial_state", "Engine", "first_fault", "record_sizes"]

@@ -1,0 +1,243 @@
+"""`BatchResult`: the one-row-per-run table of a Monte Carlo or a sweep.
+
+Columns (each a NumPy array whose first axis is the run):
+
+=================  =========================================================
+``chunk``          chunk that produced the row
+``point``          grid point index (0 for a Monte Carlo)
+``<grid key>``     the swept value, e.g. ``trigger.eta`` (sweeps only)
+``run``            run index = spawn key: ``SeedSequence(seed, spawn_key=(run,))``
+``x0``             ``(runs, nx)`` initial state
+``status``         ``ok``, ``diverged`` or ``non-finite``
+``fault_time``     when a faulty run stopped [s] (NaN for ``ok``)
+``settling_time``  first tick after which ``|e1| < settle_band`` in every
+                   channel [s]; NaN if never settled or faulty
+``rms_after``      ``(runs, m)`` RMS of ``e1`` per channel over ``t >= metrics_from``
+``events``         ticks with a transmission (union over channels)
+``update_reduction``  share of ticks without a transmission [%]
+=================  =========================================================
+
+The definitions are those of `ftcontrol.metrics` (tested against them run by run).
+"""
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+#: Columns every table has, in order (grid keys go after ``point``).
+BASE_COLUMNS = ("chunk", "point", "run", "x0", "status", "fault_time", "settling_time", "rms_after", "events", "update_reduction")
+
+
+class BatchResult:
+    """One row per run; see the module docstring for the columns.
+
+    Parameters
+    ----------
+    columns : dict
+        Column name -> array (first axis: runs).
+    meta : dict
+        Configuration: ``kind, problem, controller, runs, radius, seed, grid,
+        config_hash, state_labels, channel_labels, output_units, failed_chunks``.
+    """
+
+    def __init__(self, columns: dict, meta: dict):
+        self.columns = dict(columns)
+        self.meta = dict(meta)
+
+    def __len__(self) -> int:
+        return int(self.columns["run"].size) if "run" in self.columns else 0
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    @property
+    def complete(self) -> bool:
+        """True when every chunk finished (no failed chunk)."""
+        return not self.meta.get("failed_chunks")
+
+    @property
+    def grid_keys(self) -> list:
+        """Swept settings, in grid order."""
+        return [k for k, _ in self.meta.get("grid", ())]
+
+    # ---------------------------------------------------------------- flat view
+    def flat(self) -> dict:
+        """Columns with vector columns split: ``x0[q1]``, ``rms_after[joint1]``, ..."""
+        out = {}
+        labels = {"x0": self.meta.get("state_labels"), "rms_after": self.meta.get("channel_labels")}
+        for name, col in self.columns.items():
+            if col.ndim == 2:
+                names = labels.get(name) or [str(k) for k in range(col.shape[1])]
+                for k in range(col.shape[1]):
+                    out[f"{name}[{names[k]}]"] = col[:, k]
+            else:
+                out[name] = col
+        return out
+
+    def to_pandas(self):
+        """The table as a `pandas.DataFrame` (vector columns split, see `flat`).
+
+        Raises
+        ------
+        ImportError
+            When pandas is not installed (it is optional).
+        """
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("to_pandas() needs pandas (pip install pandas); the columns are in .columns as NumPy arrays") from None
+        return pd.DataFrame(self.flat())
+
+    def to_csv(self) -> str:
+        """The table as CSV text (``repr`` floats: exact round trip; NaN as ``nan``)."""
+        flat = self.flat()
+        names = list(flat)
+        buf = io.StringIO()
+        buf.write(",".join(names) + "\n")
+        cols = [flat[n] for n in names]
+        for i in range(len(self)):
+            buf.write(",".join(_cell(c[i]) for c in cols) + "\n")
+        return buf.getvalue()
+
+    # ---------------------------------------------------------------- summary
+    def groups(self) -> list:
+        """``(point, {grid key: value}, row mask)`` per grid point."""
+        pts = self.columns["point"] if len(self) else np.zeros(0, int)
+        out = []
+        for p in np.unique(pts):
+            mask = pts == p
+            first = int(np.flatnonzero(mask)[0])
+            out.append((int(p), {k: float(self.columns[k][first]) for k in self.grid_keys}, mask))
+        return out
+
+    def summary(self) -> list:
+        """Per grid point: runs, statuses, settling-time statistics, events, worst RMS.
+
+        Returns
+        -------
+        list of dict
+            One dict per grid point (one for a Monte Carlo). ``settled`` counts the
+            ``ok`` runs that settled; the settling statistics are over those.
+        """
+        rows = []
+        for p, values, mask in self.groups():
+            st = self.columns["status"][mask]
+            ts = self.columns["settling_time"][mask]
+            ts = ts[np.isfinite(ts)]
+            ev = self.columns["events"][mask][st == "ok"]
+            rms = self.columns["rms_after"][mask][st == "ok"]
+            rows.append({
+                "point": p, **values, "runs": int(mask.sum()),
+                "ok": int(np.sum(st == "ok")), "diverged": int(np.sum(st == "diverged")), "non_finite": int(np.sum(st == "non-finite")),
+                "settled": int(ts.size),
+                "settling_median": float(np.median(ts)) if ts.size else math.nan,
+                "settling_p95": float(np.percentile(ts, 95)) if ts.size else math.nan,
+                "settling_max": float(ts.max()) if ts.size else math.nan,
+                "events_mean": float(ev.mean()) if ev.size else math.nan,
+                "rms_after_max": float(np.max(rms)) if rms.size else math.nan,
+            })
+        return rows
+
+    def summary_markdown(self) -> str:
+        """`summary` as a Markdown table (times in s)."""
+        rows = self.summary()
+        if not rows:
+            return "(no runs)\n"
+        names = list(rows[0])
+        lines = ["| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
+        for r in rows:
+            lines.append("| " + " | ".join(_fmt(r[n]) for n in names) + " |")
+        return "\n".join(lines) + "\n"
+
+    # ---------------------------------------------------------------- plot
+    def plot(self, path: Optional[str] = None):
+        """Settling time and events per run (against the first grid key for a sweep).
+
+        Parameters
+        ----------
+        path : str, optional
+            Save there; the suffix picks PNG or PDF. A ``.png`` path also writes the
+            ``.pdf`` beside it.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        import matplotlib
+
+        if path is not None:
+            matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+        ok = self.columns["status"] == "ok"
+        ts, ev = self.columns["settling_time"], self.columns["events"]
+        keys = self.grid_keys
+        if keys:
+            x = self.columns[keys[0]]
+            others = keys[1:]
+            combos = {}
+            for p, values, mask in self.groups():
+                label = ", ".join(f"{k} = {values[k]:g}" for k in others) or "runs"
+                combos.setdefault(label, np.zeros(len(self), bool))
+                combos[label] |= mask
+            for label, mask in combos.items():
+                m = mask & ok
+                ax[0].plot(x[m], ts[m], "o", alpha=0.6, label=label)
+                ax[1].plot(x[m], ev[m], "o", alpha=0.6, label=label)
+            for a in ax:
+                a.set_xlabel(keys[0])
+                a.legend(fontsize="small")
+        else:
+            finite = ts[np.isfinite(ts)]
+            ax[0].hist(finite, bins=min(40, max(5, finite.size // 5 or 5)), label=f"settled: {finite.size} of {len(self)} runs")
+            ax[1].hist(ev[ok], bins=min(40, max(5, int(ok.sum()) // 5 or 5)), label=f"{int(ok.sum())} ok runs")
+            ax[0].set_xlabel("settling time [s]")
+            ax[1].set_xlabel("events (transmissions) per run")
+            ax[0].set_ylabel("runs")
+            ax[1].set_ylabel("runs")
+            for a in ax:
+                a.legend(fontsize="small")
+        if keys:
+            ax[0].set_ylabel("settling time [s]")
+            ax[1].set_ylabel("events (transmissions) per run")
+        for a in ax:
+            a.grid(True, alpha=0.3)
+        bad = int((~ok).sum())
+        fig.suptitle(f"{self.meta.get('problem', '')}: {self.meta.get('kind', '')} of {len(self)} runs"
+                     f" ({self.meta.get('controller', '')}; {bad} diverged or non-finite)")
+        if path is not None:
+            from .result import _atomic_write
+
+            target = Path(path)
+            suffixes = [target.suffix.lstrip(".") or "png"] + (["pdf"] if target.suffix in ("", ".png") else [])
+            for fmt in suffixes:
+                _atomic_write(target.with_suffix("." + fmt), lambda fh, fmt=fmt: fig.savefig(fh, format=fmt))
+        return fig
+
+
+def _cell(v) -> str:
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v)) if np.isfinite(v) else "nan"
+    return str(v)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "-" if math.isnan(v) else f"{v:.4g}"
+    return str(v)
+
+
+class MonteCarloResult(BatchResult):
+    """A Monte Carlo over initial states: a `BatchResult` with one grid point."""
+
+
+class SweepResult(BatchResult):
+    """A sweep over a settings grid: a `BatchResult` with a column per grid key."""
+
+
+__all__ = ["BASE_COLUMNS", "BatchResult", "MonteCarloResult", "SweepResult"]

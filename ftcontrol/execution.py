@@ -1,0 +1,588 @@
+"""Chunked, resumable execution of many runs: locally (default) or on a Dask cluster.
+
+A batch (a Monte Carlo or a sweep) is a list of `Chunk` s: a grid point (a dict of
+dotted overrides such as ``{"trigger.eta": 0.1}``) and a range of run indices.
+`run_chunk` is a pure function of its chunk: run ``i`` starts from an initial state
+drawn with ``numpy.random.SeedSequence(seed, spawn_key=(i,))``, so a chunk's rows
+never depend on which worker runs it, on how many workers there are, or on the
+order in which chunks finish.
+
+`OutputDirectory` owns the files: one NPZ per chunk (no pickle), written
+atomically as it completes, and ``manifest.json`` naming every chunk as ``done``,
+``failed`` (with the error) or ``missing``. ``resume=True`` reruns only the chunks
+that are not done; a directory that holds another configuration's manifest (or
+files that are not ours) is refused, so two sweeps never mix their results.
+
+Executors (`execute`):
+
+* ``scheduler=None``: in this process; each chunk's lock-step groups run on
+  ``workers`` CasADi ``map`` threads (one compile, no pickling, no start-up);
+* ``scheduler="processes"``: a local process pool of ``workers`` processes;
+* any other string (``"tcp://host:8786"``) or a ``distributed.Client``: Dask.
+  Workers get the problem as TOML text, never a pickled object of ours; results
+  come back to this process, which alone writes files (no shared file system).
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any, Callable, Iterable, Optional, Sequence
+
+import numpy as np
+
+from symbolic.errors import InputError
+
+#: Runs advanced in lock-step by one compiled group (measured: benchmarks/montecarlo.py).
+DEFAULT_LANES = 4
+#: Seconds to wait for a Dask scheduler before giving up.
+CONNECT_TIMEOUT = 3.0
+#: Result columns of every chunk file (vector columns have a second axis).
+STATUS_OF_FAULT = {0: "ok", 4: "diverged"}  # every other fault code is "non-finite"
+MANIFEST = "manifest.json"
+FORMAT = "ftcontrol-batch-1"
+
+
+@dataclasses.dataclass(frozen=True)
+class Chunk:
+    """One task: runs ``start .. stop - 1`` of grid point ``point``.
+
+    Attributes
+    ----------
+    index : int
+        Chunk id (its file is ``chunks/chunk-<index>.npz``).
+    point : int
+        Grid point index (0 for a Monte Carlo).
+    overrides : tuple of (str, float)
+        Dotted overrides of this point, e.g. ``(("trigger.eta", 0.1),)``.
+    start, stop : int
+        Run indices (spawn keys).
+    """
+
+    index: int
+    point: int
+    overrides: tuple
+    start: int
+    stop: int
+
+    @property
+    def runs(self) -> int:
+        """Runs in the chunk."""
+        return self.stop - self.start
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchConfig:
+    """What every chunk shares; its hash names the output directory's contents.
+
+    Attributes
+    ----------
+    kind : {"montecarlo", "sweep"}
+    problem_text : str
+        The problem as TOML (`symbolic.problem_file.dump_problem`).
+    problem_hash : str
+        `ftcontrol.simulation.problem_hash` of the base problem.
+    controller : str
+    runs : int
+        Runs per grid point.
+    radius : float
+        Initial states are uniform in the ball of this radius around ``x0``.
+    seed : int
+        Entropy of the root `numpy.random.SeedSequence`.
+    chunk_size : int
+    grid : tuple of (str, tuple of float)
+        The sweep grid (empty for a Monte Carlo).
+    """
+
+    kind: str
+    problem_text: str
+    problem_hash: str
+    controller: str
+    runs: int
+    radius: float
+    seed: int
+    chunk_size: int
+    grid: tuple = ()
+
+    def digest(self) -> str:
+        """SHA-256 of the configuration (everything that changes a row)."""
+        payload = {k: v for k, v in dataclasses.asdict(self).items() if k != "problem_text"}
+        return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
+
+    def chunks(self) -> list:
+        """The chunk plan: every grid point's runs cut into ``chunk_size`` pieces."""
+        import itertools
+
+        keys = [k for k, _ in self.grid]
+        points = list(itertools.product(*[vals for _, vals in self.grid])) if self.grid else [()]
+        out = []
+        for p, values in enumerate(points):
+            ov = tuple(zip(keys, values))
+            for start in range(0, self.runs, self.chunk_size):
+                out.append(Chunk(len(out), p, ov, start, min(start + self.chunk_size, self.runs)))
+        return out
+
+
+def initial_states(nominal: Sequence[float], radius: float, seed: int, start: int, stop: int) -> np.ndarray:
+    """Initial states of runs ``start .. stop - 1``: uniform in a ball around ``nominal``.
+
+    Parameters
+    ----------
+    nominal : sequence of float
+        Centre (the problem's ``x0``).
+    radius : float
+        Ball radius (Euclidean, in state units); 0 gives ``nominal`` for every run.
+    seed : int
+        Root entropy.
+    start, stop : int
+        Run indices; run ``i`` uses ``SeedSequence(seed, spawn_key=(i,))``.
+    """
+    x = np.asarray(nominal, dtype=float)
+    out = np.tile(x, (stop - start, 1))
+    if radius == 0:
+        return out
+    n = x.size
+    for r, i in enumerate(range(start, stop)):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i,)))
+        d = rng.standard_normal(n)
+        out[r] += radius * rng.uniform() ** (1.0 / n) * d / np.linalg.norm(d)
+    return out
+
+
+# ------------------------------------------------------------------------ worker side
+_PROBLEMS: dict = {}
+
+
+def _problem(text: str):
+    from symbolic.problem_file import loads_problem
+
+    key = hashlib.sha256(text.encode()).hexdigest()
+    if key not in _PROBLEMS:
+        _PROBLEMS.clear()
+        _PROBLEMS[key] = loads_problem(text, "<batch problem>")
+    return _PROBLEMS[key]
+
+
+def point_problem(problem, overrides: Iterable, source: str = "grid"):
+    """The problem at one grid point, validated (`InputError` names the bad key).
+
+    Parameters
+    ----------
+    problem : Problem
+    overrides : iterable of (str, value)
+        Dotted overrides.
+    source : str
+        Where the overrides came from, for messages.
+    """
+    from .simulation import apply_overrides, validate_simulation
+
+    ov = dict(overrides)
+    for key in ov:
+        if "." not in key:
+            raise InputError(key, "a grid key is a dotted settings field such as 'trigger.eta' or 'simulation.sample_time'", source)
+    p, opts = apply_overrides(problem, ov)
+    if opts:
+        raise InputError(next(iter(opts)), "engine options cannot be swept; allowed: dotted settings fields", source)
+    validate_simulation(p, source)
+    return p
+
+
+def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: int = DEFAULT_LANES) -> dict:
+    """Simulate one chunk and return its table columns (NumPy arrays, one row per run).
+
+    Parameters
+    ----------
+    config : BatchConfig
+    chunk : Chunk
+    threads : int
+        CasADi map threads for this chunk's lock-step groups.
+    lanes : int
+        Runs per lock-step group.
+
+    Returns
+    -------
+    dict
+        ``chunk, point, run, x0, status, fault_time, settling_time, rms_after,
+        events, update_reduction`` (see `ftcontrol.batch_results`).
+    """
+    from .simulation import engine_for
+
+    problem = point_problem(_problem(config.problem_text), chunk.overrides)
+    s = problem.simulation
+    eng = engine_for(problem, config.controller)
+    x0s = initial_states(eng.model.x0, config.radius, config.seed, chunk.start, chunk.stop)
+    summ = eng.summaries(x0s, band=float(s.settle_band), metrics_from=float(s.metrics_from), lanes=lanes, threads=threads)
+    dt, N = eng.model.sample_time, eng.samples
+    code = summ["fault_code"]
+    status = np.array([STATUS_OF_FAULT.get(int(c), "non-finite") for c in code], dtype="<U10")
+    ok = code == 0
+    settle = np.where(ok & (summ["settle_index"] >= 0), summ["settle_index"] * dt, np.nan)
+    fault_time = np.where(ok, np.nan, (summ["fault_index"] + 1) * dt)
+    ticks = max(summ["ticks_after"], 1)
+    rms = np.where(ok[:, None], np.sqrt(summ["sum_sq_after"] / ticks), np.nan)
+    live = np.where(ok, N, np.maximum(summ["fault_index"], 0))
+    reduction = np.where(live > 0, 100.0 * (1.0 - summ["events"] / np.maximum(live, 1)), np.nan)
+    B = chunk.runs
+    return {
+        "chunk": np.full(B, chunk.index, dtype=np.int64),
+        "point": np.full(B, chunk.point, dtype=np.int64),
+        "run": np.arange(chunk.start, chunk.stop, dtype=np.int64),
+        "x0": x0s,
+        "status": status,
+        "fault_time": fault_time,
+        "settling_time": settle,
+        "rms_after": rms,
+        "events": summ["events"],
+        "update_reduction": reduction,
+    }
+
+
+def _run_chunk_task(config: BatchConfig, chunk: Chunk, threads: int = 1) -> dict:
+    """`run_chunk` for a pool or Dask worker (module-level, so it is picklable by name)."""
+    return run_chunk(config, chunk, threads)
+
+
+# ------------------------------------------------------------------------ files
+def _atomic_bytes(target: Path, data: bytes) -> None:
+    from .result import _atomic_write
+
+    _atomic_write(target, lambda fh: fh.write(data))
+
+
+def npz_bytes(columns: dict) -> bytes:
+    """Columns as NPZ bytes (deterministic: equal columns give equal bytes).
+
+    Parameters
+    ----------
+    columns : dict
+        Name -> array; no object arrays (no pickle).
+    """
+    import io
+
+    buf = io.BytesIO()
+    np.savez(buf, **columns)
+    return buf.getvalue()
+
+
+class OutputDirectory:
+    """The files of one batch: chunk NPZs, the manifest, the aggregated table.
+
+    Parameters
+    ----------
+    path : str or path-like
+    config : BatchConfig
+    resume : bool
+        Continue a batch of the same configuration found there.
+
+    Raises
+    ------
+    InputError
+        ``out``: the directory holds another batch (different configuration hash),
+        files that are not a batch, or this batch without ``resume``.
+    """
+
+    def __init__(self, path, config: BatchConfig, resume: bool = False):
+        self.path = Path(path)
+        self.config = config
+        self.digest = config.digest()
+        self.plan = config.chunks()
+        self.status: dict = {c.index: {"state": "missing"} for c in self.plan}
+        manifest = self.path / MANIFEST
+        if self.path.exists() and not self.path.is_dir():
+            raise InputError("out", f"{str(self.path)!r} exists and is not a directory")
+        if manifest.exists():
+            try:
+                old = json.loads(manifest.read_text())
+            except (OSError, ValueError) as exc:
+                raise InputError("out", f"{str(manifest)!r} is not a readable manifest ({exc}); choose another directory") from None
+            if old.get("config_hash") != self.digest:
+                raise InputError("out", f"{str(self.path)!r} holds another batch (configuration {str(old.get('config_hash'))[:12]}, "
+                                        f"this one is {self.digest[:12]}); choose another directory")
+            if not resume:
+                raise InputError("out", f"{str(self.path)!r} already holds this batch; pass --resume (resume=True) to complete it, "
+                                        "or choose another directory")
+            for c in self.plan:
+                if self._chunk_ok(c):
+                    self.status[c.index] = {"state": "done", "file": self.chunk_file(c).name}
+                elif str(c.index) in old.get("chunks", {}):
+                    prev = old["chunks"][str(c.index)]
+                    if prev.get("state") == "failed":
+                        self.status[c.index] = {"state": "failed", "error": prev.get("error", "")}
+        elif self.path.is_dir() and any(self.path.iterdir()):
+            raise InputError("out", f"{str(self.path)!r} is not empty and has no {MANIFEST}; choose an empty or new directory")
+        (self.path / "chunks").mkdir(parents=True, exist_ok=True)
+        self._last_write = 0.0
+        self.write_manifest(force=True)
+
+    def chunk_file(self, chunk: Chunk) -> Path:
+        """Path of a chunk's NPZ file.
+
+        Parameters
+        ----------
+        chunk : Chunk
+        """
+        return self.path / "chunks" / f"chunk-{chunk.index:06d}.npz"
+
+    def _chunk_ok(self, chunk: Chunk) -> bool:
+        try:
+            with np.load(self.chunk_file(chunk), allow_pickle=False) as data:
+                return str(data["config_hash"]) == self.digest and data["run"].size == chunk.runs
+        except (OSError, KeyError, ValueError):
+            return False
+
+    def pending(self) -> list:
+        """Chunks not done yet (missing or failed), in chunk order."""
+        return [c for c in self.plan if self.status[c.index]["state"] != "done"]
+
+    def write_chunk(self, chunk: Chunk, columns: dict) -> None:
+        """Write one chunk's columns atomically and mark it done.
+
+        Parameters
+        ----------
+        chunk : Chunk
+        columns : dict
+        """
+        data = npz_bytes({**columns, "config_hash": np.array(self.digest)})
+        _atomic_bytes(self.chunk_file(chunk), data)
+        self.status[chunk.index] = {"state": "done", "file": self.chunk_file(chunk).name, "sha256": hashlib.sha256(data).hexdigest()}
+        self.write_manifest()
+
+    def fail_chunk(self, chunk: Chunk, error: str) -> None:
+        """Mark a chunk failed with its error text.
+
+        Parameters
+        ----------
+        chunk : Chunk
+        error : str
+        """
+        self.status[chunk.index] = {"state": "failed", "error": error[-2000:]}
+        self.write_manifest(force=True)
+
+    def write_manifest(self, force: bool = False) -> None:
+        """Rewrite ``manifest.json`` atomically (at most twice a second unless ``force``).
+
+        Parameters
+        ----------
+        force : bool
+        """
+        now = time.monotonic()
+        if not force and now - self._last_write < 0.5:
+            return
+        self._last_write = now
+        from .result import package_versions
+
+        cfg = {k: v for k, v in dataclasses.asdict(self.config).items() if k != "problem_text"}
+        counts = {s: sum(1 for v in self.status.values() if v["state"] == s) for s in ("done", "failed", "missing")}
+        doc = {"format": FORMAT, "config_hash": self.digest, "config": cfg, "counts": counts, "versions": package_versions(),
+               "chunks": {str(c.index): {"point": c.point, "runs": [c.start, c.stop], **self.status[c.index]} for c in self.plan}}
+        _atomic_bytes(self.path / MANIFEST, json.dumps(doc, sort_keys=True, indent=1, allow_nan=False).encode())
+        if not (self.path / "problem.toml").exists():
+            _atomic_bytes(self.path / "problem.toml", self.config.problem_text.encode())
+
+    def failed(self) -> list:
+        """Indices of failed chunks."""
+        return [i for i, v in self.status.items() if v["state"] == "failed"]
+
+    def read_columns(self) -> dict:
+        """Concatenate the done chunks' columns in chunk order (not completion order)."""
+        parts = []
+        for c in self.plan:
+            if self.status[c.index]["state"] == "done":
+                with np.load(self.chunk_file(c), allow_pickle=False) as data:
+                    parts.append({k: data[k] for k in data.files if k != "config_hash"})
+        if not parts:
+            return {}
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+# ------------------------------------------------------------------------ progress
+class Progress:
+    """A runs-per-second progress bar: tqdm when installed, else a line every few seconds.
+
+    Parameters
+    ----------
+    total : int
+        Runs to do.
+    desc : str
+    enabled : bool
+    """
+
+    def __init__(self, total: int, desc: str, enabled: bool = True):
+        self.total, self.done, self.t0, self._last = total, 0, time.perf_counter(), 0.0
+        self.enabled, self.desc, self.bar = enabled, desc, None
+        if enabled:
+            try:
+                from tqdm.auto import tqdm
+
+                self.bar = tqdm(total=total, desc=desc, unit="run", unit_scale=False, smoothing=0.1, file=sys.stderr)
+            except ImportError:
+                self.bar = None
+
+    def update(self, runs: int) -> None:
+        """Count ``runs`` more finished runs.
+
+        Parameters
+        ----------
+        runs : int
+        """
+        self.done += runs
+        if self.bar is not None:
+            self.bar.update(runs)
+        elif self.enabled and (time.perf_counter() - self._last > 2.0 or self.done == self.total):
+            self._last = time.perf_counter()
+            rate = self.done / max(self._last - self.t0, 1e-9)
+            print(f"{self.desc}: {self.done}/{self.total} runs, {rate:.0f} runs/s", file=sys.stderr)
+
+    def close(self) -> None:
+        """Close the bar."""
+        if self.bar is not None:
+            self.bar.close()
+
+
+# ------------------------------------------------------------------------ executors
+def connect(scheduler, timeout: float = CONNECT_TIMEOUT):
+    """A ``distributed.Client`` for ``scheduler`` (an address or a Client), or a clear error.
+
+    Parameters
+    ----------
+    scheduler : str or distributed.Client
+    timeout : float
+        Seconds to wait for the scheduler.
+
+    Raises
+    ------
+    InputError
+        ``scheduler``: distributed is not installed, or nothing answers at the address.
+    """
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError("scheduler", "a Dask scheduler needs the optional 'distributed' package: pip install 'ftcontrol[dask]'") from None
+    if isinstance(scheduler, Client):
+        return scheduler
+    try:
+        return Client(str(scheduler), timeout=f"{timeout}s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError("scheduler", f"cannot reach a Dask scheduler at {scheduler!r} within {timeout:g} s "
+                                      f"({type(exc).__name__}: {exc}); start one with `dask scheduler --host 127.0.0.1` "
+                                      f"or leave --scheduler out to run locally") from None
+
+
+def execute(store: OutputDirectory, workers: Optional[int] = None, scheduler=None, progress: bool = True) -> list:
+    """Run the pending chunks of ``store``; write each as it completes.
+
+    Parameters
+    ----------
+    store : OutputDirectory
+    workers : int, optional
+        Local threads (``scheduler=None``) or processes (``"processes"``); default
+        ``os.cpu_count()``. Ignored for Dask (the cluster decides).
+    scheduler : None, "processes", str or distributed.Client
+        Where to run (see the module docstring).
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    list of int
+        Failed chunk indices (also in the manifest).
+    """
+    pending = store.pending()
+    total = sum(c.runs for c in pending)
+    bar = Progress(total, f"{store.config.kind} {store.config.problem_hash[:8]}", progress and total > 0)
+    W = max(1, int(workers or os.cpu_count() or 1))
+    try:
+        if scheduler is None:
+            for c in pending:
+                _one(store, c, lambda: run_chunk(store.config, c, threads=W), bar)
+        elif scheduler == "processes":
+            _pool(store, pending, W, bar)
+        else:
+            _dask(store, pending, connect(scheduler), scheduler, bar)
+    finally:
+        bar.close()
+        store.write_manifest(force=True)
+    return store.failed()
+
+
+def _error_text(exc: BaseException) -> str:
+    return f"{type(exc).__name__}: {exc}\n" + "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)[-3:])
+
+
+def _one(store: OutputDirectory, chunk: Chunk, work: Callable[[], dict], bar: Progress) -> None:
+    try:
+        cols = work()
+    except InputError:
+        raise  # bad settings are the user's to fix, not a chunk failure
+    except Exception as exc:  # one broken chunk must not stop the batch
+        store.fail_chunk(chunk, _error_text(exc))
+    else:
+        store.write_chunk(chunk, cols)
+    bar.update(chunk.runs)
+
+
+def _pool(store: OutputDirectory, pending: list, workers: int, bar: Progress) -> None:
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    todo = list(pending)
+    while todo:
+        # spawn, not fork: CasADi and BLAS threads do not survive a fork safely.
+        with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            futures = {pool.submit(_run_chunk_task, store.config, c): c for c in todo}
+            todo = []
+            broken = False
+            for fut in cf.as_completed(futures):
+                c = futures[fut]
+                try:
+                    cols = fut.result()
+                except cf.process.BrokenProcessPool as exc:
+                    # A killed worker breaks every unfinished future of the pool; only
+                    # the first of them is blamed, the rest are retried in a fresh pool.
+                    if not broken:
+                        store.fail_chunk(c, _error_text(exc))
+                        bar.update(c.runs)
+                        broken = True
+                    else:
+                        todo.append(c)
+                    continue
+                except InputError:
+                    raise
+                except Exception as exc:
+                    store.fail_chunk(c, _error_text(exc))
+                else:
+                    store.write_chunk(c, cols)
+                bar.update(c.runs)
+
+
+def _dask(store: OutputDirectory, pending: list, client, scheduler, bar: Progress) -> None:
+    from distributed import as_completed
+
+    owned = client is not scheduler
+    try:
+        futures = {client.submit(_run_chunk_task, store.config, c, key=f"ftcontrol-chunk-{store.digest[:16]}-{c.index}", pure=False): c
+                   for c in pending}
+        for fut in as_completed(list(futures)):
+            c = futures[fut]
+            try:
+                cols = fut.result()
+            except InputError:
+                raise
+            except Exception as exc:  # KilledWorker, a worker-side error, a lost connection
+                store.fail_chunk(c, _error_text(exc))
+            else:
+                store.write_chunk(c, cols)
+            bar.update(c.runs)
+            fut.release()
+    finally:
+        if owned:
+            client.close()
+
+
+__all__ = ["BatchConfig", "Chunk", "OutputDirectory", "Progress", "connect", "execute", "initial_states", "npz_bytes",
+           "point_problem", "run_chunk", "DEFAULT_LANES", "CONNECT_TIMEOUT"]

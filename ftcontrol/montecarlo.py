@@ -1,0 +1,180 @@
+"""`monte_carlo(problem, runs=N, radius=R, seed=S) -> MonteCarloResult`: many initial states.
+
+Fixed-time stability is a claim about *all* initial states; this samples them.
+Run ``i`` starts at ``x0 + r d`` with ``(r, d)`` uniform in the ball of radius
+``radius`` around the problem's ``x0``, drawn from
+``SeedSequence(seed, spawn_key=(i,))``. Runs are simulated in chunks by the
+compiled lock-step engine (`ftcontrol.engine.Engine.summaries`), each chunk
+written to its own file as it completes (`ftcontrol.execution`), so memory stays
+bounded by the per-run summaries whatever the run count.
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from symbolic.errors import InputError
+
+from .batch_results import BatchResult, MonteCarloResult
+from .execution import BatchConfig, OutputDirectory, execute, npz_bytes
+
+_ARG = "monte_carlo() argument"
+
+
+def _whole(value, field: str, low: int, source: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise InputError(field, f"must be a whole number >= {low}, got {value!r}", source)
+    return int(value)
+
+
+def make_config(problem, controller: str, runs: int, radius: float, seed: int, chunk_size: int, kind: str = "montecarlo",
+                grid: tuple = (), source: str = _ARG) -> BatchConfig:
+    """Validate the batch arguments and build its `BatchConfig`.
+
+    Parameters
+    ----------
+    problem : Problem
+    controller : str
+    runs : int
+        Runs (per grid point), >= 1.
+    radius : float
+        Finite, >= 0.
+    seed : int
+        >= 0.
+    chunk_size : int
+        Runs per chunk (task), >= 1.
+    kind : {"montecarlo", "sweep"}
+    grid : tuple
+        ``((key, (values...)), ...)``.
+    source : str
+        Where the arguments came from, for messages.
+    """
+    from symbolic.problem_file import dump_problem
+
+    from .controllers import check_controller_name
+    from .simulation import problem_hash, validate_simulation
+
+    check_controller_name(controller)
+    validate_simulation(problem)
+    runs = _whole(runs, "runs", 1, source)
+    seed = _whole(seed, "seed", 0, source)
+    chunk_size = _whole(chunk_size, "chunk_size", 1, source)
+    if isinstance(radius, bool) or not isinstance(radius, (int, float, np.floating)) or not np.isfinite(radius) or radius < 0:
+        raise InputError("radius", f"must be a finite number >= 0 (state units), got {radius!r}", source)
+    return BatchConfig(kind=kind, problem_text=dump_problem(problem), problem_hash=problem_hash(problem), controller=controller,
+                       runs=runs, radius=float(radius), seed=seed, chunk_size=chunk_size, grid=tuple(grid))
+
+
+def run_config(config: BatchConfig, problem, out=None, resume: bool = False, workers: Optional[int] = None, scheduler=None,
+               progress: bool = False, result_type: type = BatchResult) -> BatchResult:
+    """Execute a batch into ``out`` (a temporary directory if None) and load its table.
+
+    Parameters
+    ----------
+    config : BatchConfig
+    problem : Problem
+        The base problem (labels for the table).
+    out : str or path-like, optional
+        Output directory (see `ftcontrol.execution.OutputDirectory`).
+    resume : bool
+    workers : int, optional
+    scheduler : None, "processes", str or distributed.Client
+    progress : bool
+    result_type : type
+        `BatchResult` subclass to return.
+
+    When every chunk is done, ``results.npz`` (no pickle), ``results.csv`` and
+    ``summary.md`` are written atomically from the chunks in chunk order, so they
+    are byte-identical whatever the worker count or completion order.
+    """
+    temp = out is None
+    path = Path(tempfile.mkdtemp(prefix="ftcontrol-batch-")) if temp else Path(out)
+    try:
+        store = OutputDirectory(path, config, resume=resume)
+        failed = execute(store, workers=workers, scheduler=scheduler, progress=progress)
+        cols = store.read_columns()
+        plan = {c.index: c for c in store.plan}
+        ordered = {}
+        for name, col in cols.items():
+            ordered[name] = col
+            if name == "point":
+                for k, (key, _) in enumerate(config.grid):
+                    ordered[key] = np.array([float(dict(plan[int(i)].overrides)[key]) for i in cols["chunk"]])
+        plant = problem.plant
+        meta = {"kind": config.kind, "problem": problem.name, "controller": config.controller, "runs": config.runs,
+                "radius": config.radius, "seed": config.seed, "chunk_size": config.chunk_size,
+                "grid": [[k, list(v)] for k, v in config.grid], "config_hash": store.digest, "problem_hash": config.problem_hash,
+                "state_labels": [str(s) for s in plant.states], "channel_labels": [ch.name for ch in plant.channels],
+                "failed_chunks": failed, "out": None if temp else str(path)}
+        result = result_type(ordered, meta)
+        if not failed and not temp and len(result):
+            from .execution import _atomic_bytes
+
+            _atomic_bytes(path / "results.npz", npz_bytes(ordered))
+            _atomic_bytes(path / "results.csv", result.to_csv().encode())
+            _atomic_bytes(path / "summary.md", result.summary_markdown().encode())
+        return result
+    finally:
+        if temp:
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: float = 0.5, seed: int = 0,
+                workers: Optional[int] = None, scheduler=None, out=None, resume: bool = False, chunk_size: int = 64,
+                progress: bool = False, **overrides) -> MonteCarloResult:
+    """Simulate ``runs`` closed loops from initial states sampled around ``x0``.
+
+    Parameters
+    ----------
+    problem : Problem
+        E.g. ``ftcontrol.load_problem("manipulator")``.
+    controller : str
+        One of `ftcontrol.controllers.CONTROLLERS`.
+    runs : int
+        Number of runs.
+    radius : float
+        Initial states are uniform in the Euclidean ball of this radius around the
+        problem's ``simulation.x0`` (state units).
+    seed : int
+        Root entropy; run ``i`` uses ``SeedSequence(seed, spawn_key=(i,))``.
+    workers : int, optional
+        Local threads (default: all cores) or, with ``scheduler="processes"``,
+        processes. The results do not depend on it.
+    scheduler : None, "processes", str or distributed.Client
+        ``None`` runs in this process; an address such as ``"tcp://127.0.0.1:8786"``
+        or a ``Client`` runs the chunks on a Dask cluster.
+    out : str or path-like, optional
+        Directory for the chunk files, manifest and aggregated table; a temporary
+        directory (removed afterwards) when omitted.
+    resume : bool
+        Complete the batch already in ``out`` (only missing or failed chunks run).
+    chunk_size : int
+        Runs per task (and per chunk file).
+    progress : bool
+        Show a progress bar (runs/s) on stderr.
+    **overrides
+        Dotted settings for every run, e.g. ``**{"simulation.duration": 5.0}``.
+
+    Returns
+    -------
+    MonteCarloResult
+        One row per run; ``.complete`` is False if a chunk failed (its index is in
+        ``.meta["failed_chunks"]`` and in the manifest; rerun with ``resume=True``).
+
+    Raises
+    ------
+    InputError
+        Bad arguments, a directory holding another batch, an unreachable scheduler.
+    """
+    from .execution import point_problem
+
+    problem = point_problem(problem, overrides.items(), _ARG) if overrides else problem
+    config = make_config(problem, controller, runs, radius, seed, chunk_size)
+    return run_config(config, problem, out, resume, workers, scheduler, progress, MonteCarloResult)
+
+
+__all__ = ["monte_carlo", "make_config", "run_config"]
