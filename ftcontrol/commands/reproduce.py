@@ -1,0 +1,61 @@
+"""``ftcontrol reproduce``: rerun the paper's experiments and write reports beside its numbers."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+EPILOG = """\
+experiments:
+  manipulator   Sections 6.1-6.3: five controllers + the paper's theta sign, Table 5
+  quadrotor     Section 6.4: five controllers, Table 4, the paper-mode gain check
+  delay         Table 6: network delay 0..5 ms
+  detm-sweep    Figure 2: eta, sigma, mu grids, events vs RMS
+  montecarlo    beyond the paper: settling time vs initial-condition radius and T*
+  all           everything, plus DIR/report.md
+
+Each writes DIR/<experiment>/: metrics.json, CSV + Markdown tables, figures
+(PNG + PDF) and report.md (every number the paper reports, ours beside it).
+exit codes: 0 done; 2 bad input.
+"""
+
+
+def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
+    """Register ``reproduce`` with its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+    name : str
+        The subcommand name.
+    helptext : str
+        One-line help.
+    """
+    from ftcontrol.reproduction import EXPERIMENTS
+
+    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("experiment", choices=(*EXPERIMENTS, "all"), help="which experiment to run (see below)")
+    p.add_argument("--out", default="out", metavar="DIR", help="output directory (default: ./out); each experiment writes DIR/<experiment>/")
+    p.add_argument("--quick", action="store_true", help="shorter horizons and fewer runs (minutes -> seconds; not the paper's setup)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the experiment(s); print where the report is.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of `add_parser`.
+    """
+    from pathlib import Path
+
+    from ftcontrol.reproduction import EXPERIMENTS, run_all, run_experiment
+
+    root = Path(args.out)
+    if args.experiment == "all":
+        report = run_all(root, args.quick, not args.no_progress)
+    else:
+        report = run_experiment(args.experiment, root / EXPERIMENTS[args.experiment][2], args.quick, not args.no_progress)["report"]
+    print(f"report: {report}", file=sys.stdout)
+    return 0

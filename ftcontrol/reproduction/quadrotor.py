@@ -1,0 +1,174 @@
+"""Section 6.4: the quadrotor's translational dynamics under the five controllers.
+
+Table 4 metrics over ``[metrics_from, T]`` (the problem sets ``metrics_from = 3`` s
+via the settings; RMS after it), the figures of Section 6.4 (position tracking, tilt
+commands from `symbolic.models.thrust_and_tilt`, FTDO output, triggering instants,
+inter-event histogram), and `verification.check` in paper mode, whose failures show
+that the Section 6.4 gains violate the paper's own conditions (audit F7).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from symbolic.models import thrust_and_tilt
+from symbolic.problem_file import load_problem
+
+from . import figures
+from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, markdown_table, progress
+from .paper_values import PaperValue, values_for
+from .runs import CONTROLLERS, run
+
+FIGURES = {
+    "tracking": "helix tracking, x, y, z of every controller",
+    "tilt": "proposed: thrust and roll/pitch commands from the applied force (limits dotted)",
+    "observer": "proposed: FTDO estimate vs true lumped disturbance per axis",
+    "triggering": "proposed: triggering instants and theta(t)",
+    "inter_event_histogram": "inter-event times, DETM (proposed) vs static (set-ft)",
+}
+
+
+def reason(pv: PaperValue) -> str:
+    """Why our quadrotor number differs from the paper's.
+
+    Parameters
+    ----------
+    pv : PaperValue
+    """
+    k = pv.metric
+    if pv.audit == "F3":
+        return "one of Table 4's duplicated rows; they look like misplaced manipulator rows (F3)"
+    if k == "settling_time":
+        return "first time after which |e1| stays inside the settle band on all axes (criterion undeclared in the paper)"
+    if k == "rms_error":
+        return "RMS of the position error over [metrics_from, T], largest axis; the paper does not say how it aggregates the axes"
+    if k == "peak_input":
+        return "largest applied force component (the thrust limit bounds the norm)"
+    if k == "energy":
+        return "integral of the squared applied force norm, gravity compensation included (units undeclared in the paper)"
+    if k in ("events", "update_reduction"):
+        return "periodic: every sample transmits" if pv.controller in ("ft-cont", "finite-time", "smc-do") else \
+            "event counts of the Section 6.4 trigger gains (which fail the paper's conditions, F7)"
+    if k == "mean_inter_event":
+        return "mean gap between ticks with a transmission"
+    if k == "observer_convergence_time":
+        return "|D - D-hat| within 5 % of sup|D| for good; n/a = never (B10)"
+    return ""
+
+
+def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
+    """Reproduce Section 6.4 and write its artefacts under ``out``.
+
+    Parameters
+    ----------
+    out : str or path-like
+        Output directory.
+    quick : bool
+        5 s instead of 10 s.
+    progress_bar : bool
+        Show progress bars.
+
+    Returns
+    -------
+    dict
+        ``{"metrics": ..., "ours": ..., "report": Path, "paper_check_ok": bool}``.
+    """
+    from verification.report import check
+
+    art = Artefacts(out)
+    problem = load_problem("quadrotor")
+    sim = problem.simulation
+    duration = 5.0 if quick else float(sim.duration)
+    results, ran = {}, {}
+    for name in progress(CONTROLLERS, len(CONTROLLERS), "quadrotor runs", progress_bar):
+        results[name], ran[name] = run(problem, name, duration=duration, metrics_from=3.0)
+    metrics = {n: r.metrics() for n, r in results.items()}
+    art.json("metrics.json", metrics)
+    ours = {}
+    for n, m in metrics.items():
+        vals = {k: m[k] for k in ("settling_time", "peak_input", "energy", "events", "update_reduction", "mean_inter_event", "observer_convergence_time")}
+        vals["rms_error"] = max(m["rms_error_after"])
+        ours.update({f"{n}|{k}": v for k, v in vals.items()})
+    art.json("ours.json", ours)
+    keys = ("settling_time", "rms_error", "peak_input", "energy", "events", "update_reduction", "mean_inter_event")
+    header = ("controller", "settling [s]", "RMS e1 after 3 s, worst axis [m]", "peak |u| component [N]", "energy [N^2 s]", "events",
+              "update reduction [%]", "mean inter-event [s]")
+    rows = [(n, *[ours[f"{n}|{k}"] for k in keys]) for n in CONTROLLERS]
+    art.table("table4", header, rows)
+
+    paper_rep = check(problem, mode="paper")
+    corr_rep = check(problem)
+    fail_header = ("id", "status", "requirement", "message")
+    fail_rows = [(f.id, f.status, f.requirement, f.message) for f in paper_rep.failures]
+    art.table("paper_conditions", fail_header, fail_rows)
+
+    p = results["proposed"]
+    idx = [ix[0] for ix in problem.plant.channel_state_index]
+    labels = ["x", "y", "z"]
+    art.figure(figures.tracking(results, idx, labels, "m", "Quadrotor: helix tracking (Section 6.4)"), "tracking")
+    thrust, phi, theta = thrust_and_tilt(p.inputs.T)
+    fig = _tilt_figure(p.time, thrust, phi, theta, float(sim.saturation[0]) if sim.saturation else None)
+    art.figure(fig, "tilt")
+    art.figure(figures.observer(p, labels, "m/s^2", "Quadrotor (proposed): FTDO estimate vs true D"), "observer")
+    art.figure(figures.triggering({"proposed": p}, labels, "Quadrotor (proposed): triggering instants and theta"), "triggering")
+    art.figure(figures.inter_event_histogram({"proposed": p, "set-ft": results["set-ft"]}, p.sample_time,
+                                             "Quadrotor: inter-event times, DETM vs static trigger"), "inter_event_histogram")
+    tilt_max = float(np.max(np.abs(np.concatenate([phi, theta]))))
+    ours["proposed|max_tilt"] = tilt_max
+    art.json("ours.json", ours)
+
+    cmp_rows = comparison_rows(values_for("quadrotor"), ours, reason)
+    lines = [
+        "# Quadrotor (Section 6.4): paper vs ftcontrol",
+        "",
+        f"Problem `quadrotor` (Section 6.4 gains), {fmt(duration)} s at {fmt(sim.sample_time * 1e3)} ms, thrust norm limit "
+        f"{fmt(sim.saturation[0] if sim.saturation else None)} N, metrics over [3, T]." + (" **Quick run: shortened horizon.**" if quick else ""),
+        "The *ours* column comes from `ours.json` (derived from `metrics.json`); the *paper* column from paper_values.py.",
+        "",
+        "## The Section 6.4 gains fail the paper's own conditions",
+        "",
+        f"`verification.check(problem, mode='paper')`: **{'OK' if paper_rep.ok else 'FAILED'}**, {len(paper_rep.failures)} failures "
+        f"(corrected mode: {'OK' if corr_rep.ok else 'FAILED'}). Audit F7.",
+        "",
+        markdown_table(fail_header, fail_rows),
+        "",
+        "## Every number the paper reports, beside ours",
+        "",
+        markdown_table(COMPARE_HEADER, cmp_rows),
+        "",
+        "## Table 4 for all controllers (ours)",
+        "",
+        markdown_table(header, rows),
+        "",
+        f"Largest roll/pitch command of `proposed` (from `thrust_and_tilt` of the applied force): {fmt(tilt_max)} rad.",
+        "",
+        "## Figures",
+        "",
+        *[f"- `{stem}.png` / `{stem}.pdf`: {cap}" for stem, cap in FIGURES.items()],
+        "",
+    ]
+    report = art.text("report.md", "\n".join(lines))
+    return {"metrics": metrics, "ours": ours, "report": report, "paper_check_ok": paper_rep.ok}
+
+
+def _tilt_figure(time, thrust, phi, theta, limit):
+    plt = figures._plt()
+    fig, ax = plt.subplots(2, 1, figsize=(7.5, 4.6), sharex=True, constrained_layout=True)
+    ax[0].plot(time, thrust, color="C0", lw=0.9, label="thrust |u_pos|")
+    if limit is not None:
+        ax[0].axhline(limit, color="k", ls=":", lw=1, label=f"limit {limit:g} N")
+    ax[0].set_ylabel("thrust [N]")
+    ax[0].legend(loc="upper right", fontsize="small")
+    ax[0].grid(True, alpha=0.3)
+    ax[1].plot(time, phi, lw=0.9, label="roll command phi_d")
+    ax[1].plot(time, theta, lw=0.9, label="pitch command theta_d")
+    for s in (-0.4, 0.4):  # the paper's tilt range (Section 6.4 setting), for reference
+        ax[1].axhline(s, color="k", ls=":", lw=1)
+    ax[1].set_ylabel("tilt command [rad]")
+    ax[1].legend(loc="upper right", fontsize="small")
+    ax[1].grid(True, alpha=0.3)
+    ax[1].set_xlabel("time t [s]")
+    fig.suptitle("Quadrotor (proposed): thrust and tilt commands")
+    return fig
+
+
+__all__ = ["FIGURES", "quadrotor", "reason"]

@@ -1,0 +1,154 @@
+"""Table 6 (network delay) and Figure 2 (DETM parameters) on the manipulator.
+
+Delay and trigger gains are compile-time constants of the engine step, so each grid
+point is its own compiled loop (cached on disk by content hash; each run then costs
+a few tens of milliseconds). One parameter is swept at a time, the others stay at
+Table 3's values.
+"""
+from __future__ import annotations
+
+from symbolic.problem_file import load_problem
+
+from . import figures
+from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, markdown_table, progress
+from .paper_values import DELAYS_MS, PaperValue, values_for
+from .runs import run
+
+#: Figure 2's grids.
+GRIDS = {"eta": (0.1, 0.2, 0.3, 0.4, 0.5), "sigma": (0.02, 0.05, 0.1, 0.2, 0.5), "mu": (0.5, 1.0, 2.0, 3.0, 5.0)}
+
+
+def delay_reason(pv: PaperValue) -> str:
+    """Why our delay-sweep number differs from the paper's.
+
+    Parameters
+    ----------
+    pv : PaperValue
+    """
+    if pv.metric.startswith("rms"):
+        return "RMS of e1 after metrics_from; at zero delay the paper's Table 6 and Table 5 disagree (F2)"
+    if pv.metric.startswith("events") or pv.metric.startswith("update"):
+        return "Girard's theta sign (D1, D2); the paper's event counts are inconsistent (F1)"
+    if pv.metric == "min_inter_event":
+        return "intervals on a 1-sample grid are whole multiples of the sample time (F5)"
+    return ""
+
+
+def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
+    """Table 6: ``proposed`` with a one-way delay of 0..5 samples.
+
+    Parameters
+    ----------
+    out : str or path-like
+        Output directory.
+    quick : bool
+        4 s runs and delays 0, 2, 5 ms only.
+    progress_bar : bool
+        Show progress bars.
+
+    Returns
+    -------
+    dict
+        ``{"metrics": ..., "ours": ..., "report": Path}``.
+    """
+    art = Artefacts(out)
+    problem = load_problem("manipulator")
+    dt = float(problem.simulation.sample_time)
+    duration = 4.0 if quick else float(problem.simulation.duration)
+    delays = (0, 2, 5) if quick else DELAYS_MS
+    metrics, ours = {}, {}
+    for d in progress(delays, len(delays), "delay sweep", progress_bar):
+        r, _ = run(problem, "proposed", duration=duration, delay=round(d * 1e-3 / dt) * dt)
+        m = r.metrics()
+        metrics[f"proposed@{d}ms"] = m
+        ours.update({f"proposed|rms_error_q1@{d}ms": m["rms_error_after"][0], f"proposed|rms_error_q2@{d}ms": m["rms_error_after"][1],
+                     f"proposed|events@{d}ms": m["events"], f"proposed|update_reduction@{d}ms": m["update_reduction"],
+                     f"proposed|min_inter_event@{d}ms": m["min_inter_event"]})
+    ours["proposed|min_inter_event"] = min(v for k, v in ours.items() if k.startswith("proposed|min_inter_event@") and v is not None)
+    art.json("metrics.json", metrics)
+    art.json("ours.json", ours)
+    header = ("delay [ms]", "RMS e1 q1 [rad]", "RMS e1 q2 [rad]", "events", "update reduction [%]", "min inter-event [s]", "status")
+    rows = [(d, ours[f"proposed|rms_error_q1@{d}ms"], ours[f"proposed|rms_error_q2@{d}ms"], ours[f"proposed|events@{d}ms"],
+             ours[f"proposed|update_reduction@{d}ms"], ours[f"proposed|min_inter_event@{d}ms"], metrics[f"proposed@{d}ms"]["status"]) for d in delays]
+    art.table("table6", header, rows)
+    art.figure(figures.sweep(list(delays), {"RMS e1 q1": [r[1] for r in rows], "RMS e1 q2": [r[2] for r in rows]}, "one-way delay tau_d [ms]",
+                             "RMS tracking error after metrics_from [rad]", "Manipulator: delay sweep (Table 6)", logy=True,
+                             right=("events", [r[3] for r in rows], "events [-]")), "delay_sweep")
+    paper = [pv for pv in values_for("delay") if "@" not in pv.metric or int(pv.metric.split("@")[1][:-2]) in delays]
+    cmp_rows = comparison_rows(paper, ours, delay_reason)
+    lines = [
+        "# Delay sweep (Table 6): paper vs ftcontrol",
+        "",
+        f"`proposed` on the manipulator, {fmt(duration)} s, delay a whole number of {fmt(dt * 1e3)} ms samples." + (" **Quick run.**" if quick else ""),
+        "",
+        markdown_table(COMPARE_HEADER, cmp_rows),
+        "",
+        "## Ours",
+        "",
+        markdown_table(header, rows),
+        "",
+        "Figure: `delay_sweep.png` / `.pdf` (RMS per joint and events against the delay).",
+        "",
+    ]
+    return {"metrics": metrics, "ours": ours, "report": art.text("report.md", "\n".join(lines))}
+
+
+def detm_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
+    """Figure 2: events and RMS of ``proposed`` over the eta, sigma and mu grids.
+
+    Parameters
+    ----------
+    out : str or path-like
+        Output directory.
+    quick : bool
+        3 s runs and the grid ends only.
+    progress_bar : bool
+        Show progress bars.
+
+    Returns
+    -------
+    dict
+        ``{"metrics": ..., "rows": ..., "report": Path}``.
+    """
+    art = Artefacts(out)
+    problem = load_problem("manipulator")
+    duration = 4.0 if quick else float(problem.simulation.duration)
+    grids = {k: (v[0], v[-1]) for k, v in GRIDS.items()} if quick else GRIDS
+    jobs = [(k, v) for k, vals in grids.items() for v in vals]
+    metrics, rows = {}, []
+    for k, v in progress(jobs, len(jobs), "DETM sweep", progress_bar):
+        r, _ = run(problem, "proposed", duration=duration, **{f"trigger.{k}": float(v)})
+        m = r.metrics()
+        metrics[f"proposed[{k}={v:g}]"] = m
+        rows.append((k, v, m["events"], m["update_reduction"], m["rms_error_after"][0], m["rms_error_after"][1], m["settling_time"]))
+    art.json("metrics.json", metrics)
+    header = ("parameter", "value", "events", "update reduction [%]", "RMS e1 q1 [rad]", "RMS e1 q2 [rad]", "settling [s]")
+    art.table("detm_sweep", header, rows)
+    plt = figures._plt()
+    fig, ax = plt.subplots(figsize=(7.0, 4.0), constrained_layout=True)
+    for i, k in enumerate(grids):
+        pts = [r for r in rows if r[0] == k]
+        ax.plot([r[2] for r in pts], [max(r[4], r[5]) for r in pts], "o-", color=f"C{i}", label=f"{k} swept (others Table 3)")
+        for r in pts:
+            ax.annotate(f"{r[1]:g}", (r[2], max(r[4], r[5])), fontsize="x-small", xytext=(3, 3), textcoords="offset points")
+    ax.set_xlabel("events [-]")
+    ax.set_ylabel("worst-joint RMS e1 after metrics_from [rad]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    fig.suptitle("Manipulator: DETM parameters, events vs RMS (Figure 2)")
+    art.figure(fig, "detm_sweep")
+    lines = [
+        "# DETM parameter sweep (Figure 2)",
+        "",
+        f"`proposed` on the manipulator, {fmt(duration)} s, one parameter swept at a time. The paper gives this study as a figure "
+        "only; it reports no number to compare." + (" **Quick run: grid ends only.**" if quick else ""),
+        "",
+        markdown_table(header, rows),
+        "",
+        "Figure: `detm_sweep.png` / `.pdf` (events against worst-joint RMS, points labelled by the swept value).",
+        "",
+    ]
+    return {"metrics": metrics, "rows": rows, "report": art.text("report.md", "\n".join(lines))}
+
+
+__all__ = ["GRIDS", "delay_sweep", "detm_sweep", "delay_reason"]
