@@ -1,0 +1,121 @@
+"""Qualitative facts of the reproduction (quick settings), and the honesty of report.md."""
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+from ftcontrol.reproduction.artefacts import fmt
+from ftcontrol.reproduction.manipulator import RUNS, manipulator, ours_values
+from ftcontrol.reproduction.montecarlo import monte_carlo
+from ftcontrol.reproduction.paper_values import values_for
+
+
+@pytest.fixture(scope="module")
+def manip(tmp_path_factory):
+    out = tmp_path_factory.mktemp("manipulator")
+    return out, manipulator(out, quick=True, progress_bar=False)
+
+
+@pytest.fixture(scope="module")
+def mc(tmp_path_factory):
+    out = tmp_path_factory.mktemp("montecarlo")
+    return out, monte_carlo(out, quick=True, progress_bar=False, radii=(1.0, 10.0, 1000.0), samples=2)
+
+
+def test_event_ordering_girard_static_periodic(manip):
+    m = manip[1]["metrics"]
+    assert m["proposed"]["events"] < m["set-ft"]["events"] < m["ft-cont"]["events"] == m["ft-cont"]["samples"]
+
+
+def test_fixed_time_settles_no_later_than_finite_time(manip):
+    m = manip[1]["metrics"]
+    assert m["proposed"]["settling_time"] is not None and m["finite-time"]["settling_time"] is not None
+    assert m["ft-cont"]["settling_time"] <= m["finite-time"]["settling_time"]
+
+
+def test_paper_sign_theta_goes_negative(manip):
+    out, _ = manip
+    rows = (out / "trigger_sign.csv").read_text().splitlines()
+    paper = next(r for r in rows if r.startswith("proposed-paper-sign")).split(",")
+    girard = next(r for r in rows if r.startswith("proposed,")).split(",")
+    assert float(paper[4]) < 0 <= float(girard[4])   # min theta
+    assert int(paper[5]) > 0 and int(girard[5]) == 0  # samples with theta < 0
+
+
+def test_artefacts_written(manip):
+    out, _ = manip
+    for stem in ("tracking", "errors", "torques", "observer", "triggering", "cumulative_events", "inter_event_histogram"):
+        assert (out / f"{stem}.png").stat().st_size > 0 and (out / f"{stem}.pdf").stat().st_size > 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert set(metrics) == set(RUNS)
+    assert {"events", "settling_time", "rms_error_after", "energy"} <= set(metrics["proposed"])
+    assert not list(out.glob(".*.tmp"))
+
+
+def _comparison_rows(report: str):
+    lines = report.split("## Every number the paper reports, beside ours", 1)[1].split("\n## ", 1)[0].strip().splitlines()
+    header = [c.strip() for c in lines[0].strip("|").split("|")]
+    assert header[3:5] == ["paper", "ours"]
+    return [[c.strip() for c in re.split(r"(?<!\\)\|", ln.strip().strip("|"))] for ln in lines[2:]]
+
+
+def test_report_has_every_paper_value_and_ours_comes_from_metrics(manip):
+    out, res = manip
+    report = (out / "report.md").read_text()
+    rows = _comparison_rows(report)
+    paper = values_for("manipulator")
+    assert len(rows) == len(paper)
+    # ours.json is exactly what the metrics give (recomputed here from metrics.json and the definitions)
+    ours = json.loads((out / "ours.json").read_text())
+    metrics = json.loads((out / "metrics.json").read_text())
+    for name, m in metrics.items():
+        assert ours[f"{name}|events"] == m["events"]
+        assert ours[f"{name}|rms_error_q1"] == m["rms_error_after"][0]
+        assert ours[f"{name}|energy_per_time"] == pytest.approx(m["energy"] / 4.0)
+    for row, pv in zip(rows, paper):
+        assert row[1] == pv.controller and row[2] == pv.metric and row[3] == fmt(pv.value)
+        mine = ours.get(f"{pv.controller}|{pv.metric}")
+        assert row[4] == fmt(mine)
+        if mine is not None:
+            # our column is never the paper's number (unless we computed the same value, e.g. periodic events)
+            assert float(row[4]) == pytest.approx(float(mine), rel=1e-3, abs=1e-12)
+        if row[4] == row[3]:  # equal to the paper's only where both are forced: periodic transmission
+            assert pv.controller in ("ft-cont", "finite-time") and pv.metric in ("events", "update_reduction")
+
+
+def test_monte_carlo_nominal_below_bound_where_sampling_follows(mc):
+    _, res = mc
+    T = res["bounds"]["T_star"]
+    nominal = res["summary"]["ft-cont/nominal"]
+    followed = [R for R, ok in res["follows"].items() if ok]
+    assert followed, "the sampled loop should follow the continuous one at small radii"
+    for R in followed:
+        assert nominal[R]["t_e1"]["max"] is not None and nominal[R]["t_e1"]["max"] <= T
+    # at the largest radius the 1 ms loop breaks; at dt/50 the same states settle below T*
+    assert not res["follows"][1000.0]
+    assert res["fine"][1000.0]["faults"] == 0 and res["fine"][1000.0]["t_e1"]["max"] <= T
+
+
+def test_monte_carlo_saturation_breaks_independence(mc):
+    _, res = mc
+    sat = res["summary"]["ft-cont/ftdo+sat"]
+    nominal = res["summary"]["ft-cont/nominal"]
+    assert sat[10.0]["t_e1"]["median"] is None or sat[10.0]["t_e1"]["median"] > nominal[10.0]["t_e1"]["median"]
+
+
+def test_cli_help_lists_experiments():
+    from ftcontrol.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "--help"])
+    assert exc.value.code == 0
+
+
+def test_cli_rejects_unknown_experiment(capsys):
+    from ftcontrol.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["reproduce", "pendulum"])
+    assert exc.value.code == 2
