@@ -185,7 +185,10 @@ def point_problem(problem, overrides: Iterable, source: str = "grid"):
     for key in ov:
         if "." not in key:
             raise InputError(key, "a grid key is a dotted settings field such as 'trigger.eta' or 'simulation.sample_time'", source)
-    p, opts = apply_overrides(problem, ov)
+    try:
+        p, opts = apply_overrides(problem, ov)
+    except InputError as exc:
+        raise exc.located(source) from None
     if opts:
         raise InputError(next(iter(opts)), "engine options cannot be swept; allowed: dotted settings fields", source)
     validate_simulation(p, source)
@@ -563,7 +566,7 @@ def _pool(store: OutputDirectory, pending: list, workers: int, bar: Progress) ->
 def _dask(store: OutputDirectory, pending: list, client, scheduler, bar: Progress) -> None:
     from distributed import as_completed
 
-    owned = client is not scheduler
+    owned = not isinstance(scheduler, type(client))  # we opened it from an address: we close it
     try:
         futures = {client.submit(_run_chunk_task, store.config, c, key=f"ftcontrol-chunk-{store.digest[:16]}-{c.index}", pure=False): c
                    for c in pending}

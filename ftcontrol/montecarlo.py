@@ -91,6 +91,10 @@ def run_config(config: BatchConfig, problem, out=None, resume: bool = False, wor
     ``summary.md`` are written atomically from the chunks in chunk order, so they
     are byte-identical whatever the worker count or completion order.
     """
+    if scheduler is not None and scheduler != "processes":
+        from .execution import connect
+
+        connect(scheduler).close() if isinstance(scheduler, str) else None  # fail fast, before any file is written
     temp = out is None
     path = Path(tempfile.mkdtemp(prefix="ftcontrol-batch-")) if temp else Path(out)
     try:

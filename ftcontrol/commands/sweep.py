@@ -1,0 +1,95 @@
+"""``ftcontrol sweep``: simulate every point of a grid of settings.
+
+``--set trigger.eta=0.1,0.2,0.3 --set trigger.sigma=0.5,0.9`` is a 3 x 2 grid;
+every point runs ``--runs`` initial states (default 1: the problem's ``x0``).
+Files as for ``ftcontrol montecarlo``, with a column per grid key.
+"""
+from __future__ import annotations
+
+import argparse
+
+from symbolic.errors import InputError
+
+EPILOG = """\
+examples:
+  ftcontrol sweep manipulator --set trigger.eta=0.1,0.2,0.3 --set trigger.sigma=0.5,0.9 --out sw/
+  ftcontrol sweep manipulator --set trigger.eta=0.1,0.3 --runs 50 --radius 0.5 --out sw/
+  ftcontrol sweep manipulator --set trigger.eta=0.1,0.3 --out sw/ --resume
+
+exit codes: 0 every chunk done; 1 a chunk failed (rerun with --resume);
+2 bad input, an unreachable scheduler, or DIR holds another batch.
+"""
+
+
+def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
+    """Register ``sweep``.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+    name : str
+        The subcommand name.
+    helptext : str
+        One-line help.
+    """
+    from ftcontrol.commands.montecarlo import add_common
+
+    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common(p)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...", dest="grid", required=True,
+                   help="a dotted setting and its values, e.g. trigger.eta=0.1,0.2 (repeat for more axes)")
+    p.add_argument("--runs", type=int, default=1, metavar="N", help="runs per grid point (default: 1)")
+    p.add_argument("--radius", type=float, default=0.0, metavar="R", help="ball of initial states around x0 (default: 0)")
+    return p
+
+
+def parse_grid(items: list) -> dict:
+    """``["trigger.eta=0.1,0.2", ...]`` -> ``{"trigger.eta": [0.1, 0.2]}``.
+
+    Parameters
+    ----------
+    items : list of str
+        The ``--set`` arguments.
+
+    Raises
+    ------
+    InputError
+        ``--set``: not ``KEY=V1,V2``, a repeated key, or a value that is not a number.
+    """
+    grid = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not text.strip():
+            raise InputError("--set", f"expected KEY=V1,V2,... (e.g. trigger.eta=0.1,0.2), got {item!r}")
+        if key in grid:
+            raise InputError("--set", f"{key!r} is given twice; list all its values in one --set")
+        values = []
+        for v in text.split(","):
+            v = v.strip()
+            try:
+                values.append(int(v) if v.lstrip("+-").isdigit() else float(v))
+            except ValueError:
+                raise InputError(f"--set {key}", f"{v!r} is not a number") from None
+        grid[key] = values
+    return grid
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the sweep; return the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
+    from ftcontrol.commands.montecarlo import finish
+    from ftcontrol.sweep import sweep
+    from symbolic.problem_file import load_problem
+
+    grid = parse_grid(args.grid)
+    problem = load_problem(args.problem)
+    result = sweep(problem, grid, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,
+                   scheduler=args.scheduler, out=args.out, resume=args.resume, chunk_size=args.chunk_size,
+                   progress=not args.no_progress)
+    return finish(result, args.out)
