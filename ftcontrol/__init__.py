@@ -21,7 +21,7 @@ _LAZY = {
     "simulate": "ftcontrol.simulation",
     "SimulationResult": "ftcontrol.result",
     "monte_carlo": "ftcontrol.montecarlo",
-    "sweep": "ftcontrol.sweep",
+    "sweep": "ftcontrol.sweeps",
 }
 
 

@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         The parsed command line.
     """
     from ftcontrol.commands.montecarlo import finish
-    from ftcontrol.sweep import sweep
+    from ftcontrol.sweeps import sweep
     from symbolic.problem_file import load_problem
 
     grid = parse_grid(args.grid)
