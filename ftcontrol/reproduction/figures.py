@@ -126,10 +126,10 @@ def inputs(time: np.ndarray, applied: np.ndarray, commanded: np.ndarray, labels:
         if limit is not None:
             for s in (-limit, limit):
                 ax[k].axhline(s, color="k", ls=":", lw=1)
-        lo = min(applied[k, keep].min(), -(limit or 0)) if limit else applied[k, keep].min()
-        hi = max(applied[k, keep].max(), limit or 0) if limit else applied[k, keep].max()
-        pad = 0.15 * (hi - lo + 1e-9)
-        ax[k].set_ylim(lo - pad, hi + pad)  # the commanded torque leaves this range at t = 0; say so in the legend
+        if limit is not None:
+            # symlog: linear inside the limit, logarithmic beyond it, so the commanded
+            # torque (far beyond the limit at t = 0) is shown whole, not clipped.
+            ax[k].set_yscale("symlog", linthresh=limit)
         ax[k].set_ylabel(f"{labels[k]} [{unit}]")
         ax[k].grid(True, alpha=0.3)
     ax[0].legend(loc="upper right", fontsize="small")

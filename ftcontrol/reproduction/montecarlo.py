@@ -279,7 +279,7 @@ def monte_carlo(out, quick: bool = False, progress_bar: bool = True, radii=RADII
 
 def _figure(summary: dict, fine: dict, radii, b: dict, dt: float, dt_fine: float):
     plt = figures._plt()
-    fig, ax = plt.subplots(1, len(CASES), figsize=(11, 3.8), sharey=True, constrained_layout=True)
+    fig, ax = plt.subplots(1, len(CASES), figsize=(11, 5.0), sharey=True, constrained_layout=True)
     for k, case in enumerate(CASES):
         a = ax[k]
         for law, color in zip(LAWS, ("C1", "C2")):
@@ -300,7 +300,11 @@ def _figure(summary: dict, fine: dict, radii, b: dict, dt: float, dt_fine: float
         a.set_xlabel("initial-condition radius R [state units]")
         a.set_title({"nominal": "nominal (oracle D, no saturation)", "ftdo": "FTDO, no saturation", "ftdo+sat": "FTDO + torque limit"}[case], fontsize="medium")
         a.grid(True, which="both", alpha=0.3)
-        a.legend(fontsize="x-small", loc="upper left")
+    handles, names = {}, {}
+    for a in ax:  # one legend for all panels, below them, so no curve is hidden
+        for h, lab in zip(*a.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=4, fontsize="small")
     ax[0].set_ylabel(f"settling time t_e1 [s] (dt = {dt * 1e3:g} ms)")
     fig.suptitle("Manipulator: settling time against the initial-condition radius")
     return fig
