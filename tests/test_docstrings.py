@@ -54,7 +54,6 @@ INCOMPLETE: dict[str, str] = {
     "verification.sampling": "being written in parallel; 11 gaps when the list was made",
     "verification.trigger": "being written in parallel; 19 gaps when the list was made",
     "verification.tune": "being written in parallel; 15 gaps when the list was made",
-    "ftcontrol": "being written in parallel; 2 gaps when the list was made",
     "ftcontrol.cli": "being written in parallel; 2 gaps when the list was made",
     "ftcontrol.commands.check": "being written in parallel; 4 gaps when the list was made",
     "ftcontrol.commands.derive": "being written in parallel; 4 gaps when the list was made",
