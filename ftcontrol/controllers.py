@@ -4,16 +4,12 @@ Every controller produces one `ControllerParts`: a Function
 ``law(t, x, dhat, c) -> (u*, e1, e_n, c')`` over the *physical* state ``x`` with one
 entry per channel, the trigger it runs with and the observer that feeds ``dhat``.
 
-========== ============================================================ ============
-name       law                                                          trigger
-========== ============================================================ ============
-proposed   derived fixed-time backstepping (Eqs. (18)-(25)) + FTDO      the problem's
-ft-cont    the same law and FTDO                                         periodic
-finite-time the same derivation with ``k_i2 = 0`` (gamma1 and linear      periodic
-           terms only) + FTDO
-set-ft     the same law as ``proposed`` + FTDO                           static
-smc-do     boundary-layer sliding mode + linear disturbance observer     periodic
-========== ============================================================ ============
+- ``proposed``: derived fixed-time backstepping (Eqs. (18)-(25)) + FTDO; the problem's trigger.
+- ``ft-cont``: the same law and FTDO; periodic (every sample).
+- ``finite-time``: the same derivation with ``k_i2 = 0`` (gamma1 and linear terms only)
+  + FTDO; periodic.
+- ``set-ft``: the same law as ``proposed`` + FTDO; static trigger.
+- ``smc-do``: boundary-layer sliding mode + linear disturbance observer; periodic.
 
 ``set-ft`` keeps the problem's ``eta``, ``m``, dwell and scope and drops ``theta``.
 """

@@ -148,8 +148,9 @@ def _is_identity(plant) -> bool:
 
 
 def _saturation_kind(problem: Problem) -> str:
-    kind = getattr(problem.simulation, "saturation_kind", "box")
-    return "norm" if kind == "norm" else "componentwise"
+    # The problem file says "box"/"norm"; the actuator's own vocabulary is
+    # "componentwise"/"norm".
+    return "norm" if problem.simulation.saturation_kind == "norm" else "componentwise"
 
 
 def parameter_symbols(problem: Problem) -> list:

@@ -473,9 +473,6 @@ MODEL_PARAMETERS: dict[str, tuple] = {
     "quadrotor": QUADROTOR_PARAMETERS,
 }
 
-#: How a problem's ``saturation`` applies to the physical inputs of each model:
-#: ``"componentwise"`` (each input within +-limit) or ``"norm"`` (|u| <= limit).
-SATURATION_KIND: dict[str, str] = {name: "componentwise" for name in MODELS} | {"quadrotor": "norm"}
 
 
 def _did_you_mean(word: str, options) -> str:
@@ -520,7 +517,6 @@ def build_model(name: str, **parameters: float) -> MultiChannelPlant:
 __all__ = [
     "MODELS",
     "MODEL_PARAMETERS",
-    "SATURATION_KIND",
     "Parameter",
     "build_model",
     "limit_thrust",

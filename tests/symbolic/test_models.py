@@ -10,10 +10,10 @@ import pytest
 import sympy as sp
 
 from symbolic.errors import InputError
+from symbolic.problem_file import load_problem
 from symbolic.models import (
     MODEL_PARAMETERS,
     MODELS,
-    SATURATION_KIND,
     build_model,
     limit_thrust,
     quadrotor_mass,
@@ -148,7 +148,8 @@ def test_limit_thrust_keeps_direction_and_nan():
     assert np.isnan(limit_thrust([np.nan, 0.0, 100.0], 35.0)).any()
     with pytest.raises(ValueError, match="thrust_max"):
         limit_thrust(u, -1.0)
-    assert SATURATION_KIND["quadrotor"] == "norm" and SATURATION_KIND["two-link-manipulator"] == "componentwise"
+    assert load_problem("quadrotor").simulation.saturation_kind == "norm"
+    assert load_problem("manipulator").simulation.saturation_kind == "box"
 
 
 # ----------------------------------------------------------------------------- bad input
