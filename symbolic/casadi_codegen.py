@@ -49,7 +49,25 @@ _C_KEYWORDS = frozenset(
 def check_identifier(name: str, what: str = "name") -> str:
     """Return ``name`` if it is a safe C/CasADi identifier, else raise `InputError`.
 
-    Allowed: ``^[A-Za-z][A-Za-z0-9_]{0,31}$``, not a C or Python keyword, no dunder.
+    Allowed: ``^[A-Za-z][A-Za-z0-9_]{0,31}$`` (`IDENTIFIER`), not a C or Python
+    keyword, no ``__`` anywhere.
+
+    Parameters
+    ----------
+    name : str
+        The candidate Function, input or output name.
+    what : str
+        The field named in the error, e.g. ``"function name"``.
+
+    Returns
+    -------
+    str
+        ``name`` unchanged.
+
+    Raises
+    ------
+    InputError
+        If ``name`` is not a string, does not match, contains ``__`` or is a keyword.
     """
     if not isinstance(name, str) or not IDENTIFIER.match(name) or "__" in name:
         raise InputError(what, f"{name!r} is not allowed; use a letter followed by up to 31 letters, digits or '_' (no '__')")
@@ -111,7 +129,23 @@ class LawFunctions:
         return self.filter_rhs is not None
 
     def alpha(self, i: int) -> ca.Function:
-        """The virtual control ``alpha_i`` (1-based, ``1 <= i <= n - 1``)."""
+        """The virtual control ``alpha_i`` (1-based, ``1 <= i <= n - 1``).
+
+        Parameters
+        ----------
+        i : int
+            Step index, ``1 <= i <= n - 1``.
+
+        Returns
+        -------
+        casadi.Function
+            ``(t, x, dhat[, z]) -> alpha``, the same object as ``alphas[i - 1]``.
+
+        Raises
+        ------
+        IndexError
+            If ``i`` is out of range.
+        """
         if not 1 <= i <= len(self.alphas):
             raise IndexError(f"alpha_{i} does not exist; a channel of order {self.n} has alpha_1..alpha_{self.n - 1}")
         return self.alphas[i - 1]
@@ -194,6 +228,14 @@ def law_functions(law: Any) -> LawFunctions:
     Returns
     -------
     LawFunctions
+        ``route = "sympy"``.
+
+    Raises
+    ------
+    DerivationError
+        If the law does not have ``n + 1`` reference symbols.
+    ConversionError
+        If an expression has no safe CasADi counterpart.
     """
     plant = law.plant
     n = plant.n
@@ -247,6 +289,21 @@ def expr_function(
         Substituted as constants.
     output : str
         Output name when ``exprs`` is a sequence.
+
+    Returns
+    -------
+    casadi.Function
+        Inputs in the order of ``inputs``, outputs in the order of ``exprs``; an
+        empty output column is ``0x1``.
+
+    Raises
+    ------
+    InputError
+        If a name is not a plain identifier (`check_identifier`), an input and an
+        output share a name, or a symbol appears in two inputs. A symbol that is
+        both a parameter and an input is silently taken as the input.
+    ConversionError
+        If an expression cannot be converted.
 
     Examples
     --------
@@ -302,6 +359,26 @@ def patch_coefficients_hermite(a: float, w: float, smoothness: int) -> tuple:
     ``sum_j (2j+1)_d b_j = (a)_d`` with falling factorials, independent of ``w``.
     This is a separate construction from `symbolic.sig.patch_coefficients` (a Taylor
     polynomial in ``e^2``), so the two routes check each other.
+
+    Parameters
+    ----------
+    a : float
+        Exponent of ``sig(e, a) = |e|^a sgn(e)``.
+    w : float
+        Patch half-width ``varpi > 0`` (the matching point ``e = w``).
+    smoothness : int
+        ``m >= 1``: derivatives ``0..m`` match at ``w``, so the patched function is
+        ``C^m``.
+
+    Returns
+    -------
+    tuple of float
+        ``c_0 .. c_m``.
+
+    Raises
+    ------
+    ValueError
+        If ``smoothness < 1``.
     """
     import numpy as np
 
@@ -341,6 +418,16 @@ def default_patch_smoothness(n: int) -> int:
     ``alpha_1`` is differentiated ``n - 1`` times on the way to ``u*``
     (checklist C7: ``alpha_i`` must be ``C^(n-i)``). Same policy as
     `symbolic.backstepping`, so that both routes derive the same law.
+
+    Parameters
+    ----------
+    n : int
+        Channel order.
+
+    Returns
+    -------
+    int
+        The patch smoothness ``m``.
     """
     return 1 if n <= 2 else n - 1
 
@@ -353,6 +440,21 @@ def patch_plan(n: int, gamma1: float, gamma2: float, smoothness: Optional[int] =
     for ``n >= 3``, ``gamma2`` is patched in step ``i < n`` when
     ``gamma2 < n - i + 1`` (``alpha_i`` must be ``C^(n-i)``) unless it is an odd
     integer (then ``sig(e, gamma2) = e^gamma2`` is a polynomial).
+
+    Parameters
+    ----------
+    n : int
+        Channel order.
+    gamma1, gamma2 : float
+        The controller exponents (`ControllerSettings`).
+    smoothness : int, optional
+        Patch smoothness ``m`` for every patched term; default
+        `default_patch_smoothness` of ``n``.
+
+    Returns
+    -------
+    tuple of (int or None, int or None)
+        ``n`` pairs ``(m1, m2)``, step 1 first.
 
     Raises
     ------
@@ -383,7 +485,7 @@ def derive_ad(
 
     An implementation independent of `symbolic.backstepping`: only ``f_i``, ``g_i``
     and ``y_r`` are converted from SymPy; the recursion, ``K_i``, the sig patch and
-    all derivatives are CasADi. With ``e_1 = x_1 - y_r``, ``e_i = x_i - alpha_{i-1}``:
+    all derivatives are CasADi. With ``e_1 = x_1 - y_r``, ``e_i = x_i - alpha_{i-1}``::
 
         alpha_i = (-f_i + alpha_{i-1}' - K_i(e_i) - c g_{i-1} e_{i-1}) / g_i
         u*      = (-f_n + alpha_{n-1}' - dhat - K_n(e_n) - c g_{n-1} e_{n-1}) / g_n
@@ -395,17 +497,29 @@ def derive_ad(
     Parameters
     ----------
     plant : StrictFeedbackPlant
+        The channel; parameters are replaced by their nominal values.
     reference : sympy.Expr or float
-        ``y_r(t)``; its derivatives are taken by CasADi AD as well.
+        ``y_r(t)`` in ``plant.time``; its derivatives are taken by CasADi AD as well.
     settings : ControllerSettings, optional
+        Gains, exponents, coupling and singularity handling; default
+        ``ControllerSettings()``.
     patch_smoothness : int, optional
         ``m`` of the ``C^m`` patch; default `default_patch_smoothness`.
+
+    Returns
+    -------
+    LawFunctions
+        ``route = "ad"``, without filter Functions.
 
     Raises
     ------
     DerivationError
         For ``singularity = "filter"`` (it has no ``alpha'`` to differentiate; use
-        the SymPy route).
+        the SymPy route), an unknown coupling, ``patch_width <= 0`` in patched mode,
+        or a ``gamma2 >= 3`` that would need a patch (`patch_plan`).
+    ValueError
+        If a gain tuple is too short for the channel order
+        (`ControllerSettings.gains_for`).
     """
     settings = settings or ControllerSettings()
     if settings.singularity == "filter":
@@ -477,6 +591,27 @@ def stacked_u_star(plant: MultiChannelPlant, laws: Sequence[LawFunctions], name:
     and ``u = Phi(t, x, v)`` (`MultiChannelPlant.input_map`) with ``v_j`` the output
     of channel ``j``'s ``u_star`` on its own states. Filter states, if any, are
     stacked channel by channel into an input ``z``.
+
+    Parameters
+    ----------
+    plant : MultiChannelPlant
+        The plant; its ``input_map`` is converted with nominal parameters.
+    laws : sequence of LawFunctions
+        One law per channel, in channel order.
+    name : str
+        Name of the Function (a plain identifier).
+
+    Returns
+    -------
+    casadi.Function
+        ``(t, x, dhat[, z]) -> u``.
+
+    Raises
+    ------
+    InputError
+        If ``name`` is not a plain identifier.
+    DerivationError
+        If the number of laws differs from the number of channels.
     """
     check_identifier(name, "function name")
     if len(laws) != len(plant.channels):
@@ -537,6 +672,17 @@ def emit_c(law_or_function: Any, directory: Union[str, Path], name: str = "u_sta
         Created if missing.
     name : str
         Name of the C function and of the files (a plain identifier).
+
+    Returns
+    -------
+    pathlib.Path
+        ``directory / (name + ".c")``.
+
+    Raises
+    ------
+    InputError
+        If ``name`` or an input/output name is not a plain identifier, or
+        ``directory`` is a file or cannot be created.
     """
     check_identifier(name, "--emit-c function name")
     if isinstance(law_or_function, ca.Function):

@@ -127,7 +127,28 @@ class SympyToCasadi:
 
     # ------------------------------------------------------------------ public API
     def __call__(self, expr: Union[sp.Basic, Number], field: Optional[str] = None) -> ca.SX:
-        """Convert one expression; ``field`` overrides the name used in errors."""
+        """Convert one expression; ``field`` overrides the name used in errors.
+
+        Parameters
+        ----------
+        expr : sympy.Basic or int or float
+            The expression; a Python number becomes a constant SX.
+        field : str, optional
+            New name for error messages. It replaces `field` for this and all
+            later calls of this converter.
+
+        Returns
+        -------
+        casadi.SX
+            A 1x1 SX.
+
+        Raises
+        ------
+        ConversionError
+            For a non-SymPy argument, a node with no safe CasADi counterpart
+            (e.g. a fractional power of a possibly negative base), or a tree nested
+            too deeply.
+        """
         if field is not None:
             self.field = field
         if isinstance(expr, (int, float)) and not isinstance(expr, bool):
@@ -145,7 +166,23 @@ class SympyToCasadi:
             sys.setrecursionlimit(old)
 
     def many(self, exprs: Iterable[sp.Basic]) -> ca.SX:
-        """Convert a sequence of expressions into one column SX (shared memo)."""
+        """Convert a sequence of expressions into one column SX (shared memo).
+
+        Parameters
+        ----------
+        exprs : iterable of sympy.Basic
+            The expressions, in output order.
+
+        Returns
+        -------
+        casadi.SX
+            A column with one entry per expression (``0x1`` when empty).
+
+        Raises
+        ------
+        ConversionError
+            As for a single call.
+        """
         items = [self(e) for e in exprs]
         return ca.vertcat(*items) if items else ca.SX(0, 1)
 
@@ -383,9 +420,21 @@ def convert(
     Parameters
     ----------
     exprs : sympy.Expr or sequence of sympy.Expr
+        One expression (or a Python number), or several.
     symbols : mapping of sympy.Symbol to casadi.SX or float
+        What each free symbol becomes, as for `SympyToCasadi`.
     field : str
         Name used in error messages.
+
+    Returns
+    -------
+    casadi.SX
+        1x1 for a single expression, else a column with one entry per expression.
+
+    Raises
+    ------
+    ConversionError
+        For anything without a safe CasADi counterpart.
     """
     conv = SympyToCasadi(symbols, field)
     if isinstance(exprs, sp.Basic) or isinstance(exprs, (int, float)):
@@ -402,7 +451,32 @@ def convert_cse(
     """Convert the output of `sympy.cse` (``replacements, reduced``) into one column SX.
 
     The replacement symbols are converted on first use, inside the guard context of
-    that use (see the module docstring), and shared afterwards.
+    that use (see the module docstring), and shared afterwards. Each replacement
+    symbol is renamed to a `sympy.Dummy` carrying the ``positive``/``nonnegative``
+    facts SymPy proves about its definition, so a hoisted ``Abs(e)`` still counts
+    as nonnegative under a fractional power.
+
+    Parameters
+    ----------
+    replacements : sequence of (sympy.Symbol, sympy.Expr)
+        The first output of `sympy.cse`, in definition order.
+    reduced : sequence of sympy.Basic
+        The second output of `sympy.cse`, in output order.
+    symbols : mapping of sympy.Symbol to casadi.SX or float
+        What each free symbol of the original expressions becomes.
+    field : str
+        Name used in error messages.
+
+    Returns
+    -------
+    casadi.SX
+        A column with one entry per expression of ``reduced``.
+
+    Raises
+    ------
+    ConversionError
+        If a replacement symbol is also a key of ``symbols``, or an expression
+        cannot be converted.
     """
     clash = {sym for sym, _ in replacements} & set(symbols)
     if clash:

@@ -79,6 +79,20 @@ def generate_c(function: ca.Function, directory: Path, stem: str) -> Path:
 
     Uses `casadi.CodeGenerator` with an explicit prefix, so nothing is written to
     the working directory.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        The Function to generate; it keeps its name in the C code.
+    directory : pathlib.Path
+        Existing directory to write into.
+    stem : str
+        File name without the ``.c`` suffix (also the generator's name).
+
+    Returns
+    -------
+    pathlib.Path
+        ``directory / (stem + ".c")``.
     """
     gen = ca.CodeGenerator(f"{stem}.c", {"with_header": False, "verbose": False})
     gen.add(function)
@@ -92,6 +106,27 @@ def build_shared_library(source: Path, library: Path, opt: OptLevel = "-O2") -> 
 
     The command is a fixed argument list (no shell); only the two paths vary, and
     both are chosen by this module. ``-lm`` links the maths library CasADi's C uses.
+
+    Parameters
+    ----------
+    source : pathlib.Path
+        The C file to compile.
+    library : pathlib.Path
+        Output path of the shared library (overwritten if it exists).
+    opt : {"-O0", "-O1", "-O2", "-O3"}
+        Optimisation level passed to the compiler.
+
+    Raises
+    ------
+    ValueError
+        If ``opt`` is not one of `OPT_LEVELS`.
+    FileNotFoundError
+        If neither ``gcc`` nor ``cc`` is on ``PATH``.
+    RuntimeError
+        If the compiler exits non-zero (the message holds the command and the
+        first 2000 characters of its error output).
+    subprocess.TimeoutExpired
+        If compilation takes longer than 600 s.
     """
     _check_level(opt)
     cc = find_compiler()
@@ -120,6 +155,13 @@ def compile_function(function: ca.Function, opt: OptLevel = "-O2") -> ca.Functio
         A `casadi.external` Function loaded from a shared library in the private
         build directory, cached per content hash of the generated C; or
         ``function`` itself (with a `CompilerNotice`) if no compiler is available.
+
+    Raises
+    ------
+    ValueError
+        If ``opt`` is not one of `OPT_LEVELS`.
+    RuntimeError
+        If a compiler is present but compilation fails (see `build_shared_library`).
     """
     _check_level(opt)
     if find_compiler() is None:
@@ -148,8 +190,24 @@ def jit_options(opt: OptLevel = "-O2") -> dict:
     """CasADi Function options for JIT compilation with gcc into the private directory.
 
     Pass them when building a Function: ``casadi.Function(name, ins, outs, names_in,
-    names_out, jit_options())``. Returns ``{}`` (the VM, with a `CompilerNotice`) when
-    no compiler is available.
+    names_out, jit_options())``.
+
+    Parameters
+    ----------
+    opt : {"-O0", "-O1", "-O2", "-O3"}
+        Optimisation level given to the compiler as its only flag.
+
+    Returns
+    -------
+    dict
+        The options (``jit``, ``compiler="shell"``, the compiler path, flags and
+        the private directory, no cleanup); ``{}`` (the VM, with a
+        `CompilerNotice`) when no compiler is available.
+
+    Raises
+    ------
+    ValueError
+        If ``opt`` is not one of `OPT_LEVELS`.
     """
     _check_level(opt)
     cc = find_compiler()

@@ -34,7 +34,20 @@ class InputError(FtcontrolError, ValueError):
         super().__init__(f"{where}{field}: {message}")
 
     def located(self, source: str, prefix: str = "") -> "InputError":
-        """Return a copy placed in ``source`` with ``prefix`` prepended to the field."""
+        """Return a copy placed in ``source`` with ``prefix`` prepended to the field.
+
+        Parameters
+        ----------
+        source : str
+            The file the error is to be reported in (replaces any previous source).
+        prefix : str, optional
+            Text put in front of `field`, e.g. ``"plant."``; ``""`` keeps the field.
+
+        Returns
+        -------
+        InputError
+            A new error of the same type with the same message; ``self`` is unchanged.
+        """
         fld = f"{prefix}{self.field}" if prefix else self.field
         err = type(self)(fld, self.message, source)
         return err

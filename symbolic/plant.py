@@ -1,6 +1,6 @@
 """Strict-feedback plants: one channel, and several channels with a physical model.
 
-A *channel* is the chain of the paper's Eq. (6), extended with known input gains:
+A *channel* is the chain of the paper's Eq. (6), extended with known input gains::
 
     x_i' = g_i(x_1..x_i) x_{i+1} + f_i(x_1..x_i),   i < n
     x_n' = g_n(x) u + f_n(x) + D(t),                 y = x_1
@@ -161,6 +161,11 @@ class StrictFeedbackPlant:
             Random points for the refutation search.
         seed : int
             Seed of that search.
+
+        Returns
+        -------
+        tuple of GainProof
+            One verdict per gain ``g_1..g_n``, in chain order.
         """
         import numpy as np
 
@@ -202,6 +207,11 @@ class StrictFeedbackPlant:
             The input; default the input symbol.
         D : sympy.Expr
             The lumped disturbance entering the last equation.
+
+        Returns
+        -------
+        tuple of sympy.Expr
+            ``g_i x_{i+1} + f_i`` for ``i < n``, then ``g_n u + f_n + D``.
         """
         u = self.input if u is None else u
         n = self.n
@@ -264,7 +274,18 @@ class MultiChannelPlant:
     parameters : mapping
         Nominal parameter values.
     state_units, input_units : sequence of str
-        Units for labels and plots.
+        Units for labels and plots; empty means ``""`` for every entry.
+    time : sympy.Symbol
+        The time symbol of ``rhs``, the maps and the channels (default `TIME`).
+    description : str
+        Free-text description for reports (may be empty).
+
+    Raises
+    ------
+    PlantStructureError
+        When ``rhs``, ``input_map``, ``inverse_input_map`` or
+        ``lumped_disturbance`` has the wrong length, or a channel state is not a
+        physical state.
     """
 
     name: str
@@ -307,7 +328,24 @@ class MultiChannelPlant:
     def from_channel(cls, plant: StrictFeedbackPlant, disturbance: Optional[sp.Symbol] = None, **kwargs) -> "MultiChannelPlant":
         """Wrap one channel as a plant whose physical model *is* the channel.
 
-        The disturbance symbol ``d`` enters the last equation, so ``D = d``.
+        The disturbance symbol ``d`` enters the last equation, so ``D = d``; the
+        input map and its inverse are the identity.
+
+        Parameters
+        ----------
+        plant : StrictFeedbackPlant
+            The channel; its states, input, parameters and time symbol become the
+            physical ones.
+        disturbance : sympy.Symbol, optional
+            The disturbance symbol; default a new real symbol ``d``.
+        **kwargs
+            Further fields of `MultiChannelPlant` (``name`` defaults to
+            ``plant.name``; ``state_units``, ``input_units``, ``description``).
+
+        Returns
+        -------
+        MultiChannelPlant
+            A one-channel plant.
         """
         d = disturbance if disturbance is not None else sp.Symbol("d", real=True)
         return cls(

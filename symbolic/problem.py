@@ -67,7 +67,24 @@ class Problem:
         return len(self.plant.channels)
 
     def replace(self, **changes) -> "Problem":
-        """Return a copy with whole sections replaced (``controller=...`` etc.)."""
+        """Return a copy with whole sections replaced (``controller=...`` etc.).
+
+        Parameters
+        ----------
+        **changes
+            Field names of `Problem` and their new values, passed to
+            :func:`dataclasses.replace` (so ``__post_init__`` runs again).
+
+        Returns
+        -------
+        Problem
+            The modified copy.
+
+        Raises
+        ------
+        TypeError
+            If a name is not a field of `Problem`.
+        """
         return dataclasses.replace(self, **changes)
 
 

@@ -98,11 +98,13 @@ def load_problem(path_or_name: Union[str, os.PathLike]) -> Problem:
     Returns
     -------
     Problem
+        The validated problem; ``source`` is the file's path.
 
     Raises
     ------
     InputError
-        When the file cannot be read or any field is invalid.
+        When the file cannot be read, is larger than ``MAX_FILE_BYTES``, is not
+        UTF-8, or any field is invalid.
     """
     text_name = os.fspath(path_or_name)
     path = Path(text_name)
@@ -138,6 +140,11 @@ def loads_problem(text: str, source: str = "<string>") -> Problem:
         The TOML document.
     source : str
         Where it came from, for messages.
+
+    Returns
+    -------
+    Problem
+        The validated problem.
 
     Raises
     ------
@@ -537,6 +544,22 @@ def problem_to_raw(problem: Problem) -> dict:
 
     The settings tables are regenerated from the dataclasses, so a problem changed
     with `Problem.replace` (a tuned controller, say) is written as it is now.
+
+    Parameters
+    ----------
+    problem : Problem
+        A problem read from a file (its ``raw`` must hold a ``plant`` table).
+
+    Returns
+    -------
+    dict
+        ``plant`` and ``reference`` (if present) copied from ``problem.raw``, then
+        one table per settings section made by `settings_to_raw`.
+
+    Raises
+    ------
+    ValueError
+        If ``problem.raw`` has no ``plant`` table (a problem built in Python).
     """
     if "plant" not in problem.raw:
         raise ValueError(
@@ -550,7 +573,21 @@ def problem_to_raw(problem: Problem) -> dict:
 
 
 def settings_to_raw(settings) -> dict:
-    """A settings dataclass as a TOML table (``None`` fields are left out)."""
+    """A settings dataclass as a TOML table (``None`` fields are left out).
+
+    Empty tuples are left out too; a one-element ``k1``, ``k2``, ``k3`` or
+    ``disturbance`` is written as a scalar, other tuples as lists.
+
+    Parameters
+    ----------
+    settings : dataclass instance
+        One of the dataclasses of `symbolic.settings`.
+
+    Returns
+    -------
+    dict
+        Field name to TOML-ready value.
+    """
     out = {}
     for f in dataclasses.fields(settings):
         value = getattr(settings, f.name)
@@ -567,6 +604,23 @@ def dump_problem(problem_or_raw: Union[Problem, Mapping[str, Any]]) -> str:
 
     Only tables, strings, finite numbers, booleans and lists of those are
     written; anything else raises `ValueError`.
+
+    Parameters
+    ----------
+    problem_or_raw : Problem or mapping
+        A `Problem` (converted with `problem_to_raw`) or an already raw dict.
+
+    Returns
+    -------
+    str
+        The TOML document, ending in a newline. It is not validated here
+        (`write_problem` does that).
+
+    Raises
+    ------
+    ValueError
+        For a value TOML cannot hold, a non-finite float, or an argument that is
+        neither a `Problem` nor a mapping.
     """
     raw = problem_to_raw(problem_or_raw) if isinstance(problem_or_raw, Problem) else problem_or_raw
     if not isinstance(raw, Mapping):
@@ -581,6 +635,25 @@ def write_problem(path: Union[str, os.PathLike], problem_or_raw: Union[Problem, 
 
     The text is read back through `loads_problem` first, so an invalid problem
     is never written, and a crash leaves either the old file or the new one.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Destination file; its directory must exist. An existing file is replaced.
+    problem_or_raw : Problem or mapping
+        What to write, as for `dump_problem`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    InputError
+        If the text does not read back as a valid problem (nothing is written).
+    ValueError
+        As for `dump_problem`.
     """
     path = Path(path)
     text = dump_problem(problem_or_raw)

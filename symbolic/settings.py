@@ -57,7 +57,23 @@ class ControllerSettings:
     def gains_for(self, n: int) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
         """Return ``(k1, k2, k3)`` broadcast to ``n`` steps.
 
-        A one-element tuple is repeated; a longer tuple must have at least ``n`` entries.
+        A one-element tuple is repeated; a longer tuple must have at least ``n`` entries
+        (only the first ``n`` are used).
+
+        Parameters
+        ----------
+        n : int
+            Order of the channel, i.e. the number of backstepping steps.
+
+        Returns
+        -------
+        tuple of tuple of float
+            ``(k1, k2, k3)``, each with exactly ``n`` entries.
+
+        Raises
+        ------
+        ValueError
+            If a gain has more than one but fewer than ``n`` entries.
         """
         out = []
         for name in ("k1", "k2", "k3"):
@@ -90,6 +106,9 @@ class ObserverSettings:
         A user-supplied ``sup |D|`` (for the paper-literal window O4).
     disturbance_rate_bound : float or None
         A user-supplied ``sup |dD/dt|`` (for the residual estimate O7).
+    enabled : bool
+        Whether the observer injects; ``False`` keeps the estimate ``Dhat`` at 0
+        (no disturbance compensation) and the checker skips the observer conditions.
     """
 
     l1: float = 8.0
@@ -215,7 +234,26 @@ class SimulationSettings:
 
 
 def with_overrides(settings, **changes):
-    """Return a copy of a settings dataclass with fields replaced (unknown names raise)."""
+    """Return a copy of a settings dataclass with fields replaced (unknown names raise).
+
+    Parameters
+    ----------
+    settings : dataclass instance
+        A `ControllerSettings`, `ObserverSettings`, `TriggerSettings` or
+        `SimulationSettings` (any dataclass works).
+    **changes
+        Field names and their new values.
+
+    Returns
+    -------
+    dataclass instance
+        A copy of the same type; ``settings`` is unchanged.
+
+    Raises
+    ------
+    TypeError
+        If a name in ``changes`` is not a field; the message lists the allowed names.
+    """
     names = {f.name for f in fields(settings)}
     unknown = sorted(set(changes) - names)
     if unknown:

@@ -36,14 +36,6 @@ from api_pages import public_modules  # noqa: E402  (docs/_ext, put on sys.path 
 #: (the test fails otherwise). Never add a module only to make the suite green: say why.
 INCOMPLETE: dict[str, str] = {
     "symbolic.backstepping": "being written in parallel; 2 gaps when the list was made",
-    "symbolic.casadi_codegen": "being written in parallel; 14 gaps when the list was made",
-    "symbolic.casadi_convert": "being written in parallel; 5 gaps when the list was made",
-    "symbolic.compiler": "being written in parallel; 7 gaps when the list was made",
-    "symbolic.errors": "being written in parallel; 2 gaps when the list was made",
-    "symbolic.plant": "being written in parallel; 5 gaps when the list was made",
-    "symbolic.problem": "being written in parallel; 1 gaps when the list was made",
-    "symbolic.problem_file": "being written in parallel; 5 gaps when the list was made",
-    "symbolic.settings": "being written in parallel; 4 gaps when the list was made",
     "symbolic.sig": "being written in parallel; 7 gaps when the list was made",
     "verification.controller": "being written in parallel; 28 gaps when the list was made",
     "verification.findings": "being written in parallel; 20 gaps when the list was made",
