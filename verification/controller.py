@@ -22,6 +22,17 @@ def detm_bracket(inp: Inputs) -> float:
     From ``e_n eps <= rho/2 e_n^2 + eps^2/(2 rho)`` and, between events,
     ``eps^2 <= sigma theta + eta e_n^2 + m``. Periodic transmission has no hold
     error at the samples, hence no cost.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Uses ``kind``, ``rho`` and ``eta``.
+
+    Returns
+    -------
+    float
+        ``0`` for ``kind = "periodic"``, else ``rho/2 + eta/(2 rho)`` (equal to
+        ``sqrt(eta)`` at the default ``rho = sqrt(eta)``).
     """
     if inp.kind == "periodic":
         return 0.0
@@ -36,9 +47,21 @@ def coupling_costs(ch: Channel, coupling: str, bracket: float, rho_D: float) -> 
     Standard structure (``-g_{i-1} e_{i-1}`` added): they cancel exactly. Both add
     ``bracket`` (the DETM) and ``rho_D/2`` (from ``e_n e_D``) to ``c_n``.
 
+    Parameters
+    ----------
+    ch : Channel
+        The channel (order and ``|g_i|``).
+    coupling : {"standard", "paper"}
+        Controller structure; any value other than ``"paper"`` is treated as standard.
+    bracket : float
+        DETM cost, from `detm_bracket`.
+    rho_D : float
+        Young weight of ``e_n e_D``; contributes ``rho_D/2``.
+
     Returns
     -------
     costs : tuple of float
+        ``c_1 .. c_n``.
     known : bool
         False when the paper structure meets a non-constant input gain ``g_i``
         (its bound ``sup |g_i|`` is not known here).
@@ -60,7 +83,25 @@ def coupling_costs(ch: Channel, coupling: str, bracket: float, rho_D: float) -> 
 
 @dataclass(frozen=True)
 class ChannelBound:
-    """Corrected constants and bounds of one channel (or of the stack)."""
+    """Corrected constants and bounds of one channel (or of the stack).
+
+    Attributes
+    ----------
+    name : str
+        Channel label, or ``"stacked"`` for the stack.
+    N : int
+        Number of aggregated errors (``n_j``, or ``sum n_j`` for the stack).
+    k1_tilde, k2_tilde : tuple of float
+        Effective gains after deficit absorption (`absorb`).
+    a1, a2 : float
+        Aggregated decay constants of ``V' <= -a1 V^p - a2 V^q`` (audit C5).
+    T_L1 : float
+        Lemma 1 bound, Eq. (2), in seconds.
+    T_star : float
+        Least bound ``T*`` (audit A2), in seconds.
+    T_phi : float
+        Practical bound ``T(phi)`` (audit A1, 2.1), in seconds.
+    """
 
     name: str
     N: int
@@ -73,11 +114,29 @@ class ChannelBound:
     T_phi: float
 
     def to_dict(self) -> dict:
+        """Plain dict of the fields (tuples as lists), for JSON.
+
+        Returns
+        -------
+        dict
+            Field name to value.
+        """
         return {"name": self.name, "N": self.N, "k1_tilde": list(self.k1_tilde), "k2_tilde": list(self.k2_tilde), "a1": self.a1, "a2": self.a2, "T_L1": self.T_L1, "T_star": self.T_star, "T_phi": self.T_phi}
 
 
 def exponent_findings(inp: Inputs) -> list[Finding]:
-    """C1: ``0 < gamma1 < 1 < gamma2`` (Eq. 21), needed for the ``V^p``/``V^q`` form."""
+    """C1: ``0 < gamma1 < 1 < gamma2`` (Eq. 21), needed for the ``V^p``/``V^q`` form.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Uses ``gamma1`` and ``gamma2``.
+
+    Returns
+    -------
+    list of Finding
+        ``C1.gamma1`` and ``C1.gamma2`` (necessary).
+    """
     out = []
     for name in ("gamma1", "gamma2"):
         fid, iv, eq = PARAMETER_CONSTRAINTS[f"controller.{name}"]
@@ -86,7 +145,18 @@ def exponent_findings(inp: Inputs) -> list[Finding]:
 
 
 def gain_sign_findings(inp: Inputs) -> list[Finding]:
-    """C2: ``k_i1, k_i2 > 0`` and ``k_i3 >= 0`` for every step of every channel."""
+    """C2: ``k_i1, k_i2 > 0`` and ``k_i3 >= 0`` for every step of every channel.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Uses the channels' gains.
+
+    Returns
+    -------
+    list of Finding
+        One finding per channel and gain name, for the step with the smallest margin.
+    """
     out = []
     for ch in inp.channels:
         for name in ("k1", "k2", "k3"):
@@ -105,6 +175,22 @@ def absorb(ch: Channel, costs: tuple, label: str) -> tuple[list[Finding], Option
     ``k_i3 >= c_i`` passes. Otherwise the deficit ``Delta_i = c_i - k_i3`` is absorbed
     through ``e^2 <= |e|^(1+gamma1) + |e|^(1+gamma2)``, which needs ``k_i1 > Delta_i``
     and ``k_i2 > Delta_i`` and leaves ``k~_i1 = k_i1 - Delta_i``, ``k~_i2 = k_i2 - Delta_i``.
+
+    Parameters
+    ----------
+    ch : Channel
+        The channel's gains.
+    costs : tuple of float
+        ``c_1 .. c_n`` from `coupling_costs`.
+    label : str
+        Channel label used in the finding ids ``C3[label].i``.
+
+    Returns
+    -------
+    findings : list of Finding
+        One sufficient-condition finding per step.
+    k1_tilde, k2_tilde : tuple of float or None
+        The effective gains, or None for both when any step fails.
     """
     out = []
     k1t, k2t = [], []
@@ -136,13 +222,60 @@ def absorb(ch: Channel, costs: tuple, label: str) -> tuple[list[Finding], Option
 
 
 def channel_bound(name: str, N: int, k1t: tuple, k2t: tuple, inp: Inputs, phi: float) -> ChannelBound:
-    """Corrected C4/C5 constants: ``a1 = 2^p min k~_i1``, ``a2 = 2^q N^(1-q) min k~_i2``."""
+    """Corrected C4/C5 constants: ``a1 = 2^p min k~_i1``, ``a2 = 2^q N^(1-q) min k~_i2``.
+
+    ``p = (1 + gamma1)/2``, ``q = (1 + gamma2)/2`` (`aggregation_constants`, audit
+    A3/C5); the bounds are `t_l1`, `t_star` and `t_phi` of these constants.
+
+    Parameters
+    ----------
+    name : str
+        Label of the channel or stack.
+    N : int
+        Number of aggregated errors.
+    k1t, k2t : tuple of float
+        Effective gains from `absorb`; must be positive (else `t_l1` raises).
+    inp : Inputs
+        Uses ``gamma1`` and ``gamma2``.
+    phi : float
+        Factor ``0 < phi < 1`` of the practical bound.
+
+    Returns
+    -------
+    ChannelBound
+        Constants and the three bounds.
+
+    Raises
+    ------
+    ValueError
+        If the constants are not positive, the exponents not ``0 < p < 1 < q``, or
+        ``phi`` is outside ``(0, 1)``.
+    """
     p, q, a1, a2 = aggregation_constants(min(k1t), min(k2t), inp.gamma1, inp.gamma2, N)
     return ChannelBound(name, N, k1t, k2t, a1, a2, t_l1(a1, a2, p, q), t_star(a1, a2, p, q), t_phi(a1, a2, p, q, phi))
 
 
 def paper_bounds(inp: Inputs) -> dict:
-    """Eq. (30) with the paper's constants: ``a1 = 2^p min k_i1``, ``a2 = 2^q min k_i2`` (no N)."""
+    """Eq. (30) with the paper's constants: ``a1 = 2^p min k_i1``, ``a2 = 2^q min k_i2`` (no N).
+
+    Gains are the minima over all channels and steps, without deficit absorption
+    (the paper-style constants audit C5 corrects).
+
+    Parameters
+    ----------
+    inp : Inputs
+        Uses the gains and exponents.
+
+    Returns
+    -------
+    dict
+        ``p``, ``q``, ``a1``, ``a2``, ``T_L1`` and ``T_star``.
+
+    Raises
+    ------
+    ValueError
+        If the constants or exponents are outside the lemmas' domain.
+    """
     p, q = (1 + inp.gamma1) / 2, (1 + inp.gamma2) / 2
     k1 = min(min(ch.k1) for ch in inp.channels)
     k2 = min(min(ch.k2) for ch in inp.channels)
@@ -151,7 +284,22 @@ def paper_bounds(inp: Inputs) -> dict:
 
 
 def smoothness_findings(inp: Inputs) -> list[Finding]:
-    """C7 (well-posedness of the alpha_i derivatives, audit section 3) and C8 (no Delta f, no sgn)."""
+    """C7 (well-posedness of the alpha_i derivatives, audit section 3) and C8 (no Delta f, no sgn).
+
+    C7 fails for ``singularity = "raw"`` and for a patch width ``<= 0``; the patched
+    message reports the residual `patch_residual` per unit ``k_i1``. C8 always
+    passes: the plant classes carry no unknown ``Delta f_i`` (audit C6).
+
+    Parameters
+    ----------
+    inp : Inputs
+        Uses ``singularity``, ``patch_width``, ``gamma1``, ``gamma2`` and the orders.
+
+    Returns
+    -------
+    list of Finding
+        The C7 and C8 findings.
+    """
     out = []
     n_max = max(inp.orders)
     if inp.singularity == "raw":

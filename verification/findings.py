@@ -46,6 +46,8 @@ class Finding:
         Checklist id (``"C3"``); sub-conditions add a suffix (``"D3.38"``,
         ``"C3[q2].2"`` names channel ``q2``, step 2).
     status : {"pass", "fail", "unknown", "uncertified", "info"}
+        The verdict; ``"uncertified"`` marks a quantity no proof covers
+        (e.g. ``T_obs``, audit 2.2), ``"info"`` a value reported without a verdict.
     value : float or None
         The quantity tested (the left-hand side).
     requirement : str
@@ -55,8 +57,15 @@ class Finding:
     equation : str
         Where the condition comes from (paper equation and/or audit section).
     kind : {"necessary", "sufficient", "report-only", "estimate"}
+        What the condition means for the proof; only ``"necessary"`` and
+        ``"sufficient"`` findings can block (see `blocking`).
     message : str
         One line a student understands.
+
+    Raises
+    ------
+    ValueError
+        If ``status`` is not in `STATUSES` or ``kind`` not in `KINDS`.
     """
 
     id: str
@@ -84,7 +93,14 @@ class Finding:
         return self.kind in ("necessary", "sufficient") and self.status in ("fail", "unknown")
 
     def to_dict(self) -> dict:
-        """Plain dict with the JSON keys of the issue (non-finite numbers become None)."""
+        """Plain dict with the JSON keys of the issue (non-finite numbers become None).
+
+        Returns
+        -------
+        dict
+            The eight fields by name; ``value`` and ``margin`` pass through
+            `finite_or_none`.
+        """
         d = asdict(self)
         for key in ("value", "margin"):
             d[key] = finite_or_none(d[key])
@@ -92,14 +108,36 @@ class Finding:
 
 
 def finite_or_none(x: Any) -> Any:
-    """Map NaN and infinities to None (JSON has no such numbers); keep other values."""
+    """Map NaN and infinities to None (JSON has no such numbers); keep other values.
+
+    Parameters
+    ----------
+    x : object
+        Any value; only a non-finite Python ``float`` is replaced.
+
+    Returns
+    -------
+    object
+        ``None`` or ``x`` itself.
+    """
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x
 
 
 def fmt(x: Optional[float]) -> str:
-    """Format a number for a requirement string (6 significant digits)."""
+    """Format a number for a requirement string (6 significant digits).
+
+    Parameters
+    ----------
+    x : float or None
+        The number; ``None`` is shown as ``"n/a"``, infinities as ``"inf"``/``"-inf"``.
+
+    Returns
+    -------
+    str
+        ``format(x, ".6g")`` or one of the special texts.
+    """
     if x is None:
         return "n/a"
     if isinstance(x, float) and math.isinf(x):
@@ -108,7 +146,20 @@ def fmt(x: Optional[float]) -> str:
 
 
 def is_close(a: float, b: float, rel: float = REL_TOL) -> bool:
-    """``|a - b| <= rel * max(1, |a|, |b|)``: the tie rule of every comparison."""
+    """``|a - b| <= rel * max(1, |a|, |b|)``: the tie rule of every comparison.
+
+    Parameters
+    ----------
+    a, b : float
+        The numbers compared.
+    rel : float
+        Relative tolerance; below magnitude 1 it acts as an absolute one.
+
+    Returns
+    -------
+    bool
+        True when ``a`` and ``b`` count as equal.
+    """
     return abs(a - b) <= rel * max(1.0, abs(a), abs(b))
 
 
@@ -117,8 +168,22 @@ def compare(value: float, threshold: float, op: str) -> bool:
 
     Parameters
     ----------
+    value : float
+        Left-hand side.
+    threshold : float
+        Right-hand side.
     op : {">", ">=", "<", "<="}
         Strict operators fail at (near-)equality, non-strict ones pass.
+
+    Returns
+    -------
+    bool
+        The outcome of the comparison.
+
+    Raises
+    ------
+    KeyError
+        If ``op`` is not one of the four operators (and the values are not close).
     """
     if is_close(value, threshold):
         return op in (">=", "<=")
@@ -130,6 +195,25 @@ def require_number(value: Any, field: str, source: Optional[str] = None) -> floa
 
     Booleans, strings, None, NaN and infinities are rejected: a gain must be a
     finite real number.
+
+    Parameters
+    ----------
+    value : object
+        The raw value read from the settings.
+    field : str
+        Dotted field for the message, e.g. ``"controller.k1[2]"``.
+    source : str, optional
+        The problem file, for the message.
+
+    Returns
+    -------
+    float
+        ``float(value)``.
+
+    Raises
+    ------
+    InputError
+        If ``value`` is missing, not a real number, a boolean, or not finite.
     """
     if value is None:
         raise InputError(field, "is missing; expected a finite number", source)
@@ -151,6 +235,7 @@ class Interval:
     left, right : float or None
         Bounds; None means unbounded on that side.
     closed : {"neither", "left", "right", "both"}
+        Which bounds belong to the interval.
     """
 
     left: Optional[float]
@@ -163,7 +248,18 @@ class Interval:
         return lo, hi
 
     def contains(self, x: float) -> bool:
-        """Whether ``x`` lies in the interval (tie rule of `compare`)."""
+        """Whether ``x`` lies in the interval (tie rule of `compare`).
+
+        Parameters
+        ----------
+        x : float
+            The value tested.
+
+        Returns
+        -------
+        bool
+            True inside; at a bound within `REL_TOL`, True only if that side is closed.
+        """
         lo, hi = self._ops()
         ok = True
         if self.left is not None:
@@ -173,7 +269,19 @@ class Interval:
         return ok
 
     def margin(self, x: float) -> float:
-        """Signed distance to the nearest bound (positive inside)."""
+        """Signed distance to the nearest bound (positive inside).
+
+        Parameters
+        ----------
+        x : float
+            The value.
+
+        Returns
+        -------
+        float
+            ``min(x - left, right - x)`` over the finite bounds; ``inf`` when
+            unbounded on both sides.
+        """
         parts = []
         if self.left is not None:
             parts.append(x - self.left)
@@ -182,7 +290,18 @@ class Interval:
         return min(parts) if parts else math.inf
 
     def describe(self, name: str) -> str:
-        """``"0 < gamma1 < 1"`` style text."""
+        """``"0 < gamma1 < 1"`` style text.
+
+        Parameters
+        ----------
+        name : str
+            The quantity's name, put between the bounds.
+
+        Returns
+        -------
+        str
+            E.g. ``"0 < gamma1 < 1"`` or ``"0 <= m"``.
+        """
         lo, hi = self._ops()
         left = f"{fmt(self.left)} {'<=' if lo == '>=' else '<'} " if self.left is not None else ""
         right = f" {'<=' if hi == '<=' else '<'} {fmt(self.right)}" if self.right is not None else ""
@@ -225,7 +344,30 @@ PAPER_CONSTRAINTS: dict[str, tuple[str, Interval, str]] = {
 
 
 def interval_finding(fid: str, name: str, value: float, interval: Interval, equation: str, kind: Kind = "necessary", why: str = "") -> Finding:
-    """Evaluate one range constraint as a `Finding`."""
+    """Evaluate one range constraint as a `Finding`.
+
+    Parameters
+    ----------
+    fid : str
+        Finding id, e.g. ``"C1.gamma1"``.
+    name : str
+        Name of the quantity in the requirement and message.
+    value : float
+        The value tested.
+    interval : Interval
+        The admissible range.
+    equation : str
+        Source of the constraint (paper equation, audit item).
+    kind : {"necessary", "sufficient", "report-only", "estimate"}
+        Kind of the finding.
+    why : str
+        Optional explanation appended to the message in parentheses.
+
+    Returns
+    -------
+    Finding
+        ``"pass"`` or ``"fail"``, with `Interval.margin` as the margin.
+    """
     ok = interval.contains(value)
     req = interval.describe(name)
     msg = f"{name} = {fmt(value)} {'satisfies' if ok else 'violates'} {req}"

@@ -29,6 +29,17 @@ class Channel:
 
     ``g_abs[i]`` is ``|g_{i+1}|`` when it is a constant, else None (it matters only
     for the paper coupling, whose cross terms ``g_i e_i e_{i+1}`` must be dominated).
+
+    Attributes
+    ----------
+    name : str
+        The channel's label (its plant name).
+    n : int
+        Channel order.
+    k1, k2, k3 : tuple of float
+        Gains ``k_i1, k_i2, k_i3`` broadcast to exactly ``n`` steps.
+    g_abs : tuple of (float or None)
+        ``|g_1| .. |g_n|`` at nominal parameters, None where not constant.
     """
 
     name: str
@@ -41,7 +52,61 @@ class Channel:
 
 @dataclass(frozen=True)
 class Inputs:
-    """Validated numbers of a problem (see the settings dataclasses for meanings)."""
+    """Validated numbers of a problem (see the settings dataclasses for meanings).
+
+    Attributes
+    ----------
+    source : str or None
+        The problem file, for messages.
+    channels : tuple of Channel
+        One entry per channel.
+    gamma1, gamma2 : float
+        Controller exponents.
+    coupling : {"standard", "paper"}
+        Controller coupling.
+    singularity : {"patched", "raw", "filter"}
+        How ``sig(e, gamma1)`` is made differentiable.
+    patch_width : float
+        Patch half-width ``varpi``.
+    l : tuple of float
+        Observer gains ``(l1, l2, l3, l4)``.
+    alpha1, alpha2, beta1, beta2 : float
+        Observer exponents; ``alpha1``, ``beta1`` are ``(1 + alpha2)/2``,
+        ``(1 + beta2)/2`` unless given.
+    alpha1_given, beta1_given : bool
+        Whether ``alpha1`` / ``beta1`` were set explicitly (then a mismatch is a finding).
+    disturbance_bound, disturbance_rate_bound : float or None
+        User-supplied ``sup |D|`` and ``sup |dD/dt|``.
+    observer_enabled : bool
+        Whether the FTDO is used.
+    kind : {"periodic", "static", "dynamic"}
+        Trigger kind.
+    sign : {"girard", "paper", "ft"}
+        Sign convention of the ``theta`` dynamics.
+    eta, sigma, mu, theta0 : float
+        Trigger gains and initial ``theta``.
+    m : float
+        Absolute threshold.
+    dwell : float
+        Minimum inter-event time in seconds.
+    projection : bool
+        Whether ``theta`` is clipped at 0.
+    rho : float
+        Young weight for ``e_n eps``: the given one, else ``sqrt(eta)`` (1.0 when
+        ``eta <= 0``).
+    rho_given : bool
+        Whether ``rho`` was set explicitly.
+    mu1, mu2 : float
+        FT-DETM gains.
+    dt : float
+        Sample time in seconds.
+    settle_band : float
+        Settling band on ``|e_1|``.
+    divergence_bound : float
+        State magnitude at which a simulation stops.
+    extra : dict
+        Free-form additions (empty from `read_inputs`).
+    """
 
     source: Optional[str]
     channels: tuple
@@ -80,6 +145,7 @@ class Inputs:
 
     @property
     def orders(self) -> tuple:
+        """Order ``n`` of every channel."""
         return tuple(ch.n for ch in self.channels)
 
 
@@ -125,10 +191,22 @@ def _g_abs(channel) -> tuple:
 def read_inputs(problem) -> Inputs:
     """Extract and validate every number `verification.check` uses.
 
+    Parameters
+    ----------
+    problem : symbolic.problem.Problem
+        The problem; only its ``source``, ``plant.channels`` and settings are read
+        (attribute access, so duck-typed stand-ins work).
+
+    Returns
+    -------
+    Inputs
+        Plain numbers, gains broadcast per channel.
+
     Raises
     ------
     symbolic.errors.InputError
-        For a missing, non-finite or wrongly typed value, naming its dotted field.
+        For a missing, non-finite or wrongly typed value, an unknown choice, a gain
+        list too short for a channel, or ``trigger.rho <= 0``, naming its dotted field.
     """
     src = getattr(problem, "source", None)
     ctrl, obs, trig, sim = problem.controller, problem.observer, problem.trigger, problem.simulation

@@ -17,7 +17,25 @@ def _check(a: float, b: float, p: float, q: float) -> None:
 
 
 def t_l1(a: float, b: float, p: float, q: float) -> float:
-    """Lemma 1's bound ``1/(a(1-p)) + 1/(b(q-1))`` (Eq. 2; Polyakov 2012)."""
+    """Lemma 1's bound ``1/(a(1-p)) + 1/(b(q-1))`` (Eq. 2; Polyakov 2012).
+
+    Parameters
+    ----------
+    a, b : float
+        Decay constants, ``a, b > 0``.
+    p, q : float
+        Exponents, ``0 < p < 1 < q``.
+
+    Returns
+    -------
+    float
+        ``T_L1``, in the time unit of ``V'``.
+
+    Raises
+    ------
+    ValueError
+        If ``a <= 0``, ``b <= 0`` or not ``0 < p < 1 < q``.
+    """
     _check(a, b, p, q)
     return 1.0 / (a * (1.0 - p)) + 1.0 / (b * (q - 1.0))
 
@@ -27,6 +45,23 @@ def t_star(a: float, b: float, p: float, q: float) -> float:
 
     ``T* = int_0^inf dV/(a V^p + b V^q) = pi/sin(pi m) (a/b)^m / (a (q-p))`` with
     ``m = (1-p)/(q-p)`` (Aldana-Lopez et al., IJRNC 2019). Always ``T* <= T_L1``.
+
+    Parameters
+    ----------
+    a, b : float
+        Decay constants, ``a, b > 0``.
+    p, q : float
+        Exponents, ``0 < p < 1 < q``.
+
+    Returns
+    -------
+    float
+        ``T*``.
+
+    Raises
+    ------
+    ValueError
+        If ``a <= 0``, ``b <= 0`` or not ``0 < p < 1 < q``.
     """
     _check(a, b, p, q)
     m = (1.0 - p) / (q - p)
@@ -34,7 +69,29 @@ def t_star(a: float, b: float, p: float, q: float) -> float:
 
 
 def t_phi(a: float, b: float, p: float, q: float, phi: float) -> float:
-    """Practical bound ``T(phi) = T_L1(phi a, phi b)`` (audit A1, 2.1), ``0 < phi < 1``."""
+    """Practical bound ``T(phi) = T_L1(phi a, phi b)`` (audit A1, 2.1), ``0 < phi < 1``.
+
+    For ``V' <= -a V^p - b V^q + delta``: the time to reach `residual_level`.
+
+    Parameters
+    ----------
+    a, b : float
+        Decay constants, ``a, b > 0``.
+    p, q : float
+        Exponents, ``0 < p < 1 < q``.
+    phi : float
+        Share of the decay kept for convergence, ``0 < phi < 1``.
+
+    Returns
+    -------
+    float
+        ``T(phi) = T_L1 / phi``.
+
+    Raises
+    ------
+    ValueError
+        If ``phi`` is outside ``(0, 1)`` or the other arguments as for `t_l1`.
+    """
     if not (0.0 < phi < 1.0):
         raise ValueError(f"phi must lie in (0, 1), got {phi}")
     return t_l1(phi * a, phi * b, p, q)
@@ -45,6 +102,28 @@ def residual_level(a: float, b: float, p: float, q: float, phi: float, delta: fl
 
     Outside this set ``(1-phi)(a V^p + b V^q) >= delta`` (audit 2.1), so
     ``V' <= -phi(a V^p + b V^q)`` and the set is reached within `t_phi`.
+
+    Parameters
+    ----------
+    a, b : float
+        Decay constants, ``a, b > 0``.
+    p, q : float
+        Exponents, ``0 < p < 1 < q``.
+        Not validated here.
+    phi : float
+        As for `t_phi`, ``0 < phi < 1`` (not validated here).
+    delta : float
+        Constant residual ``delta >= 0`` of the differential inequality.
+
+    Returns
+    -------
+    float
+        The level of ``V`` bounding ``Omega_phi``; 0 when ``delta = 0``.
+
+    Raises
+    ------
+    ValueError
+        If ``delta < 0``.
     """
     if delta < 0:
         raise ValueError(f"delta must be >= 0, got {delta}")
@@ -58,6 +137,23 @@ def patch_residual(width: float, gamma: float) -> float:
 
     Bounds ``|e|^(1+gamma) - e s(e)`` for the odd polynomial patch ``s`` of
     ``sig(e, gamma)`` on ``|e| < w``; each step contributes ``k_i1 g(w)`` to delta.
+
+    Parameters
+    ----------
+    width : float
+        Patch half-width ``w = varpi >= 0``.
+    gamma : float
+        Exponent ``0 < gamma < 1`` of the patched ``sig``.
+
+    Returns
+    -------
+    float
+        ``g(w)``.
+
+    Raises
+    ------
+    ValueError
+        If ``width < 0`` or ``gamma`` is outside ``(0, 1)``.
     """
     if width < 0 or not (0 < gamma < 1):
         raise ValueError(f"need width >= 0 and 0 < gamma < 1, got {width}, {gamma}")
@@ -70,6 +166,20 @@ def aggregation_constants(k1_min: float, k2_min: float, gamma1: float, gamma2: f
     ``p = (1+gamma1)/2``, ``q = (1+gamma2)/2``, ``a1 = 2^p min k~_i1`` and
     ``a2 = 2^q N^(1-q) min k~_i2``: for ``r = q > 1`` the power-mean inequality
     ``sum x_i^r >= N^(1-r) (sum x_i)^r`` loses the factor ``N^(1-q)``.
+
+    Parameters
+    ----------
+    k1_min, k2_min : float
+        Smallest effective gains ``min k~_i1`` and ``min k~_i2``.
+    gamma1, gamma2 : float
+        Controller exponents.
+    N : int
+        Number of aggregated errors.
+
+    Returns
+    -------
+    tuple of float
+        ``(p, q, a1, a2)``; nothing is validated.
     """
     p = (1.0 + gamma1) / 2.0
     q = (1.0 + gamma2) / 2.0
@@ -77,7 +187,27 @@ def aggregation_constants(k1_min: float, k2_min: float, gamma1: float, gamma2: f
 
 
 def solve_increasing(f, target: float, lo: float = 0.0, hi: float = 1.0, iters: int = 200) -> float:
-    """Solve ``f(x) = target`` for increasing ``f`` with ``f(lo) <= target`` by bisection."""
+    """Solve ``f(x) = target`` for increasing ``f`` with ``f(lo) <= target`` by bisection.
+
+    ``hi`` is doubled until ``f(hi) >= target`` first.
+
+    Parameters
+    ----------
+    f : callable
+        Increasing function of one float.
+    target : float
+        The value to reach.
+    lo, hi : float
+        Initial bracket; ``f(lo) <= target`` is assumed, not checked.
+    iters : int
+        Number of bisection steps.
+
+    Returns
+    -------
+    float
+        The midpoint of the final bracket; ``inf`` if ``f`` stays below
+        ``target`` up to ``hi > 1e300``.
+    """
     while f(hi) < target:
         hi *= 2.0
         if hi > 1e300:

@@ -14,22 +14,84 @@ from .inputs import Inputs
 
 
 def euler_divergence_radius(k: float, b: float, dt: float) -> float:
-    """``(2/(k dt))^(1/(b-1))`` for ``b > 1``: beyond it an Euler step of ``-k sig(x,b)`` diverges."""
+    """``(2/(k dt))^(1/(b-1))`` for ``b > 1``: beyond it an Euler step of ``-k sig(x,b)`` diverges.
+
+    Parameters
+    ----------
+    k : float
+        Gain ``k > 0``.
+    b : float
+        Exponent ``b > 1``.
+    dt : float
+        Step size in seconds.
+
+    Returns
+    -------
+    float
+        The radius ``|x|`` (not validated; ``b = 1`` divides by zero).
+    """
     return (2.0 / (k * dt)) ** (1.0 / (b - 1.0))
 
 
 def euler_chatter_band(k: float, g: float, dt: float) -> float:
-    """``(k dt/2)^(1/(1-g))`` for ``g < 1``: inside it an Euler step of ``-k sig(x,g)`` overshoots."""
+    """``(k dt/2)^(1/(1-g))`` for ``g < 1``: inside it an Euler step of ``-k sig(x,g)`` overshoots.
+
+    Parameters
+    ----------
+    k : float
+        Gain ``k > 0``.
+    g : float
+        Exponent ``0 < g < 1``.
+    dt : float
+        Step size in seconds.
+
+    Returns
+    -------
+    float
+        Half-width of the chattering band (not validated).
+    """
     return (k * dt / 2.0) ** (1.0 / (1.0 - g))
 
 
 def theta_step_bounds(mu: float, sigma: float) -> tuple[float, float]:
-    """Largest ``dt`` keeping theta >= 0 (Girard sign): Euler ``1/(mu+sigma)``, exact ``ln(1+mu/sigma)/mu``."""
+    """Largest ``dt`` keeping theta >= 0 (Girard sign): Euler ``1/(mu+sigma)``, exact ``ln(1+mu/sigma)/mu``.
+
+    Between events ``theta' >= -(mu + sigma) theta`` at the sample (audit 2.4, 5);
+    "exact" integrates ``theta`` over a step with the sampled right-hand side.
+
+    Parameters
+    ----------
+    mu : float
+        Decay rate ``mu > 0``.
+    sigma : float
+        Dynamic gain ``sigma > 0``.
+
+    Returns
+    -------
+    euler, exact : float
+        The two step-size bounds in seconds.
+    """
     return 1.0 / (mu + sigma), math.log1p(mu / sigma) / mu
 
 
 def euler_findings(inp: Inputs) -> list[Finding]:
-    """S1: flag the Euler bands when they reach the settle band or the divergence bound."""
+    """S1: flag the Euler bands when they reach the settle band or the divergence bound.
+
+    The fastest ``sig(., b > 1)`` term (controller ``k2``, observer ``l2``) gives
+    ``S1.diverge`` (radius ``>= divergence_bound`` passes), the slowest
+    ``sig(., g < 1)`` term (``k1``, ``l1``) gives ``S1.chatter`` (band ``<=
+    settle_band`` passes); both are report-only.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Uses ``dt``, the gains, exponents, ``settle_band`` and ``divergence_bound``.
+
+    Returns
+    -------
+    list of Finding
+        Up to two findings, or one necessary ``S1`` failure when ``dt <= 0``.
+    """
     dt = inp.dt
     if not dt > 0:
         return [Finding("S1", "fail", dt, "sample_time > 0", dt, "Alg. 1", "necessary", "simulation.sample_time must be > 0")]
@@ -62,7 +124,21 @@ def euler_findings(inp: Inputs) -> list[Finding]:
 
 
 def theta_findings(inp: Inputs, update: str = "euler") -> list[Finding]:
-    """D5: discrete theta positivity, ``dt < 1/(mu+sigma)`` (Euler) or ``ln(1+mu/sigma)/mu`` (exact)."""
+    """D5: discrete theta positivity, ``dt < 1/(mu+sigma)`` (Euler) or ``ln(1+mu/sigma)/mu`` (exact).
+
+    Parameters
+    ----------
+    inp : Inputs
+        Uses ``kind``, ``sign``, ``mu``, ``sigma`` and ``dt``.
+    update : {"euler", "exact"}
+        How ``theta`` is updated; any value other than ``"euler"`` uses the exact bound.
+
+    Returns
+    -------
+    list of Finding
+        One sufficient ``D5`` finding; empty unless the trigger is dynamic, the
+        sign is not ``"paper"`` and ``mu, sigma > 0``.
+    """
     if inp.kind != "dynamic" or inp.sign == "paper" or not (inp.mu > 0 and inp.sigma > 0):
         return []
     euler, exact = theta_step_bounds(inp.mu, inp.sigma)
