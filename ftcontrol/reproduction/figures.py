@@ -29,6 +29,12 @@ def _unit(units: Sequence[str], k: int, default: str = "") -> str:
     return units[k] if units and k < len(units) and units[k] else default
 
 
+def _legend_below(fig, ax, ncol: int) -> None:
+    """One legend for the figure, below the panels, so it never hides a curve."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize="small", frameon=False)
+
+
 def tracking(results: dict, output_index: Sequence[int], labels: Sequence[str], unit: str, title: str):
     """Outputs of every controller against the reference, one panel per channel.
 
@@ -58,7 +64,7 @@ def tracking(results: dict, output_index: Sequence[int], labels: Sequence[str], 
         ax[j].plot(first.time, first.states[i] - first.e1[j], "k--", lw=1.2, label="reference")
         ax[j].set_ylabel(f"{labels[j]} [{unit}]")
         ax[j].grid(True, alpha=0.3)
-    ax[0].legend(loc="upper right", fontsize="small", ncol=4)
+    _legend_below(fig, ax[0], ncol=4)
     ax[-1].set_xlabel("time t [s]")
     fig.suptitle(title)
     return fig
@@ -91,7 +97,7 @@ def errors(results: dict, labels: Sequence[str], unit: str, title: str, band: Op
             ax[j].axhline(band, color="k", ls=":", lw=1, label=f"settle band {band:g} {unit}")
         ax[j].set_ylabel(f"|e1| {labels[j]} [{unit}]")
         ax[j].grid(True, which="both", alpha=0.3)
-    ax[0].legend(loc="upper right", fontsize="small", ncol=3)
+    _legend_below(fig, ax[0], ncol=4)
     ax[-1].set_xlabel("time t [s]")
     fig.suptitle(title)
     return fig
@@ -126,10 +132,8 @@ def inputs(time: np.ndarray, applied: np.ndarray, commanded: np.ndarray, labels:
         if limit is not None:
             for s in (-limit, limit):
                 ax[k].axhline(s, color="k", ls=":", lw=1)
-        if limit is not None:
-            # symlog: linear inside the limit, logarithmic beyond it, so the commanded
-            # torque (far beyond the limit at t = 0) is shown whole, not clipped.
-            ax[k].set_yscale("symlog", linthresh=limit)
+        # A linear axis that spans the commanded input too: the law asks for far more
+        # than the limit at t = 0 (audit C8), and that is the point of the figure.
         ax[k].set_ylabel(f"{labels[k]} [{unit}]")
         ax[k].grid(True, alpha=0.3)
     ax[0].legend(loc="upper right", fontsize="small")
