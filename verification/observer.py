@@ -19,13 +19,45 @@ def theorem1_window(l: tuple, alpha2: float, beta2: float) -> tuple[float, float
     """Paper-literal Theorem 1 interval of ``D_bar``: ``((l2/l4)^(1/(b2-1)), (l3/l1)^(1/(1-a2)))``.
 
     From ``l3 > l1 D^(1-a2)`` and ``l4 > l2 D^(1-b2)`` (audit B6).
+
+    Parameters
+    ----------
+    l : tuple of float
+        Observer gains ``(l1, l2, l3, l4)``.
+    alpha2 : float
+        Exponent ``0 < alpha2 < 1`` of Eq. (9).
+    beta2 : float
+        Exponent ``beta2 > 1`` of Eq. (9).
+
+    Returns
+    -------
+    lo, hi : float
+        The open interval; it may be empty (``lo >= hi``).
     """
     l1, l2, l3, l4 = l
     return (l2 / l4) ** (1 / (beta2 - 1)), (l3 / l1) ** (1 / (1 - alpha2))
 
 
 def positivity_window(l: tuple, alpha2: float, beta2: float) -> tuple[float, float]:
-    """Interval of ``D_bar`` where the paper's ``c_1, c_2 > 0`` (audit B6)."""
+    """Interval of ``D_bar`` where the paper's ``c_1, c_2 > 0`` (audit B6).
+
+    ``((2 l2/l4)^(-1/(b2-1)), (2 l1/l3)^(1/(1-a2)))``, from ``l1 > l3/2 D^(1-a2)``
+    and ``l2 > l4/2 D^(1-b2)`` in Eq. (17).
+
+    Parameters
+    ----------
+    l : tuple of float
+        Observer gains ``(l1, l2, l3, l4)``.
+    alpha2 : float
+        Exponent ``0 < alpha2 < 1``.
+    beta2 : float
+        Exponent ``beta2 > 1``.
+
+    Returns
+    -------
+    lo, hi : float
+        The open interval; it may be empty.
+    """
     l1, l2, l3, l4 = l
     return (2 * l2 / l4) ** (-1 / (beta2 - 1)), (2 * l1 / l3) ** (1 / (1 - alpha2))
 
@@ -38,6 +70,24 @@ def paper_observer_time(l: tuple, alpha1: float, alpha2: float, beta1: float, be
     exponents ``p1 = a1 + 1/2``, ``q1 = b1 + 1/2`` (audit B1) and the printed
     ``c2 = 2^((b1+1)/2) min{...}``; the corrected ones are ``(1 + a1)/2`` and ``(1 + b1)/2``.
     Returns ``nan`` when a constant is not positive.
+
+    Parameters
+    ----------
+    l : tuple of float
+        Observer gains ``(l1, l2, l3, l4)``.
+    alpha1, alpha2, beta1, beta2 : float
+        Observer exponents of Eqs. (8)-(9).
+    dbar : float
+        The disturbance bound ``D_bar > 0`` plugged into ``c1, c2``.
+    literal : bool
+        Use the exponents and ``c2`` factor as printed (audit B1) instead of the
+        corrected ones.
+
+    Returns
+    -------
+    float
+        ``1/(c1 (1 - p1)) + 1/(c2 (q1 - 1))`` in seconds; negative in literal mode
+        when ``p1 > 1``; ``nan`` if ``c1 <= 0`` or ``c2 <= 0``.
     """
     l1, l2, l3, l4 = l
     if literal:
@@ -75,7 +125,28 @@ def _golden_min(f, lo: float, hi: float, iters: int = 100) -> tuple[float, float
 def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Finding], dict]:
     """O1-O7 (corrected) or the paper's Theorem 1 conditions (``mode="paper"``).
 
-    Returns the findings and the observer part of the bounds.
+    O1-O3 are structural (gains positive, exponent ranges, ``alpha1 = (1 +
+    alpha2)/2``, ``beta1 = (1 + beta2)/2``); if any fails, nothing else is reported.
+    Then O4 (paper window, audit B6), and in corrected mode O5 (``T_obs``
+    uncertified, audit B2-B4), O6 (paper-intended formula, not a bound) and O7
+    (residual, estimate only); in paper mode O6 is Eq. (12) as printed. With the
+    observer disabled there is one ``info`` finding.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Observer gains, exponents and the optional bounds.
+    mode : {"corrected", "paper"}
+        ``"paper"`` uses the paper's narrower exponent ranges and makes O4/O6
+        sufficient conditions; any other value means corrected.
+
+    Returns
+    -------
+    findings : list of Finding
+        The observer findings.
+    bounds : dict
+        ``T_obs`` (float or None), ``T_obs_status`` (str) and, once the structure
+        passes, ``observer_window`` (``[lo, hi]``).
     """
     out: list[Finding] = []
     bounds: dict = {"T_obs": None, "T_obs_status": "uncertified"}
@@ -148,6 +219,25 @@ def empirical_observer_time(inp: Inputs, radii=(1.0, 1e2, 1e4), angles: int = 12
     ``e_D' = -l3 sig(e_z, a2) - l4 sig(e_z, b2)`` from initial conditions on circles of
     the given radii until ``||e|| <= eps`` (SciPy ``solve_ivp`` with a terminal event).
     An ESTIMATE (audit O5), never a bound; returns None if a run does not settle.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Observer gains and exponents.
+    radii : sequence of float
+        Radii of the circles of initial errors ``(e_z, e_D)``.
+    angles : int
+        Initial conditions per circle, equally spaced.
+    eps : float
+        Radius of the target ball ``||e|| <= eps``.
+    t_max : float
+        Integration horizon per run, in seconds.
+
+    Returns
+    -------
+    float or None
+        The largest time to reach the ball over all runs, in seconds; None if any
+        run does not reach it within ``t_max``.
     """
     import numpy as np
     from scipy.integrate import solve_ivp

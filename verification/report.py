@@ -59,7 +59,9 @@ class GainReport:
     Attributes
     ----------
     mode : {"corrected", "paper", "compare"}
+        Which conditions were evaluated.
     findings : tuple of Finding
+        The findings kept after ``ignore``, in checklist order.
     bounds : dict
         ``T_L1``, ``T_star``, ``T_phi``, ``phi``, ``T_obs``, ``T_obs_status`` and
         details (per channel, stacked, delta terms, rho and its source).
@@ -67,6 +69,8 @@ class GainReport:
         The paper-mode report (``mode="compare"`` only).
     ignored : tuple of str
         Ids dropped with ``ignore``.
+    source : str or None
+        The problem file the report is about, for messages.
     """
 
     mode: str
@@ -87,13 +91,35 @@ class GainReport:
         return tuple(f for f in self.findings if f.blocking)
 
     def raise_if_failed(self) -> None:
-        """Raise `GainConditionError` listing the blocking findings, if any."""
+        """Raise `GainConditionError` listing the blocking findings, if any.
+
+        Raises
+        ------
+        GainConditionError
+            When `ok` is False; the message holds each failure's id and message.
+        """
         if not self.ok:
             lines = "; ".join(f"{f.id}: {f.message}" for f in self.failures)
             raise GainConditionError(f"{len(self.failures)} condition(s) failed: {lines}")
 
     def __getitem__(self, fid: str) -> Finding:
-        """The finding with id ``fid`` (KeyError if absent)."""
+        """The finding with id ``fid`` (KeyError if absent).
+
+        Parameters
+        ----------
+        fid : str
+            Exact finding id, e.g. ``"C3[q1].2"``.
+
+        Returns
+        -------
+        Finding
+            The first finding with that id.
+
+        Raises
+        ------
+        KeyError
+            If no finding has that id.
+        """
         for f in self.findings:
             if f.id == fid:
                 return f
@@ -101,7 +127,13 @@ class GainReport:
 
     # ------------------------------------------------------------------ output
     def to_dict(self) -> dict:
-        """The JSON structure of the issue: ``ok``, ``mode``, ``findings``, ``bounds`` (+ ``paper``)."""
+        """The JSON structure of the issue: ``ok``, ``mode``, ``findings``, ``bounds`` (+ ``paper``).
+
+        Returns
+        -------
+        dict
+            Also ``ignored`` when ids were dropped; non-finite numbers become None.
+        """
         d = {"ok": self.ok, "mode": self.mode, "findings": [f.to_dict() for f in self.findings], "bounds": _clean(self.bounds)}
         if self.ignored:
             d["ignored"] = list(self.ignored)
@@ -110,7 +142,18 @@ class GainReport:
         return d
 
     def to_json(self, indent: Optional[int] = 2) -> str:
-        """JSON text; non-finite numbers become null (``allow_nan=False``)."""
+        """JSON text; non-finite numbers become null (``allow_nan=False``).
+
+        Parameters
+        ----------
+        indent : int or None
+            Passed to `json.dumps`; None gives one line.
+
+        Returns
+        -------
+        str
+            The JSON form of `to_dict`.
+        """
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     def _bound_lines(self) -> list[str]:
@@ -130,7 +173,14 @@ class GainReport:
         return out
 
     def to_markdown(self) -> str:
-        """A Markdown table of the findings followed by the bounds."""
+        """A Markdown table of the findings followed by the bounds.
+
+        Returns
+        -------
+        str
+            The verdict line, the table (``|`` in cells escaped) and a bullet list
+            of the bounds; in compare mode one row per id with both verdicts.
+        """
         if self.paper is not None:
             return _compare_markdown(self)
         lines = [f"**{'OK' if self.ok else 'FAILED'}** (mode: {self.mode})", "", "| id | status | kind | value | requirement | margin | equation | message |", "|---|---|---|---|---|---|---|---|"]
@@ -140,7 +190,19 @@ class GainReport:
         return "\n".join(lines) + "\n"
 
     def to_table(self, color: Optional[bool] = None) -> str:
-        """A plain-text table for the terminal; colour only on a TTY without ``NO_COLOR``."""
+        """A plain-text table for the terminal; colour only on a TTY without ``NO_COLOR``.
+
+        Parameters
+        ----------
+        color : bool, optional
+            Force ANSI colours on or off; None decides from ``sys.stdout`` and
+            the ``NO_COLOR`` environment variable.
+
+        Returns
+        -------
+        str
+            Aligned columns, the bounds and the verdict line.
+        """
         if color is None:
             color = sys.stdout.isatty() and "NO_COLOR" not in os.environ
         paint = _painter(color)
@@ -243,7 +305,9 @@ def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), **option
     Parameters
     ----------
     problem : symbolic.problem.Problem
+        The problem; its settings are read with `read_inputs`.
     mode : {"corrected", "paper", "compare"}
+        Which conditions to evaluate (see the module docstring).
     ignore : iterable of str
         Finding ids to drop; ``"D3"`` drops ``D3.39`` and ``D3[q1].38`` too.
     **options
@@ -252,11 +316,16 @@ def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), **option
     Returns
     -------
     GainReport
+        In compare mode the corrected report with the paper report in ``paper``.
 
     Raises
     ------
     symbolic.errors.InputError
-        For a missing, non-finite or wrongly typed setting, naming its field.
+        For a missing, non-finite or wrongly typed setting, naming its field, an
+        unknown ``mode``, or an invalid option value (``phi``, ``bound``,
+        ``theta_update``, ``rho_D``).
+    TypeError
+        For an unknown option name.
     """
     if mode not in MODES:
         raise InputError("mode", f"must be one of {', '.join(MODES)}, got {mode!r}")

@@ -10,7 +10,21 @@ from .lemmas import solve_increasing
 
 
 def parameter_findings(inp: Inputs) -> list[Finding]:
-    """D1: ``sigma, eta, mu > 0``, ``theta(0), m, dwell >= 0`` (Eqs. 27-28)."""
+    """D1: ``sigma, eta, mu > 0``, ``theta(0), m, dwell >= 0`` (Eqs. 27-28).
+
+    A static trigger checks only ``eta``, ``m`` and ``dwell``.
+
+    Parameters
+    ----------
+    inp : Inputs
+        The validated numbers.
+
+    Returns
+    -------
+    list of Finding
+        One necessary finding per parameter, or one ``info`` finding for a
+        periodic trigger.
+    """
     if inp.kind == "periodic":
         return [Finding("D1", "info", None, "periodic transmission", None, "(27)-(28)", "report-only", "the trigger is periodic: every sample is transmitted, no DETM conditions apply")]
     names = ("eta", "m", "dwell") if inp.kind == "static" else ("eta", "sigma", "mu", "theta0", "m", "dwell")
@@ -22,7 +36,20 @@ def parameter_findings(inp: Inputs) -> list[Finding]:
 
 
 def sign_finding(inp: Inputs) -> list[Finding]:
-    """D2: theta stays >= 0 (Girard or FT sign; or the paper's sign with projection and mu > sigma)."""
+    """D2: theta stays >= 0 (Girard or FT sign; or the paper's sign with projection and mu > sigma).
+
+    The paper's sign without projection fails (audit D1, D2).
+
+    Parameters
+    ----------
+    inp : Inputs
+        The validated numbers.
+
+    Returns
+    -------
+    list of Finding
+        One necessary ``D2`` finding; empty unless the trigger is dynamic.
+    """
     if inp.kind != "dynamic":
         return []
     eq = "(28), Thm 2 Part 2 corrected; audit D1, D2"
@@ -38,7 +65,23 @@ def sign_finding(inp: Inputs) -> list[Finding]:
 
 
 def paper_findings(inp: Inputs, mode: str) -> list[Finding]:
-    """D3: the paper-literal (38), (39) and ``eta < k_n3`` (sufficient in paper mode only)."""
+    """D3: the paper-literal (38), (39) and ``eta < k_n3`` (sufficient in paper mode only).
+
+    (38): ``k_n3 > 1/2 + (1 + sigma) eta/2 + sigma eta/2`` and ``eta < k_n3`` per
+    channel (audit C3, D5); (39): ``mu > 1 + sigma`` for a dynamic trigger (audit D6).
+
+    Parameters
+    ----------
+    inp : Inputs
+        The validated numbers.
+    mode : {"corrected", "paper"}
+        ``"paper"`` makes the findings sufficient, anything else report-only.
+
+    Returns
+    -------
+    list of Finding
+        Empty for a periodic trigger.
+    """
     if inp.kind == "periodic":
         return []
     kind = "sufficient" if mode == "paper" else "report-only"
@@ -62,12 +105,44 @@ def paper_findings(inp: Inputs, mode: str) -> list[Finding]:
 
 
 def miet(m: float, C_H: float, h: float, L: float) -> float:
-    """MIET lower bound ``tau`` with ``C_H tau^h + L tau = sqrt(m)`` (audit 2.4, corrected (43))."""
+    """MIET lower bound ``tau`` with ``C_H tau^h + L tau = sqrt(m)`` (audit 2.4, corrected (43)).
+
+    Parameters
+    ----------
+    m : float
+        Absolute trigger threshold ``m >= 0``.
+    C_H : float
+        Hoelder constant of ``eps`` on the compact set (user-supplied).
+    h : float
+        Hoelder exponent, ``min(gamma1, gamma2 - 1)``.
+    L : float
+        Lipschitz-type bound on ``eps`` (user-supplied).
+
+    Returns
+    -------
+    float
+        ``tau`` in seconds, by bisection (`solve_increasing`); ``inf`` if not reached.
+    """
     return solve_increasing(lambda t: C_H * t ** h + L * t, math.sqrt(m))
 
 
 def zeno_finding(inp: Inputs, C_H: Optional[float] = None, L: Optional[float] = None) -> list[Finding]:
-    """D4: a uniform MIET needs ``m > 0`` or a dwell time (audit D3)."""
+    """D4: a uniform MIET needs ``m > 0`` or a dwell time (audit D3).
+
+    Parameters
+    ----------
+    inp : Inputs
+        The validated numbers.
+    C_H : float, optional
+        Hoelder constant for `miet`; with ``L`` and ``m > 0`` the MIET is computed.
+    L : float, optional
+        Lipschitz-type bound for `miet`.
+
+    Returns
+    -------
+    list of Finding
+        One report-only ``D4`` finding; empty for a periodic trigger.
+    """
     if inp.kind == "periodic":
         return []
     eq = "(43) corrected; audit D3, 2.4"
@@ -89,13 +164,40 @@ def ft_detm(a1: float, a2: float, p: float, q: float, rho: float, mu1: float, mu
     For ``W = V_e + w theta`` with ``theta' = ... - mu1 theta^p - mu2 theta^q``
     (audit 2.4): ``w mu1 theta^p = w^(1-p) mu1 (w theta)^p``, and the sum of the
     two ``V^q`` terms loses ``2^(1-q)``.
+
+    Parameters
+    ----------
+    a1, a2 : float
+        Controller constants of ``V_e' <= -a1 V_e^p - a2 V_e^q`` (`channel_bound`).
+    p, q : float
+        The exponents of that inequality.
+    rho : float
+        Young weight of ``e_n eps``, ``rho > 0``.
+    mu1, mu2 : float
+        FT-DETM gains.
+
+    Returns
+    -------
+    A1, A2 : float
+        Constants of ``W' <= -A1 W^p - A2 W^q + delta``.
     """
     w = 1.0 / (2.0 * rho)
     return min(a1, w ** (1 - p) * mu1), 2 ** (1 - q) * min(a2, w ** (1 - q) * mu2)
 
 
 def ft_findings(inp: Inputs) -> list[Finding]:
-    """D6: FT-DETM gains ``mu1, mu2 > 0`` when ``sign = "ft"``."""
+    """D6: FT-DETM gains ``mu1, mu2 > 0`` when ``sign = "ft"``.
+
+    Parameters
+    ----------
+    inp : Inputs
+        The validated numbers.
+
+    Returns
+    -------
+    list of Finding
+        Two necessary findings; empty unless the trigger is dynamic with ``sign = "ft"``.
+    """
     if inp.kind != "dynamic" or inp.sign != "ft":
         return []
     out = []

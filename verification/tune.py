@@ -32,7 +32,25 @@ SAFETY = 1e-6
 
 @dataclass(frozen=True)
 class TuneResult:
-    """Proposed gains, the tuned problem and its corrected report."""
+    """Proposed gains, the tuned problem and its corrected report.
+
+    Attributes
+    ----------
+    problem : symbolic.problem.Problem
+        The input problem with the proposed controller (and FT-DETM) gains.
+    k1, k2, k3 : tuple of float
+        Proposed gains per step of the longest channel (``k1``, ``k2`` uniform).
+    mu1, mu2 : float
+        FT-DETM gains: proposed for ``sign = "ft"``, else the problem's own.
+    bound : float
+        The chosen bound of the tuned problem, in seconds (the stacked one with
+        ``stacked=True``).
+    bound_name : {"T_star", "T_L1"}
+        Which bound ``bound`` is.
+    report : GainReport
+        Corrected `check` of the tuned problem; it may still fail on conditions
+        the gains do not touch (observer, trigger).
+    """
 
     problem: object
     k1: tuple
@@ -54,6 +72,24 @@ def optimal_gains(p: float, q: float, N: int, T: float, bound: str = "star", ft_
     """``(K1, K2)`` minimising ``K1 + K2`` with the chosen bound equal to ``T``.
 
     ``ft_factor`` multiplies ``a2`` (``2^(1-q)`` for the FT-DETM).
+
+    Parameters
+    ----------
+    p, q : float
+        Exponents ``p = (1 + gamma1)/2 < 1 < q = (1 + gamma2)/2``.
+    N : int
+        Number of aggregated errors.
+    T : float
+        Settling-time budget in seconds, ``T > 0``.
+    bound : {"star", "L1"}
+        ``"L1"`` uses Lemma 1's bound (Eq. 2); anything else ``T*`` (audit A2).
+    ft_factor : float
+        Factor on ``a2``.
+
+    Returns
+    -------
+    K1, K2 : float
+        Uniform gains ``k_i1``, ``k_i2``.
     """
     alpha, beta = 2 ** p, 2 ** q * N ** (1 - q) * ft_factor
     if bound == "L1":
@@ -69,9 +105,14 @@ def optimal_gains(p: float, q: float, N: int, T: float, bound: str = "star", ft_
 def tune(problem, settling_time: float, bound: str = "star", stacked: bool = False, **options) -> TuneResult:
     """Propose the smallest gains whose corrected bound is at most ``settling_time``.
 
+    ``k_i3`` is set to the largest cost ``c_i`` over the channels (audit 2.3),
+    ``k_i1, k_i2`` by `optimal_gains` (raised by `SAFETY`); for ``sign = "ft"``
+    also ``mu1, mu2``. Other settings are kept.
+
     Parameters
     ----------
     problem : symbolic.problem.Problem
+        The problem to tune.
     settling_time : float
         Budget ``T > 0`` in seconds for the controller phase (``T_obs`` is uncertified
         and not included, audit 2.2).
@@ -80,7 +121,19 @@ def tune(problem, settling_time: float, bound: str = "star", stacked: bool = Fal
     stacked : bool
         Size the gains for one stacked Lyapunov function (``N = sum n_j``).
     **options
-        Passed to `verification.check` for the final report (e.g. ``rho_D``).
+        Passed to `verification.check` for the final report (e.g. ``rho_D``, also
+        used for the costs here).
+
+    Returns
+    -------
+    TuneResult
+        The proposal and its report.
+
+    Raises
+    ------
+    InputError
+        For a ``settling_time`` that is not a finite positive number, an unknown
+        ``bound``, exponents outside ``0 < gamma1 < 1 < gamma2``, or invalid settings.
     """
     if isinstance(settling_time, bool) or not isinstance(settling_time, (int, float)) or not math.isfinite(settling_time) or settling_time <= 0:
         raise InputError("settling_time", f"must be a finite number of seconds > 0, got {settling_time!r}")
