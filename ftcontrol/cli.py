@@ -48,7 +48,19 @@ def _available() -> dict:
 
 
 def build_parser(load_all: bool = True) -> argparse.ArgumentParser:
-    """Build the argument parser (all subcommands, for ``--help`` and the docs)."""
+    """Build the argument parser (all subcommands, for ``--help`` and the docs).
+
+    Parameters
+    ----------
+    load_all : bool
+        Import every installed subcommand module and register its parser; with
+        False no subcommand is registered (only ``--version`` and ``--help``).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``ftcontrol`` parser.
+    """
     parser = argparse.ArgumentParser(
         prog="ftcontrol", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -76,7 +88,20 @@ def _parser_for(argv: Sequence[str]) -> argparse.ArgumentParser:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Entry point of the ``ftcontrol`` console script."""
+    """Entry point of the ``ftcontrol`` console script.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The subcommand's exit code; 2 without a subcommand (help is printed) or
+        for an `InputError` (printed as one line on stderr); 130 on Ctrl-C.
+        Usage errors and ``--help`` exit through argparse's `SystemExit`.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = _parser_for(argv)
     args = parser.parse_args(argv)

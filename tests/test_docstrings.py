@@ -37,10 +37,6 @@ from api_pages import public_modules  # noqa: E402  (docs/_ext, put on sys.path 
 INCOMPLETE: dict[str, str] = {
     "symbolic.backstepping": "being written in parallel; 2 gaps when the list was made",
     "symbolic.sig": "being written in parallel; 7 gaps when the list was made",
-    "ftcontrol.cli": "being written in parallel; 2 gaps when the list was made",
-    "ftcontrol.commands.check": "being written in parallel; 4 gaps when the list was made",
-    "ftcontrol.commands.derive": "being written in parallel; 4 gaps when the list was made",
-    "ftcontrol.commands.tune": "being written in parallel; 4 gaps when the list was made",
     "ftcontrol.reproduction.paper_values": "being written in parallel; 1 gaps when the list was made",
 }
 

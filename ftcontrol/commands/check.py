@@ -14,7 +14,22 @@ unknown; 2 bad input or usage. With --compare the verdict is the corrected one.
 
 
 def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``check`` with its options."""
+    """Register ``check`` with its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The object returned by ``ArgumentParser.add_subparsers``.
+    name : str
+        The subcommand's name (``"check"`` in `ftcontrol.cli.COMMANDS`).
+    helptext : str
+        One-line help shown in ``ftcontrol --help``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser.
+    """
     p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
     p.add_argument("--mode", choices=("corrected", "paper"), default="corrected", help="corrected conditions (default) or the paper's literal ones")
@@ -31,7 +46,24 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the check; print the report; return the exit code (0 ok, 1 failed)."""
+    """Run the check; print the report; return the exit code (0 ok, 1 failed).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the parser made by `add_parser`.
+
+    Returns
+    -------
+    int
+        0 when `GainReport.ok`, else 1.
+
+    Raises
+    ------
+    symbolic.errors.InputError
+        For a bad problem file or option value (`ftcontrol.cli.main` maps it to
+        exit code 2).
+    """
     from symbolic.problem_file import load_problem
     from verification.report import check
 

@@ -48,7 +48,22 @@ exit codes: 0 success; 2 bad input or usage (the message names the file and fiel
 
 
 def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``derive`` with its options."""
+    """Register ``derive`` with its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The object returned by ``ArgumentParser.add_subparsers``.
+    name : str
+        The subcommand's name (``"derive"`` in `ftcontrol.cli.COMMANDS`).
+    helptext : str
+        One-line help shown in ``ftcontrol --help``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser.
+    """
     p = subparsers.add_parser(
         name, help=helptext, description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -72,7 +87,26 @@ def _fmt_gains(values) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Derive, print the summary or the LaTeX, optionally emit C; return the exit code."""
+    """Derive, print the summary or the LaTeX, optionally emit C; return the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the parser made by `add_parser`.
+
+    Returns
+    -------
+    int
+        0 on success; 2 when the derivation fails (`DerivationError`, printed to
+        stderr).
+
+    Raises
+    ------
+    symbolic.errors.InputError
+        For a bad problem file, ``--route ad`` where the route resolves to
+        SymPy, or a bad ``--emit-c`` directory (`ftcontrol.cli.main` maps it to
+        exit code 2).
+    """
     from symbolic.errors import DerivationError
 
     try:

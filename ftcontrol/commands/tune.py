@@ -5,7 +5,22 @@ import argparse
 
 
 def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``tune`` with its options."""
+    """Register ``tune`` with its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The object returned by ``ArgumentParser.add_subparsers``.
+    name : str
+        The subcommand's name (``"tune"`` in `ftcontrol.cli.COMMANDS`).
+    helptext : str
+        One-line help shown in ``ftcontrol --help``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser.
+    """
     p = subparsers.add_parser(name, help=helptext, description=helptext)
     p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
     p.add_argument("--settling-time", type=float, required=True, metavar="T", help="budget in seconds for the controller phase")
@@ -16,7 +31,25 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Tune, print the gains (and write the file); 0 when the tuned problem passes check."""
+    """Tune, print the gains (and write the file); 0 when the tuned problem passes check.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the parser made by `add_parser`.
+
+    Returns
+    -------
+    int
+        0 when the tuned problem's report is ok, else 1 (the failing findings
+        are printed as comments). ``--out`` is written in either case.
+
+    Raises
+    ------
+    symbolic.errors.InputError
+        For a bad problem file or budget (`ftcontrol.cli.main` maps it to exit
+        code 2).
+    """
     from symbolic.problem_file import load_problem
     from verification.findings import fmt
     from verification.tune import tune
