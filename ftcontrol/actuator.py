@@ -62,14 +62,19 @@ class ActuatorSettings:
         samples earlier (Section 6.5.1).
     saturation : tuple of float or None
         Symmetric limit per physical input; ``None`` disables saturation.
-    saturation_kind : {"componentwise", "norm"}
-        ``"norm"`` limits ``||u||`` to ``saturation[0]`` instead (a thrust vector).
+    saturation_kind : {"componentwise", "norm", "thrust-tilt"}
+        ``"norm"`` limits ``||u||`` to ``saturation[0]`` instead (a thrust vector);
+        ``"thrust-tilt"`` limits the thrust to ``saturation[0]`` and the roll/pitch
+        commands to ``tilt_limit`` (see `saturate_thrust_tilt`).
+    tilt_limit : float or None
+        Roll/pitch limit in rad (``"thrust-tilt"`` only).
     """
 
     hold: HoldMode = "u"
     delay_samples: int = 0
     saturation: Optional[tuple[float, ...]] = None
-    saturation_kind: Literal["componentwise", "norm"] = "componentwise"
+    saturation_kind: Literal["componentwise", "norm", "thrust-tilt"] = "componentwise"
+    tilt_limit: Optional[float] = None
 
     def apply(self, u: ca.SX) -> ca.SX:
         """Saturate a physical command (see `saturate` and `saturate_norm`).
@@ -83,6 +88,8 @@ class ActuatorSettings:
             return u
         if self.saturation_kind == "norm":
             return saturate_norm(u, self.saturation[0])
+        if self.saturation_kind == "thrust-tilt":
+            return saturate_thrust_tilt(u, self.saturation[0], self.tilt_limit)
         return saturate(u, self.saturation)
 
 
@@ -159,6 +166,48 @@ def saturate_norm(u: ca.SX, limit: float) -> ca.SX:
     return ca.if_else(all_finite(u), u * scale, u)
 
 
+def saturate_thrust_tilt(u: ca.SX, thrust_limit: float, tilt_limit: Optional[float]) -> ca.SX:
+    """Limit a force vector's thrust and tilt, as an attitude loop can realise it.
+
+    The force is ``u = T (cos(phi) sin(theta), -sin(phi), cos(phi) cos(theta))`` (zero
+    yaw, ZYX angles; `symbolic.models.thrust_and_tilt`). The thrust ``T = ||u||`` is
+    clipped to ``[0, thrust_limit]`` and ``phi = asin(-u_y / T)``,
+    ``theta = atan2(u_x, u_z)`` to ``[-tilt_limit, tilt_limit]``; the force is then
+    rebuilt from the clipped values. A force that already satisfies both limits is
+    returned exactly (the rebuild is skipped), so no rounding is added.
+
+    Parameters
+    ----------
+    u : casadi.SX
+        The 3-vector force command (N).
+    thrust_limit : float
+        Largest thrust (N).
+    tilt_limit : float or None
+        Largest roll/pitch command (rad); ``None`` limits the thrust only.
+
+    Returns
+    -------
+    casadi.SX
+        The realisable force; a non-finite ``u`` unchanged (NaN is never hidden).
+    """
+    if u.numel() != 3:
+        raise ValueError(f"thrust-tilt saturation needs a 3-vector force, got {u.numel()} inputs")
+    if tilt_limit is None:
+        return saturate_norm(u, thrust_limit)
+    thrust = ca.norm_2(u)
+    safe = ca.if_else(thrust > 0, thrust, 1)
+    phi = ca.asin(ca.fmin(ca.fmax(-u[1] / safe, -1), 1))
+    theta = ca.atan2(u[0], u[2])
+    lim = float(tilt_limit)
+    phi_c = ca.fmin(ca.fmax(phi, -lim), lim)
+    theta_c = ca.fmin(ca.fmax(theta, -lim), lim)
+    thrust_c = ca.fmin(thrust, float(thrust_limit))
+    rebuilt = thrust_c * ca.vertcat(ca.cos(phi_c) * ca.sin(theta_c), -ca.sin(phi_c), ca.cos(phi_c) * ca.cos(theta_c))
+    inside = ca.logic_and(ca.logic_and(thrust <= float(thrust_limit), ca.fabs(phi) <= lim), ca.fabs(theta) <= lim)
+    out = ca.if_else(ca.logic_or(inside, thrust == 0), u, rebuilt)
+    return ca.if_else(all_finite(u), out, u)
+
+
 def delay_fifo(buffer: ca.SX, command: ca.SX, width: int, depth: int) -> tuple[ca.SX, ca.SX]:
     """Push ``command`` into a FIFO of ``depth`` commands and pop the oldest.
 
@@ -187,4 +236,4 @@ def delay_fifo(buffer: ca.SX, command: ca.SX, width: int, depth: int) -> tuple[c
     return applied, new_buffer
 
 
-__all__ = ["HoldMode", "ActuatorSettings", "is_finite", "all_finite", "saturate", "saturate_norm", "delay_fifo"]
+__all__ = ["HoldMode", "ActuatorSettings", "is_finite", "all_finite", "saturate", "saturate_norm", "saturate_thrust_tilt", "delay_fifo"]

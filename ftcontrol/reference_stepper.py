@@ -14,6 +14,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from symbolic.models import thrust_and_tilt
 from symbolic.settings import TriggerSettings
 
 from .actuator import ActuatorSettings
@@ -95,10 +96,18 @@ def from_loop_model(model) -> NumericLoop:
 def _saturate(u: np.ndarray, act: ActuatorSettings) -> np.ndarray:
     if act.saturation is None or not np.all(np.isfinite(u)):
         return u
-    if act.saturation_kind == "norm":
+    if act.saturation_kind == "norm" or (act.saturation_kind == "thrust-tilt" and act.tilt_limit is None):
         n = float(np.linalg.norm(u))
         lim = act.saturation[0]
         return u * (lim / n) if n > lim else u
+    if act.saturation_kind == "thrust-tilt":
+        thrust, phi, theta = thrust_and_tilt(u)
+        lim = act.tilt_limit
+        if thrust == 0 or (thrust <= act.saturation[0] and abs(phi) <= lim and abs(theta) <= lim):
+            return u
+        T = min(float(thrust), act.saturation[0])
+        p, q = float(np.clip(phi, -lim, lim)), float(np.clip(theta, -lim, lim))
+        return T * np.array([np.cos(p) * np.sin(q), -np.sin(p), np.cos(p) * np.cos(q)])
     lim = np.asarray(act.saturation, dtype=float)
     return np.minimum(np.maximum(u, -lim), lim)
 

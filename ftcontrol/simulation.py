@@ -148,9 +148,11 @@ def _is_identity(plant) -> bool:
 
 
 def _saturation_kind(problem: Problem) -> str:
-    # The problem file says "box"/"norm"; the actuator's own vocabulary is
-    # "componentwise"/"norm".
-    return "norm" if problem.simulation.saturation_kind == "norm" else "componentwise"
+    # The problem file says "box"; the actuator's own vocabulary is "componentwise".
+    kind = problem.simulation.saturation_kind
+    if kind == "thrust-tilt" and len(problem.plant.inputs) != 3:
+        raise InputError("simulation.saturation_kind", f"'thrust-tilt' needs a 3-vector force input; this plant has {len(problem.plant.inputs)} inputs", problem.source)
+    return "componentwise" if kind == "box" else kind
 
 
 def parameter_symbols(problem: Problem) -> list:
@@ -196,7 +198,7 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
     s = problem.simulation
     dt = float(s.sample_time)
     act = ActuatorSettings(hold=hold, delay_samples=int(round(s.delay / dt)), saturation=tuple(s.saturation) if s.saturation else None,
-                           saturation_kind=_saturation_kind(problem))
+                           saturation_kind=_saturation_kind(problem), tilt_limit=s.tilt_limit)
     ctrl = problem.controller
     return LoopModel(
         name=problem.name, rhs=rhs, disturbance=dist, input_map=phi, inverse_input_map=phi_inv, law=parts.law,

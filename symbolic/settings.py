@@ -199,9 +199,14 @@ class SimulationSettings:
         One-way network delay in seconds; must be a whole number of samples.
     saturation : tuple of float or None
         Symmetric actuator limit per physical input (``None`` = no saturation).
-    saturation_kind : {"box", "norm"}
+    saturation_kind : {"box", "norm", "thrust-tilt"}
         ``"box"`` clips each input to ``[-s_i, s_i]``; ``"norm"`` scales the input
-        vector so that ``||u|| <= s_1`` (the quadrotor's thrust limit).
+        vector so that ``||u|| <= s_1`` (a thrust limit); ``"thrust-tilt"`` treats a
+        3-vector input as a force ``u = T R(phi, theta) e_z`` and limits the thrust
+        ``T <= s_1`` and the roll/pitch commands to ``|phi|, |theta| <= tilt_limit``
+        (the quadrotor of Section 6.4: 35 N and 0.4 rad).
+    tilt_limit : float or None
+        Roll/pitch limit in rad for ``saturation_kind = "thrust-tilt"``.
     settle_band : float
         Band on ``|e_1|`` for the settling-time metric, in output units.
     metrics_from : float
@@ -217,7 +222,8 @@ class SimulationSettings:
     substeps: int = 4
     delay: float = 0.0
     saturation: Optional[tuple[float, ...]] = None
-    saturation_kind: Literal["box", "norm"] = "box"
+    saturation_kind: Literal["box", "norm", "thrust-tilt"] = "box"
+    tilt_limit: Optional[float] = None
     settle_band: float = 0.01
     metrics_from: float = 3.0
     divergence_bound: float = 1e6

@@ -1,6 +1,7 @@
 """`simulate()` on problems: the paper's manipulator, a double integrator, bad input and faults."""
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -10,6 +11,7 @@ from ftcontrol.controllers import CONTROLLERS
 from ftcontrol.reference_stepper import from_loop_model, simulate_reference
 from ftcontrol.simulation import engine_for, simulate
 from symbolic.errors import InputError
+from symbolic.models import thrust_and_tilt
 from symbolic.problem_file import load_problem, loads_problem
 from symbolic.settings import TriggerSettings
 
@@ -191,13 +193,28 @@ def test_package_level_simulate_stays_callable():
     assert ftcontrol.simulate(di_problem(duration=0.1)).status == "ok"
 
 
-def test_quadrotor_norm_saturation_and_event_ordering():
+def test_quadrotor_thrust_and_tilt_limits_and_event_ordering():
     problem = load_problem("quadrotor")
     prop = simulate(problem, "proposed", duration=3.0)
     static = simulate(problem, "set-ft", duration=3.0)
     assert prop.status == static.status == "ok"
     assert prop.metrics()["events"] < static.metrics()["events"] < 3000
-    assert np.linalg.norm(prop.inputs, axis=0).max() <= 35.0 + 1e-9  # |u_pos| <= 35 N
+    # Section 6.4: thrust <= 35 N and tilt commands within +-0.4 rad, and both limits
+    # are really active at the start (the law asks for more).
+    thrust, phi, theta = thrust_and_tilt(prop.inputs.T)
+    assert thrust.max() <= 35.0 + 1e-9 and max(np.abs(phi).max(), np.abs(theta).max()) <= 0.4 + 1e-12
+    assert thrust.max() == pytest.approx(35.0) and np.abs(phi).max() == pytest.approx(0.4)
+
+
+def test_thrust_tilt_saturation_matches_the_numpy_stepper():
+    # Independent NumPy implementation of the same limit (reference_stepper._saturate).
+    problem = load_problem("quadrotor")
+    problem = problem.replace(simulation=dataclasses.replace(problem.simulation, duration=0.3))
+    eng = engine_for(problem, "proposed", "u")
+    rec = eng.run()
+    ref = simulate_reference(from_loop_model(eng.model), eng.model.x0, eng.samples, p=eng.model.p0)
+    for key in ref:
+        np.testing.assert_allclose(rec[key], ref[key], rtol=0, atol=1e-10, err_msg=key)
 
 
 def test_to_nlsys_linearises_the_double_integrator_exactly():
