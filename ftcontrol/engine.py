@@ -410,7 +410,8 @@ def _compile(fn: ca.Function, compiled: bool) -> ca.Function:
     scratch = Path(tempfile.mkdtemp(dir=cc.private_directory()))
     try:
         source = cc.generate_c(fn, scratch, "fn")
-        digest = hashlib.sha256(source.read_bytes() + _OPT.encode() + ca.__version__.encode()).hexdigest()[:32]
+        flags = " ".join((_OPT, *cc.MATH_FLAGS))  # the cache keys on every flag, not just -O
+        digest = hashlib.sha256(source.read_bytes() + flags.encode() + ca.__version__.encode()).hexdigest()[:32]
         library = cache / f"loop_{digest}.so"
         if not _trusted_file(library):
             built = scratch / "fn.so"
