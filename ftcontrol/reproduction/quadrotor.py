@@ -42,7 +42,7 @@ def reason(pv: PaperValue) -> str:
     if k == "rms_error":
         return "RMS of the position error over [metrics_from, T], largest axis; the paper does not say how it aggregates the axes"
     if k == "peak_input":
-        return "largest applied force component (the thrust limit bounds the norm)"
+        return "largest applied thrust ||u_pos|| (limited to 35 N together with the +-0.4 rad tilt)"
     if k == "energy":
         return "integral of the squared applied force norm, gravity compensation included (units undeclared in the paper)"
     if k in ("events", "update_reduction"):
@@ -85,12 +85,15 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
     art.json("metrics.json", metrics)
     ours = {}
     for n, m in metrics.items():
-        vals = {k: m[k] for k in ("settling_time", "peak_input", "energy", "events", "update_reduction", "mean_inter_event", "observer_convergence_time")}
+        vals = {k: m[k] for k in ("settling_time", "energy", "events", "update_reduction", "mean_inter_event", "observer_convergence_time")}
         vals["rms_error"] = max(m["rms_error_after"])
+        # The paper's "peak thrust ||F||" is the norm of the force vector, not the
+        # largest component that the generic `peak_input` metric reports.
+        vals["peak_input"] = float(np.linalg.norm(results[n].inputs, axis=0).max())
         ours.update({f"{n}|{k}": v for k, v in vals.items()})
     art.json("ours.json", ours)
     keys = ("settling_time", "rms_error", "peak_input", "energy", "events", "update_reduction", "mean_inter_event")
-    header = ("controller", "settling [s]", "RMS e1 after 3 s, worst axis [m]", "peak |u| component [N]", "energy [N^2 s]", "events",
+    header = ("controller", "settling [s]", "RMS e1 after 3 s, worst axis [m]", "peak thrust ||u_pos|| [N]", "energy [N^2 s]", "events",
               "update reduction [%]", "mean inter-event [s]")
     rows = [(n, *[ours[f"{n}|{k}"] for k in keys]) for n in CONTROLLERS]
     art.table("table4", header, rows)
@@ -120,8 +123,8 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
     lines = [
         "# Quadrotor (Section 6.4): paper vs ftcontrol",
         "",
-        f"Problem `quadrotor` (Section 6.4 gains), {fmt(duration)} s at {fmt(sim.sample_time * 1e3)} ms, thrust norm limit "
-        f"{fmt(sim.saturation[0] if sim.saturation else None)} N, metrics over [3, T]." + (" **Quick run: shortened horizon.**" if quick else ""),
+        f"Problem `quadrotor` (Section 6.4 gains), {fmt(duration)} s at {fmt(sim.sample_time * 1e3)} ms, thrust limit "
+        f"{fmt(sim.saturation[0] if sim.saturation else None)} N, tilt limit {fmt(sim.tilt_limit)} rad, metrics over [3, T]." + (" **Quick run: shortened horizon.**" if quick else ""),
         "The *ours* column comes from `ours.json` (derived from `metrics.json`); the *paper* column from paper_values.py.",
         "",
         "## The Section 6.4 gains fail the paper's own conditions",
