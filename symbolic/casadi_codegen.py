@@ -37,7 +37,7 @@ from .settings import ControllerSettings
 
 #: What CasADi may be given as a Function or IO name: it does not escape IO names
 #: in generated C (reliability-anchors section 2.3), so only plain identifiers pass.
-IDENTIFIER = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
+IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,31}")
 
 _C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if inline int long "
@@ -69,7 +69,7 @@ def check_identifier(name: str, what: str = "name") -> str:
     InputError
         If ``name`` is not a string, does not match, contains ``__`` or is a keyword.
     """
-    if not isinstance(name, str) or not IDENTIFIER.match(name) or "__" in name:
+    if not isinstance(name, str) or not IDENTIFIER.fullmatch(name) or "__" in name:
         raise InputError(what, f"{name!r} is not allowed; use a letter followed by up to 31 letters, digits or '_' (no '__')")
     if name in _C_KEYWORDS or keyword.iskeyword(name):
         raise InputError(what, f"{name!r} is a C or Python keyword")

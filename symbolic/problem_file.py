@@ -659,6 +659,11 @@ def write_problem(path: Union[str, os.PathLike], problem_or_raw: Union[Problem, 
     text = dump_problem(problem_or_raw)
     loads_problem(text, source=str(path))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    # mkstemp creates the file 0600; a problem file is an ordinary document, so give it
+    # the permissions a plain open() would (0666 less the umask).
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)

@@ -309,8 +309,11 @@ def smoothness_findings(inp: Inputs) -> list[Finding]:
         g = patch_residual(inp.patch_width, inp.gamma1) if 0 < inp.gamma1 < 1 and inp.patch_width >= 0 else math.nan
         ok = inp.patch_width > 0
         note = ""
-        if n_max >= 3 and inp.gamma2 < n_max - 1:
-            note = f"; for n = {n_max} sig(e, gamma2) must be patched too (gamma2 = {fmt(inp.gamma2)} < n - 1)"
+        # Same rule as the derivation's patch plan (audit 2.3): alpha_i must be
+        # C^(n-i) with a Lipschitz last derivative, so sig(e, gamma2) is patched in
+        # step i < n whenever gamma2 < n - i + 1; step 1 is the most demanding.
+        if n_max >= 3 and inp.gamma2 < n_max:
+            note = f"; for n = {n_max} sig(e, gamma2) is patched too in the steps i < n with gamma2 = {fmt(inp.gamma2)} < n - i + 1"
         out.append(Finding("C7", "pass" if ok else "fail", inp.patch_width, "patch_width > 0", inp.patch_width, "(21)-(25); audit 3", "necessary",
                            (f"polynomial patch of half-width {fmt(inp.patch_width)} makes alpha_i smooth; residual g(w) = {fmt(g)} per unit k_i1{note}" if ok
                             else "patch_width must be > 0 for the patch to remove the singularity")))

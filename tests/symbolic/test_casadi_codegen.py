@@ -149,7 +149,7 @@ def test_cse_path_equals_plain_path_and_stays_guarded():
 
 
 # ---------------------------------------------------------------------------- names, expr_function
-@pytest.mark.parametrize("bad", ["a*/ int injected = 1; /*", 'x"', "__x", "1x", "double", "lambda", "", "x" * 40])
+@pytest.mark.parametrize("bad", ["a*/ int injected = 1; /*", 'x"', "__x", "1x", "double", "lambda", "", "x" * 40, "name\n", "x\n/* */"])
 def test_identifiers_are_validated(bad):
     with pytest.raises(InputError, match="not allowed|keyword"):
         check_identifier(bad, "io")
