@@ -2,20 +2,18 @@
 
 Columns (each a NumPy array whose first axis is the run):
 
-=================  =========================================================
-``chunk``          chunk that produced the row
-``point``          grid point index (0 for a Monte Carlo)
-``<grid key>``     the swept value, e.g. ``trigger.eta`` (sweeps only)
-``run``            run index = spawn key: ``SeedSequence(seed, spawn_key=(run,))``
-``x0``             ``(runs, nx)`` initial state
-``status``         ``ok``, ``diverged`` or ``non-finite``
-``fault_time``     when a faulty run stopped [s] (NaN for ``ok``)
-``settling_time``  first tick after which ``|e1| < settle_band`` in every
-                   channel [s]; NaN if never settled or faulty
-``rms_after``      ``(runs, m)`` RMS of ``e1`` per channel over ``t >= metrics_from``
-``events``         ticks with a transmission (union over channels)
-``update_reduction``  share of ticks without a transmission [%]
-=================  =========================================================
+- ``chunk``: chunk that produced the row
+- ``point``: grid point index (0 for a Monte Carlo)
+- ``<grid key>``: the swept value, e.g. ``trigger.eta`` (sweeps only)
+- ``run``: run index = spawn key: ``SeedSequence(seed, spawn_key=(run,))``
+- ``x0``: ``(runs, nx)`` initial state
+- ``status``: ``ok``, ``diverged`` or ``non-finite``
+- ``fault_time``: when a faulty run stopped [s] (NaN for ``ok``)
+- ``settling_time``: first tick after which ``|e1| < settle_band`` in every channel [s];
+  NaN if never settled or faulty
+- ``rms_after``: ``(runs, m)`` RMS of ``e1`` per channel over ``t >= metrics_from``
+- ``events``: ticks with a transmission (union over channels)
+- ``update_reduction``: share of ticks without a transmission [%]
 
 The definitions are those of `ftcontrol.metrics` (tested against them run by run).
 """
