@@ -6,6 +6,7 @@ Prints, in one run, wall *and* CPU time (the second core may be busy with other 
 2. the lock-step lane count: 1 (scalar compiled code, one run per call of the
    group function) against 4 and 8 runs advanced together (time-only signals shared
    after common-subexpression elimination): the faster is the engine's default;
+   and SIMD lanes (`ftcontrol.simd`, ``vector_math="exact"`` and ``"libmvec"``);
 3. a single run: `Engine.run` against a bare CasADi JIT ``mapaccum`` of the same step;
 4. Python tick loops, scaled from --numpy-ticks: the NumPy reference stepper
    (`ftcontrol.reference_stepper`, one run at a time), and the same tick loop
@@ -104,6 +105,30 @@ def main(argv=None) -> int:
         per_lane[lanes] = c / args.runs
         print(f"  lanes {lanes}: {c / args.runs * 1e3:6.2f} ms CPU/run, {args.runs / w:6.0f} runs/s wall   (first call incl. compile {wc:.1f} s)")
 
+    # 2b. SIMD lanes (ftcontrol.simd): one vector instruction advances 4 (AVX2) or 8
+    # (AVX-512) runs; "exact" keeps scalar libm per lane (bit-identical to the scalar
+    # lanes), "libmvec" uses glibc's vector sin/cos/pow (within 4 ulp per call).
+    import warnings
+
+    ref = eng.summaries(x0s, band=s.settle_band, metrics_from=s.metrics_from, lanes=8)
+    print(f"\nSIMD lanes ({args.runs} runs, 1 thread; same runs as above):")
+    simd = {}
+    for vm in ("exact", "libmvec"):
+        for lanes in (4, 8):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", RuntimeWarning)
+                try:
+                    eng.summaries(x0s[:lanes], band=s.settle_band, metrics_from=s.metrics_from, lanes=lanes, vector_math=vm)
+                except RuntimeWarning as exc:
+                    print(f"  {vm} x{lanes}: unavailable ({exc})")
+                    continue
+            got, w, c = timed(lambda: eng.summaries(x0s, band=s.settle_band, metrics_from=s.metrics_from, lanes=lanes, vector_math=vm))
+            simd[(vm, lanes)] = c / args.runs
+            same = all(np.array_equal(got[k], ref[k]) for k in ref)
+            dev = np.max(np.abs(got["events"] - ref["events"]))
+            print(f"  {vm:7s} x{lanes}: {c / args.runs * 1e3:6.2f} ms CPU/run, {args.runs / w:6.0f} runs/s wall   "
+                  f"{'bit-identical to scalar lanes' if same else f'events differ by <= {dev} per run'}")
+
     # 1. monte_carlo end to end (chunks, files, manifest), threads = workers.
     with tempfile.TemporaryDirectory() as out:
         ftcontrol.monte_carlo(problem, runs=8, radius=0.5, seed=1, workers=args.workers, out=os.path.join(out, "warm"))
@@ -166,6 +191,8 @@ def main(argv=None) -> int:
     print(f"  vectorised loop / ftcontrol Monte Carlo   {vec_per_run / per_lane[best_lane]:7.1f} x")
     print(f"  python-control / ftcontrol Monte Carlo    {pc_per_run / per_lane[best_lane]:7.1f} x")
     print(f"  runs/s on 2 free cores (from CPU/run)     {2 / mc_cpu:7.0f}     (goal >= 300, stretch 400; wall measured {mc_rate:.0f})")
+    for (vm, lanes), c in simd.items():
+        print(f"  runs/s on 2 free cores, SIMD {vm} x{lanes} {2 / c:7.0f}     (from CPU/run, Engine.summaries)")
 
     # 6. memory, in a fresh process so the peak is this run's alone.
     print()

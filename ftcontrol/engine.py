@@ -425,6 +425,67 @@ def _compile(fn: ca.Function, compiled: bool) -> ca.Function:
     return ca.external(fn.name(), str(library))
 
 
+def _cpu_flags() -> frozenset:
+    """The CPU's feature flags from ``/proc/cpuinfo`` (empty off Linux/x86-64)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("flags"):
+                    return frozenset(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return frozenset()
+
+
+#: Vector width -> (CPU flag it needs, gcc ISA flag); the x86-64 vector-ABI variants of libmvec.
+_SIMD_ISA = {4: ("avx2", "-mavx2"), 8: ("avx512f", "-mavx512f")}
+
+
+def _compile_simd(step: ca.Function, model: "LoopModel", lanes: int, band: float, samples: int, math: str) -> ca.Function:
+    """The SIMD summary run of `ftcontrol.simd` for ``lanes`` lanes, compiled and cached on disk.
+
+    Raises `ftcontrol.simd.Unsupported` when the CPU, the compiler or the step cannot
+    take the vector path (the caller keeps the scalar one). The ISA flag is chosen
+    from the running CPU, and the cache key holds the source and every flag, so a
+    library built for one CPU is never loaded on another that lacks the instructions.
+    """
+    from symbolic import compiler as cc
+
+    from .simd import Unsupported, vector_summary_source
+
+    isa = _SIMD_ISA.get(int(lanes))
+    if isa is None or isa[0] not in _cpu_flags():
+        raise Unsupported(f"{lanes} SIMD lanes need the CPU flag {isa[0] if isa else '(none)'}")
+    cache = cache_directory()
+    if cc.find_compiler() is None or cache is None:
+        raise Unsupported("the SIMD path needs gcc and a trusted cache directory")
+    one = build_lockstep(step, model, 1, band)
+    scratch = Path(tempfile.mkdtemp(dir=cc.private_directory()))
+    try:
+        scalar = cc.generate_c(one, scratch, "lane").read_text()
+        code = vector_summary_source(scalar, lanes, step.size1_in(0), model.m + 3, samples, math=math)
+        flags = [_OPT, isa[1], *cc.MATH_FLAGS]
+        digest = hashlib.sha256(code.encode() + " ".join(flags).encode() + ca.__version__.encode()).hexdigest()[:32]
+        library = cache / f"simd_{digest}.so"
+        if not _trusted_file(library):
+            source = scratch / "simd.c"
+            source.write_text(code)
+            built = scratch / "simd.so"
+            cmd = [cc.find_compiler(), "-shared", "-fPIC", *flags, "-o", str(built), str(source), "-lmvec", "-lm"]
+            import subprocess
+
+            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+            if proc.returncode != 0:
+                raise Unsupported(f"the SIMD build failed: {proc.stderr.strip()[:500]}")
+            staged = cache / f".simd_{digest}.{os.getpid()}.tmp"
+            shutil.copyfile(built, staged)
+            os.chmod(staged, 0o700)
+            os.replace(staged, library)  # atomic, as in _compile
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return ca.external("summary_run", str(library))
+
+
 @dataclass(eq=False)
 class Engine:
     """A loop model turned into a runnable, compiled simulation of ``samples`` ticks.
@@ -457,7 +518,8 @@ class Engine:
         run = build_run(self.step, self.samples, self.layout.size)
         self.run_function = _compile(run, self.compiled)
 
-    def summary_function(self, lanes: int, band: float, groups: int = 1, threads: int = 1) -> ca.Function:
+    def summary_function(self, lanes: int, band: float, groups: int = 1, threads: int = 1,
+                         vector_math: Optional[str] = None) -> ca.Function:
         """The compiled lock-step summary run, mapped over ``groups`` groups.
 
         Parameters
@@ -470,12 +532,32 @@ class Engine:
             Groups per call (CasADi ``map``; input ``(nz, lanes * groups)``).
         threads : int
             Threads of the map (``"thread"`` parallelization when > 1).
+        vector_math : {None, "exact", "libmvec"}
+            None: CasADi's scalar C for the ``lanes`` runs (time-only signals shared
+            by CSE). Otherwise the SIMD rewrite of `ftcontrol.simd` (one vector
+            instruction per ``lanes`` = 4 (AVX2) or 8 (AVX-512) runs): ``"exact"``
+            keeps scalar libm per lane (bit-identical to None), ``"libmvec"`` uses
+            glibc's vector sin/cos/pow (within 4 ulp per call, about 3x faster on
+            the manipulator; event-triggered runs then differ from `run` wherever
+            an ulp tips a trigger decision). Falls back to None, with a
+            `RuntimeWarning`, where the CPU or compiler cannot take it.
 
-        The compiled group function is cached per ``(lanes, band)`` (and its C on
-        disk by content hash); the maps around it cost nothing to build.
+        The compiled group function is cached per ``(lanes, band, vector_math)`` (and
+        its C on disk by content hash); the maps around it cost nothing to build.
         """
-        key = (int(lanes), float(band))
+        if vector_math not in (None, "exact", "libmvec"):
+            raise ValueError(f"vector_math must be None, 'exact' or 'libmvec', not {vector_math!r}")
+        key = (int(lanes), float(band)) + ((vector_math,) if vector_math else ())
         base = self._summary.get(key)
+        if base is None and vector_math and self.compiled:
+            from .simd import Unsupported
+
+            try:
+                base = self._summary[key] = _compile_simd(self.step, self.model, int(lanes), float(band), self.samples, vector_math)
+            except Unsupported as exc:
+                import warnings
+
+                warnings.warn(f"SIMD lanes unavailable ({exc}); using scalar compiled lanes", RuntimeWarning, stacklevel=2)
         if base is None:
             run = build_summary_run(build_lockstep(self.step, self.model, int(lanes), float(band)), self.samples)
             base = self._summary[key] = _compile(run, self.compiled)
@@ -486,12 +568,12 @@ class Engine:
         if mapped is None:
             mapped = base.map(int(groups), "thread", int(threads)) if threads > 1 else base.map(int(groups))
             if len(self._summary) > 64:  # chunk sizes vary at most at the tail; keep the cache small anyway
-                self._summary = {k: v for k, v in self._summary.items() if len(k) == 2}
+                self._summary = {k: v for k, v in self._summary.items() if len(k) <= 3}
             self._summary[mkey] = mapped
         return mapped
 
     def summaries(self, x0s: np.ndarray, ps: Optional[np.ndarray] = None, *, band: float, metrics_from: float,
-                  lanes: int = 4, threads: int = 1) -> dict:
+                  lanes: int = 4, threads: int = 1, vector_math: Optional[str] = None) -> dict:
         """Simulate a batch and return per-run summaries only (no trajectories).
 
         Parameters
@@ -509,6 +591,8 @@ class Engine:
             signals shared across the lanes; `build_lockstep`).
         threads : int
             CasADi ``map`` threads over the groups.
+        vector_math : {None, "exact", "libmvec"}
+            Scalar or SIMD lanes (`summary_function`).
 
         Returns
         -------
@@ -529,13 +613,14 @@ class Engine:
         if ps is None:
             ps = np.tile(np.asarray(self.model.p0, dtype=float), (B, 1))
         ps = np.atleast_2d(np.asarray(ps, dtype=float))
-        L = max(1, min(int(lanes), B))
+        # SIMD lanes keep their width (the vector ISA fixes it); scalar lanes shrink to B.
+        L = max(1, int(lanes)) if vector_math else max(1, min(int(lanes), B))
         G = -(-B // L)
         Z0 = np.empty((G * L, self.layout.size))  # row-major (runs, nz) == column-major (nz, runs)
         for b in range(B):
             Z0[b] = initial_state(self.model, x0s[b], ps[b] if ps.shape[1] else None)
         Z0[B:] = Z0[B - 1]
-        fn = self.summary_function(L, band, G, max(1, min(int(threads), G)))
+        fn = self.summary_function(L, band, G, max(1, min(int(threads), G)), vector_math)
         k = self.model.m + 3
         out = np.empty((G, self.samples, L, k))
         buf, evaluate = fn.buffer()
