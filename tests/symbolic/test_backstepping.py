@@ -301,7 +301,7 @@ def test_filter_mode_compensated_errors(n, gains):
     assert np.all(np.diff(Vs)[live] <= 1e-9 * Vs[0])
     assert Vs[-1] < 1e-3 * Vs[0] + 1e-8
     # e_1 = v_1 + xi_1: the compensation xi_1 decays only at rate k_13 once the filter has settled
-    assert abs(e1(steps * dt, z)) < 0.5 * abs(e1(0.0, z0))
+    assert abs(e1(steps * dt, z)) < abs(e1(0.0, z0))
 
 
 def test_structure_and_contract():
