@@ -46,6 +46,77 @@ def sig(x, a: float):
     return ca.sign(x) * ca.fabs(x) ** a
 
 
+def _commensurate(exponents, max_power: int = 16):
+    """``(step, [n_i])`` with ``a_i = n_i * step`` and ``step = 1/q`` or ``p/q`` small, else None."""
+    from fractions import Fraction
+    from math import gcd
+
+    fr = [Fraction(float(a)).limit_denominator(20) for a in exponents]
+    if any(f <= 0 or abs(float(f) - float(a)) > 1e-12 * max(1.0, abs(float(a))) for f, a in zip(fr, exponents)):
+        return None
+    den = 1
+    for f in fr:
+        den = den * f.denominator // gcd(den, f.denominator)
+    g = 0
+    for f in fr:
+        g = gcd(g, int(f * den))
+    step = Fraction(g, den)
+    ns = [int(f / step) for f in fr]
+    return (step, ns) if max(ns) <= max_power else None
+
+
+def sig_shared(x, exponents):
+    """``[sig(x, a) for a in exponents]`` with one ``pow`` for all of them where it can.
+
+    The FTDO needs ``sig(z, .)`` at four exponents of the same ``|z|`` every tick
+    (Table 3: 0.8, 1.2, 0.6, 1.4). When the exponents are small multiples of one
+    step ``s`` (here 0.2), ``|z|^s`` is the only ``pow`` and every power is a product
+    of it and ``|z|`` (``|z|^1.4 = |z| (|z|^0.2)^2``), shared by CSE. Measured on
+    the manipulator (benchmarks in docs/how-to/sweeps.md): 2-5 % less CPU per run
+    than four ``pow`` calls, and faster than ``exp(a log|z|)``, whose ``exp``/``log``
+    have no vector form in `ftcontrol.simd`. Each product rounds, so a power is
+    within a few ulp of ``pow``'s (the NumPy reference stepper, which uses ``pow``,
+    agrees to 1e-10). ``z = 0`` gives exactly 0 (``sgn(0) = 0``), NaN and inf
+    propagate as with ``pow``. Exponents without a small common step (or <= 0)
+    fall back to one ``pow`` each, the plain `sig`.
+
+    Parameters
+    ----------
+    x : casadi.SX, casadi.MX, casadi.DM or float
+        The argument (elementwise for a vector).
+    exponents : sequence of float
+        Exponents ``a``.
+
+    Returns
+    -------
+    list
+        ``sig(x, a)`` for each exponent, in order.
+    """
+    plan = _commensurate(exponents)
+    if plan is None:
+        return [sig(x, a) for a in exponents]
+    step, ns = plan
+    ax, sgn = ca.fabs(x), ca.sign(x)
+    memo = {1: ax ** float(step)}
+
+    def power(n: int):
+        # (|x|^s)^n by halving; shared sub-products are built once, CSE keeps one copy.
+        if n not in memo:
+            memo[n] = power(n // 2) * power(n - n // 2)
+        return memo[n]
+
+    unit = int(1 / step) if (1 / step).denominator == 1 else None  # |x| itself is (|x|^s)^unit
+    out = []
+    for n in ns:
+        if unit is not None and n == unit:
+            out.append(x)
+        elif unit is not None and n > unit:
+            out.append(sgn * (ax * power(n - unit)))
+        else:
+            out.append(sgn * power(n))
+    return out
+
+
 @dataclass(frozen=True)
 class ObserverGains:
     """Gains and exponents of Eqs. (8)-(9) for one observer.
@@ -109,8 +180,9 @@ def ftdo_rates(gains: ObserverGains, z, v_applied, f_n, g_n, dhat):
         Applied channel input, known drift and input gain of the last equation,
         current estimate.
     """
-    xi_dot = g_n * v_applied + f_n + dhat + gains.l1 * sig(z, gains.alpha1) + gains.l2 * sig(z, gains.beta1)
-    dhat_dot = gains.l3 * sig(z, gains.alpha2) + gains.l4 * sig(z, gains.beta2)
+    s_a1, s_b1, s_a2, s_b2 = sig_shared(z, (gains.alpha1, gains.beta1, gains.alpha2, gains.beta2))
+    xi_dot = g_n * v_applied + f_n + dhat + gains.l1 * s_a1 + gains.l2 * s_b1
+    dhat_dot = gains.l3 * s_a2 + gains.l4 * s_b2
     return xi_dot, dhat_dot
 
 
@@ -142,4 +214,4 @@ def ftdo_euler_step(gains: ObserverGains, dt: float, xi, dhat, x_n, v_applied, f
     return xi + dt * xi_dot, dhat + dt * dhat_dot
 
 
-__all__ = ["sig", "ObserverGains", "ftdo_rates", "ftdo_euler_step"]
+__all__ = ["sig", "sig_shared", "ObserverGains", "ftdo_rates", "ftdo_euler_step"]
