@@ -40,6 +40,11 @@ from symbolic.errors import InputError
 
 #: Runs advanced in lock-step by one compiled group (measured: benchmarks/montecarlo.py).
 DEFAULT_LANES = 4
+#: How a batch evaluates its runs (`BatchConfig.vector_math`): "exact" (default) is
+#: CasADi's scalar C, bit-identical to `ftcontrol.simulate`; "libmvec" is the SIMD
+#: path of `ftcontrol.simd` with glibc's vector sin/cos/pow (about 3x less CPU per
+#: run, within 4 ulp per call, so event-triggered rows may differ from simulate()).
+VECTOR_MATH = ("exact", "libmvec")
 #: Seconds to wait for a Dask scheduler before giving up.
 CONNECT_TIMEOUT = 3.0
 #: Result columns of every chunk file (vector columns have a second axis).
@@ -97,6 +102,10 @@ class BatchConfig:
     chunk_size : int
     grid : tuple of (str, tuple of float)
         The sweep grid (empty for a Monte Carlo).
+    vector_math : {"exact", "libmvec"}
+        Scalar compiled runs, bit-identical to `ftcontrol.simulate` ("exact"), or
+        SIMD lanes with vector libm ("libmvec"; see `VECTOR_MATH`). Part of the
+        digest, so a resume never mixes chunks of the two paths.
     """
 
     kind: str
@@ -108,6 +117,7 @@ class BatchConfig:
     seed: int
     chunk_size: int
     grid: tuple = ()
+    vector_math: str = "exact"
 
     def digest(self) -> str:
         """SHA-256 of the configuration (everything that changes a row)."""
@@ -195,7 +205,21 @@ def point_problem(problem, overrides: Iterable, source: str = "grid"):
     return p
 
 
-def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: int = DEFAULT_LANES) -> dict:
+def simd_lanes() -> int:
+    """SIMD lanes of the ``"libmvec"`` path on this CPU: 8 with AVX-512, else 4 (AVX2).
+
+    Measured on the manipulator (benchmarks/montecarlo.py): x8 2.3-2.5 ms CPU/run
+    against 3.3-3.6 for x4. Every lane is computed on its own (vector instructions
+    act elementwise), so the rows do not depend on the lane count's grouping of
+    runs, but AVX2 and AVX-512 libmvec may round differently: a ``"libmvec"`` batch
+    is deterministic per machine type, not across them.
+    """
+    from .engine import _cpu_flags
+
+    return 8 if "avx512f" in _cpu_flags() else 4
+
+
+def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Optional[int] = None) -> dict:
     """Simulate one chunk and return its table columns (NumPy arrays, one row per run).
 
     Parameters
@@ -204,8 +228,9 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: int = 
     chunk : Chunk
     threads : int
         CasADi map threads for this chunk's lock-step groups.
-    lanes : int
-        Runs per lock-step group.
+    lanes : int, optional
+        Runs per lock-step group; default `DEFAULT_LANES` ("exact") or
+        `simd_lanes` ("libmvec").
 
     Returns
     -------
@@ -219,7 +244,14 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: int = 
     s = problem.simulation
     eng = engine_for(problem, config.controller)
     x0s = initial_states(eng.model.x0, config.radius, config.seed, chunk.start, chunk.stop)
-    summ = eng.summaries(x0s, band=float(s.settle_band), metrics_from=float(s.metrics_from), lanes=lanes, threads=threads)
+    if config.vector_math == "libmvec":
+        vm, lanes = "libmvec", lanes or simd_lanes()
+    else:
+        # "exact" is CasADi's scalar C, not the SIMD "exact" rewrite: both are
+        # bit-identical to simulate(), and the scalar one is as fast (libm-bound).
+        vm, lanes = None, lanes or DEFAULT_LANES
+    summ = eng.summaries(x0s, band=float(s.settle_band), metrics_from=float(s.metrics_from), lanes=lanes, threads=threads,
+                         vector_math=vm)
     dt, N = eng.model.sample_time, eng.samples
     code = summ["fault_code"]
     status = np.array([STATUS_OF_FAULT.get(int(c), "non-finite") for c in code], dtype="<U10")
@@ -588,4 +620,4 @@ def _dask(store: OutputDirectory, pending: list, client, scheduler, bar: Progres
 
 
 __all__ = ["BatchConfig", "Chunk", "OutputDirectory", "Progress", "connect", "execute", "initial_states", "npz_bytes",
-           "point_problem", "run_chunk", "DEFAULT_LANES", "CONNECT_TIMEOUT"]
+           "point_problem", "run_chunk", "simd_lanes", "DEFAULT_LANES", "CONNECT_TIMEOUT", "VECTOR_MATH"]

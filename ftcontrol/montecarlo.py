@@ -20,7 +20,7 @@ import numpy as np
 from symbolic.errors import InputError
 
 from .batch_results import BatchResult, MonteCarloResult
-from .execution import BatchConfig, OutputDirectory, execute, npz_bytes
+from .execution import VECTOR_MATH, BatchConfig, OutputDirectory, execute, npz_bytes
 
 _ARG = "monte_carlo() argument"
 
@@ -31,8 +31,26 @@ def _whole(value, field: str, low: int, source: str) -> int:
     return int(value)
 
 
+def check_vector_math(value, source: str = _ARG) -> str:
+    """``None`` or ``"exact"`` -> ``"exact"``; ``"libmvec"`` as is; anything else an `InputError`.
+
+    Parameters
+    ----------
+    value : {None, "exact", "libmvec"}
+        The ``vector_math`` argument.
+    source : str
+        Where it came from, for messages.
+    """
+    if value is None:
+        return "exact"
+    if value not in VECTOR_MATH:
+        raise InputError("vector_math", f"must be one of {', '.join(map(repr, VECTOR_MATH))} (or None for 'exact'), got {value!r}",
+                         source)
+    return str(value)
+
+
 def make_config(problem, controller: str, runs: int, radius: float, seed: int, chunk_size: int, kind: str = "montecarlo",
-                grid: tuple = (), source: str = _ARG) -> BatchConfig:
+                grid: tuple = (), source: str = _ARG, vector_math: Optional[str] = None) -> BatchConfig:
     """Validate the batch arguments and build its `BatchConfig`.
 
     Parameters
@@ -52,6 +70,8 @@ def make_config(problem, controller: str, runs: int, radius: float, seed: int, c
         ``((key, (values...)), ...)``.
     source : str
         Where the arguments came from, for messages.
+    vector_math : {None, "exact", "libmvec"}
+        See `monte_carlo`.
     """
     from symbolic.problem_file import dump_problem
 
@@ -63,10 +83,12 @@ def make_config(problem, controller: str, runs: int, radius: float, seed: int, c
     runs = _whole(runs, "runs", 1, source)
     seed = _whole(seed, "seed", 0, source)
     chunk_size = _whole(chunk_size, "chunk_size", 1, source)
+    vector_math = check_vector_math(vector_math, source)
     if isinstance(radius, bool) or not isinstance(radius, (int, float, np.floating)) or not np.isfinite(radius) or radius < 0:
         raise InputError("radius", f"must be a finite number >= 0 (state units), got {radius!r}", source)
     return BatchConfig(kind=kind, problem_text=dump_problem(problem), problem_hash=problem_hash(problem), controller=controller,
-                       runs=runs, radius=float(radius), seed=seed, chunk_size=chunk_size, grid=tuple(grid))
+                       runs=runs, radius=float(radius), seed=seed, chunk_size=chunk_size, grid=tuple(grid),
+                       vector_math=vector_math)
 
 
 def run_config(config: BatchConfig, problem, out=None, resume: bool = False, workers: Optional[int] = None, scheduler=None,
@@ -110,7 +132,7 @@ def run_config(config: BatchConfig, problem, out=None, resume: bool = False, wor
                     ordered[key] = np.array([float(dict(plan[int(i)].overrides)[key]) for i in cols["chunk"]])
         plant = problem.plant
         meta = {"kind": config.kind, "problem": problem.name, "controller": config.controller, "runs": config.runs,
-                "radius": config.radius, "seed": config.seed, "chunk_size": config.chunk_size,
+                "radius": config.radius, "seed": config.seed, "chunk_size": config.chunk_size, "vector_math": config.vector_math,
                 "grid": [[k, list(v)] for k, v in config.grid], "config_hash": store.digest, "problem_hash": config.problem_hash,
                 "state_labels": [str(s) for s in plant.states], "channel_labels": [ch.name for ch in plant.channels],
                 "failed_chunks": failed, "out": None if temp else str(path)}
@@ -129,7 +151,7 @@ def run_config(config: BatchConfig, problem, out=None, resume: bool = False, wor
 
 def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: float = 0.5, seed: int = 0,
                 workers: Optional[int] = None, scheduler=None, out=None, resume: bool = False, chunk_size: int = 64,
-                progress: bool = False, **overrides) -> MonteCarloResult:
+                progress: bool = False, vector_math: Optional[str] = None, **overrides) -> MonteCarloResult:
     """Simulate ``runs`` closed loops from initial states sampled around ``x0``.
 
     Parameters
@@ -160,6 +182,15 @@ def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: 
         Runs per task (and per chunk file).
     progress : bool
         Show a progress bar (runs/s) on stderr.
+    vector_math : {None, "exact", "libmvec"}
+        ``None``/``"exact"`` (default): scalar compiled runs, every row bit-identical
+        to `ftcontrol.simulate` from its ``x0``. ``"libmvec"``: SIMD lanes with
+        glibc's vector sin/cos/pow, about 3x less CPU per run on the manipulator;
+        each call is within 4 ulp, which can tip a trigger decision, so events and
+        settling times may differ slightly from `simulate` (a few events of
+        thousands). Still deterministic for a given machine and seed, and the same
+        for any ``workers``. Falls back to "exact" arithmetic with a
+        `RuntimeWarning` on a CPU without AVX2. Part of the configuration hash.
     **overrides
         Dotted settings for every run, e.g. ``**{"simulation.duration": 5.0}``.
 
@@ -177,8 +208,8 @@ def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: 
     from .execution import point_problem
 
     problem = point_problem(problem, overrides.items(), _ARG) if overrides else problem
-    config = make_config(problem, controller, runs, radius, seed, chunk_size)
+    config = make_config(problem, controller, runs, radius, seed, chunk_size, vector_math=vector_math)
     return run_config(config, problem, out, resume, workers, scheduler, progress, MonteCarloResult)
 
 
-__all__ = ["monte_carlo", "make_config", "run_config"]
+__all__ = ["monte_carlo", "make_config", "run_config", "check_vector_math"]

@@ -48,7 +48,7 @@ def normalise_grid(grid: Mapping, source: str = _ARG) -> tuple:
 
 def sweep(problem, grid: Mapping, controller: str = "proposed", runs: int = 1, radius: float = 0.0, seed: int = 0,
           workers: Optional[int] = None, scheduler=None, out=None, resume: bool = False, chunk_size: int = 64,
-          progress: bool = False) -> SweepResult:
+          progress: bool = False, vector_math: Optional[str] = None) -> SweepResult:
     """Simulate every point of a settings grid (optionally a Monte Carlo at each).
 
     Parameters
@@ -76,6 +76,9 @@ def sweep(problem, grid: Mapping, controller: str = "proposed", runs: int = 1, r
         Runs per task (a task never spans two points).
     progress : bool
         Show a progress bar (runs/s).
+    vector_math : {None, "exact", "libmvec"}
+        Scalar runs bit-identical to `ftcontrol.simulate` (default) or the faster
+        SIMD lanes with vector libm, as for `ftcontrol.monte_carlo`.
 
     Returns
     -------
@@ -88,7 +91,8 @@ def sweep(problem, grid: Mapping, controller: str = "proposed", runs: int = 1, r
     keys = [key for key, _ in g]
     for values in itertools.product(*[vals for _, vals in g]):  # every point valid before anything runs
         point_problem(problem, zip(keys, values), _ARG)
-    config = make_config(problem, controller, runs, radius, seed, chunk_size, kind="sweep", grid=g, source=_ARG)
+    config = make_config(problem, controller, runs, radius, seed, chunk_size, kind="sweep", grid=g, source=_ARG,
+                         vector_math=vector_math)
     return run_config(config, problem, out, resume, workers, scheduler, progress, SweepResult)
 
 

@@ -14,9 +14,11 @@ examples:
   ftcontrol montecarlo manipulator --runs 1000 --radius 0.5 --out mc/
   ftcontrol montecarlo manipulator --runs 1000 --radius 0.5 --out mc/ --resume
   ftcontrol montecarlo manipulator --runs 100000 --scheduler tcp://127.0.0.1:8786 --out mc/
+  ftcontrol montecarlo manipulator --runs 10000 --radius 0.5 --vector-math libmvec --out mc-fast/
 
 run i starts from SeedSequence(--seed, spawn_key=(i,)): the table does not depend
-on --workers, on the scheduler or on the order chunks finish.
+on --workers, on the scheduler or on the order chunks finish. With the default
+--vector-math exact every row equals 'ftcontrol simulate' from its x0 bit for bit.
 
 exit codes: 0 every chunk done; 1 a chunk failed (see DIR/manifest.json, rerun
 with --resume); 2 bad input, an unreachable scheduler, or DIR holds another batch.
@@ -43,6 +45,13 @@ def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--chunk-size", type=int, default=64, metavar="RUNS", help="runs per task and per chunk file (default: 64)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (new or empty, or this batch's with --resume)")
     p.add_argument("--resume", action="store_true", help="complete the batch in DIR: rerun only missing or failed chunks")
+    p.add_argument("--vector-math", choices=("exact", "libmvec"), default="exact",
+                   help="speed against bit-identity with 'ftcontrol simulate'. exact (default): scalar compiled "
+                        "runs, every row bit-identical to 'simulate' from its x0. libmvec: SIMD lanes with glibc's "
+                        "vector sin/cos/pow, about 3x less CPU per run, but each call is within 4 ulp, so a run's events "
+                        "and settling time may differ slightly from 'simulate' (a few events of thousands). Both are "
+                        "deterministic for a given machine and seed and the same for any --workers; the choice is part "
+                        "of the batch configuration, so --resume never mixes the two")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -105,5 +114,5 @@ def run(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem)
     result = monte_carlo(problem, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,
                          scheduler=args.scheduler, out=args.out, resume=args.resume, chunk_size=args.chunk_size,
-                         progress=not args.no_progress)
+                         progress=not args.no_progress, vector_math=args.vector_math)
     return finish(result, args.out)

@@ -91,5 +91,5 @@ def run(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem)
     result = sweep(problem, grid, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,
                    scheduler=args.scheduler, out=args.out, resume=args.resume, chunk_size=args.chunk_size,
-                   progress=not args.no_progress)
+                   progress=not args.no_progress, vector_math=args.vector_math)
     return finish(result, args.out)
