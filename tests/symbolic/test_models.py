@@ -148,7 +148,7 @@ def test_limit_thrust_keeps_direction_and_nan():
     assert np.isnan(limit_thrust([np.nan, 0.0, 100.0], 35.0)).any()
     with pytest.raises(ValueError, match="thrust_max"):
         limit_thrust(u, -1.0)
-    assert load_problem("quadrotor").simulation.saturation_kind == "norm"
+    assert load_problem("quadrotor").simulation.saturation_kind == "thrust-tilt"
     assert load_problem("manipulator").simulation.saturation_kind == "box"
 
 
