@@ -146,7 +146,13 @@ class DerivedLaw:
         return self.plant.n
 
     def with_reference(self, expr: sp.Expr) -> sp.Expr:
-        """Substitute ``r_k -> y_r^(k)(t)`` in ``expr``."""
+        """Substitute ``r_k -> y_r^(k)(t)`` in ``expr``.
+
+        Parameters
+        ----------
+        expr : sympy.Expr
+            An expression in the reference symbols ``r_0..r_n``.
+        """
         return sp.sympify(expr).xreplace(dict(zip(self.ref_symbols, self.ref_derivatives)))
 
     def gains(self) -> Tuple[Tuple[float, ...], Tuple[float, ...], Tuple[float, ...]]:
@@ -190,6 +196,11 @@ def default_patch_smoothness(n: int) -> int:
 
     ``alpha_1`` is differentiated ``n - 1`` times on the way to ``u*`` (audit section 2.3:
     ``alpha_i`` must be ``C^(n-i)``), so ``u*`` is continuous only with ``m >= n - 1``.
+
+    Parameters
+    ----------
+    n : int
+        Order of the channel.
     """
     return 1 if n <= 2 else n - 1
 

@@ -67,6 +67,21 @@ class sig(sp.Function):
 
     @classmethod
     def eval(cls, x, a):
+        """Automatic simplification of ``sig(x, a)``.
+
+        Parameters
+        ----------
+        x : sympy.Expr
+            The argument.
+        a : sympy.Expr
+            The exponent.
+
+        Returns
+        -------
+        sympy.Expr or None
+            ``x**a`` for odd integer ``a``, 0 at ``x = 0`` (``a >= 0``), the real number
+            ``sign(x) |x|^a`` for numeric arguments, or None (stay unevaluated).
+        """
         if a.is_Integer and a.is_odd:
             return x**a
         if x.is_zero and (a.is_nonnegative or a.is_zero):
@@ -82,6 +97,13 @@ class sig(sp.Function):
         return None
 
     def fdiff(self, argindex=1):
+        """Partial derivative: ``d sig(x, a)/dx = a |x|^(a-1)`` (never a Dirac delta).
+
+        Parameters
+        ----------
+        argindex : int
+            1 for ``x``, 2 for the exponent ``a``.
+        """
         x, a = self.args
         if argindex == 1:
             return a * abspow(x, a - 1)
@@ -145,6 +167,21 @@ class abspow(sp.Function):
 
     @classmethod
     def eval(cls, x, b):
+        """Automatic simplification of ``abspow(x, b) = |x|^b``.
+
+        Parameters
+        ----------
+        x : sympy.Expr
+            The argument.
+        b : sympy.Expr
+            The exponent.
+
+        Returns
+        -------
+        sympy.Expr or None
+            ``x**b`` for even integer ``b``, 0 at ``x = 0`` (``b > 0``), the real number
+            ``|x|^b`` for numeric arguments, or None (stay unevaluated).
+        """
         if b.is_Integer and b.is_even:
             return x**b
         if x.is_zero and b.is_positive:
@@ -160,6 +197,13 @@ class abspow(sp.Function):
         return None
 
     def fdiff(self, argindex=1):
+        """Partial derivative: ``d |x|^b/dx = b sig(x, b-1)``.
+
+        Parameters
+        ----------
+        argindex : int
+            1 for ``x``, 2 for the exponent ``b``.
+        """
         x, b = self.args
         if argindex == 1:
             return b * sig(x, b - 1)
@@ -273,6 +317,21 @@ class PatchedSig(sp.Function):
 
     @classmethod
     def eval(cls, x, a, w, m, d):
+        """Validate the arguments and evaluate numerically when ``x, a, w`` are numbers.
+
+        Parameters
+        ----------
+        x : sympy.Expr
+            The argument.
+        a : sympy.Expr
+            The exponent ``gamma`` of the patched ``sig``.
+        w : sympy.Expr
+            The patch half-width ``varpi > 0``.
+        m : sympy.Integer
+            Smoothness ``C^m`` of the patch (``m >= 1``).
+        d : sympy.Integer
+            Order of the derivative represented (``d >= 0``).
+        """
         if not (m.is_Integer and d.is_Integer) or m < 1 or d < 0:
             raise ValueError(f"PatchedSig: smoothness and order must be integers >= 1 and >= 0, got {m}, {d}")
         if _is_real_number(w) and not w.is_positive:
@@ -316,6 +375,13 @@ class PatchedSig(sp.Function):
         return int(self.args[4])
 
     def fdiff(self, argindex=1):
+        """Derivative in ``x``: the same patch with derivative order ``d + 1``.
+
+        Parameters
+        ----------
+        argindex : int
+            Only 1 (``x``) is differentiable.
+        """
         if argindex != 1:
             raise sp.ArgumentIndexError(self, argindex)
         x, a, w, m, d = self.args
@@ -422,7 +488,13 @@ def patch_residual_bound(a: float, width: float) -> float:
 
 
 def expand_patches(expr: sp.Expr) -> sp.Expr:
-    """Replace every `PatchedSig` in ``expr`` by its `sympy.Piecewise` form."""
+    """Replace every `PatchedSig` in ``expr`` by its `sympy.Piecewise` form.
+
+    Parameters
+    ----------
+    expr : sympy.Expr
+        Any expression.
+    """
     return expr.replace(lambda e: isinstance(e, PatchedSig), lambda e: e.as_piecewise())
 
 

@@ -35,9 +35,6 @@ from api_pages import public_modules  # noqa: E402  (docs/_ext, put on sys.path 
 #: module -> why it is not complete yet. Delete an entry as soon as its module passes
 #: (the test fails otherwise). Never add a module only to make the suite green: say why.
 INCOMPLETE: dict[str, str] = {
-    "symbolic.backstepping": "being written in parallel; 2 gaps when the list was made",
-    "symbolic.sig": "being written in parallel; 7 gaps when the list was made",
-    "ftcontrol.reproduction.paper_values": "being written in parallel; 1 gaps when the list was made",
 }
 
 _SECTIONS = ("Parameters", "Other Parameters")

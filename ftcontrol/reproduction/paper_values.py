@@ -135,7 +135,13 @@ ALL = [*TABLE5, *MANIPULATOR_TEXT, *TABLE4, *TABLE4_EXTRA_ROWS, *QUADROTOR_TEXT,
 
 
 def values_for(experiment: str) -> list[PaperValue]:
-    """All reported numbers of one experiment, in the order the paper gives them."""
+    """All reported numbers of one experiment, in the order the paper gives them.
+
+    Parameters
+    ----------
+    experiment : str
+        ``"manipulator"``, ``"quadrotor"`` or ``"delay"``.
+    """
     return [v for v in ALL if v.experiment == experiment]
 
 
