@@ -2,7 +2,8 @@
 
 Prints, in one run, wall *and* CPU time (the second core may be busy with other work):
 
-1. ftcontrol `monte_carlo` runs/s (in process, CasADi ``map`` threads = --workers);
+1. ftcontrol `monte_carlo` runs/s (in process, CasADi ``map`` threads = --workers),
+   with the default ``vector_math="exact"`` and with ``"libmvec"``;
 2. the lock-step lane count: 1 (scalar compiled code, one run per call of the
    group function) against 4 and 8 runs advanced together (time-only signals shared
    after common-subexpression elimination): the faster is the engine's default;
@@ -129,14 +130,25 @@ def main(argv=None) -> int:
             print(f"  {vm:7s} x{lanes}: {c / args.runs * 1e3:6.2f} ms CPU/run, {args.runs / w:6.0f} runs/s wall   "
                   f"{'bit-identical to scalar lanes' if same else f'events differ by <= {dev} per run'}")
 
-    # 1. monte_carlo end to end (chunks, files, manifest), threads = workers.
-    with tempfile.TemporaryDirectory() as out:
-        ftcontrol.monte_carlo(problem, runs=8, radius=0.5, seed=1, workers=args.workers, out=os.path.join(out, "warm"))
-        res, w, c = timed(lambda: ftcontrol.monte_carlo(problem, runs=args.runs, radius=0.5, seed=0, workers=args.workers,
-                                                         out=os.path.join(out, "mc")))
-    mc_rate, mc_cpu = args.runs / w, c / args.runs
-    print(f"\nftcontrol monte_carlo, {args.workers} threads: {mc_rate:.0f} runs/s wall, {mc_cpu * 1e3:.2f} ms CPU/run "
-          f"(= {1 / mc_cpu:.0f} runs/s per free core; {res.summary()[0]['ok']} ok)")
+    # 1. monte_carlo end to end (chunks, files, manifest), threads = workers, for the
+    # default exact path (rows bit-identical to simulate()) and the libmvec SIMD path.
+    mc = {}
+    for vm in ("exact", "libmvec"):
+        with tempfile.TemporaryDirectory() as out:
+            ftcontrol.monte_carlo(problem, runs=8, radius=0.5, seed=1, workers=args.workers, out=os.path.join(out, "warm"),
+                                  vector_math=vm)
+            res, w, c = timed(lambda: ftcontrol.monte_carlo(problem, runs=args.runs, radius=0.5, seed=0, workers=args.workers,
+                                                             out=os.path.join(out, "mc"), vector_math=vm))
+        mc[vm] = (args.runs / w, c / args.runs, res)
+        print(f"\nftcontrol monte_carlo, vector_math={vm}, {args.workers} threads: {args.runs / w:.0f} runs/s wall, "
+              f"{c / args.runs * 1e3:.2f} ms CPU/run (= {args.runs / c:.0f} runs/s per free core; {res.summary()[0]['ok']} ok)")
+    mc_rate, mc_cpu, _ = mc["exact"]
+    a, b = mc["exact"][2], mc["libmvec"][2]
+    dev = np.abs(b["events"] - a["events"])
+    ds = np.abs(b["settling_time"] - a["settling_time"])
+    print(f"  libmvec rows vs exact rows: statuses {'equal' if np.array_equal(a['status'], b['status']) else 'DIFFER'}, "
+          f"events differ in {np.count_nonzero(dev)} of {len(dev)} runs (max {dev.max()}), "
+          f"settling time max |diff| {np.nanmax(ds) if np.isfinite(ds).any() else 0.0:.3g} s")
 
     # 3. single run vs bare CasADi JIT mapaccum of the same step.
     z0 = initial_state(model)
@@ -191,6 +203,7 @@ def main(argv=None) -> int:
     print(f"  vectorised loop / ftcontrol Monte Carlo   {vec_per_run / per_lane[best_lane]:7.1f} x")
     print(f"  python-control / ftcontrol Monte Carlo    {pc_per_run / per_lane[best_lane]:7.1f} x")
     print(f"  runs/s on 2 free cores (from CPU/run)     {2 / mc_cpu:7.0f}     (goal >= 300, stretch 400; wall measured {mc_rate:.0f})")
+    print(f"  same, monte_carlo vector_math='libmvec'   {2 / mc['libmvec'][1]:7.0f}     (wall measured {mc['libmvec'][0]:.0f})")
     for (vm, lanes), c in simd.items():
         print(f"  runs/s on 2 free cores, SIMD {vm} x{lanes} {2 / c:7.0f}     (from CPU/run, Engine.summaries)")
 
