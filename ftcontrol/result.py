@@ -261,6 +261,11 @@ def _atomic_write(target: Path, write) -> None:
     """Write through ``write(fh)`` into a temp file next to ``target``, fsync, then `os.replace`."""
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    # mkstemp creates the file 0600; results are ordinary files, so give them what a
+    # plain open() would (0666 less the umask) before they appear under their name.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)

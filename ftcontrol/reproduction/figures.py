@@ -195,10 +195,12 @@ def triggering(results: dict, labels: Sequence[str], title: str):
             yl.append(f"{name} {labels[j]}")
         if np.any(r.theta != 0):
             for j in range(m):
-                ax[1].plot(r.time, r.theta[j], color=COLORS.get(name), lw=0.9, ls="-" if j == 0 else "--", label=f"{name}, {labels[j]}")
+                ax[1].plot(r.time, r.theta[j], color=COLORS.get(name), lw=0.9, ls=("-", "--", ":", "-.")[j % 4], label=f"{name}, {labels[j]}")
     ax[0].set_yticks(yt, yl, fontsize="x-small")
     ax[0].set_ylabel("events")
-    ax[0].legend(loc="upper right", fontsize="small")
+    # Room above the top raster row for the legend, so it hides no event.
+    ax[0].set_ylim(-0.5, max(yt) + 1.5 if yt else 1.0)
+    ax[0].legend(loc="upper right", fontsize="small", ncol=len(results))
     ax[1].axhline(0, color="k", lw=0.8)
     ax[1].set_ylabel("theta [(input unit)^2]")
     ax[1].legend(loc="upper right", fontsize="small")
@@ -209,7 +211,10 @@ def triggering(results: dict, labels: Sequence[str], title: str):
 
 
 def cumulative_events(results: dict, title: str):
-    """Cumulative transmissions (all channels) of every controller.
+    """Cumulative transmissions of every controller: ticks on which any channel sent.
+
+    The count is the union over channels, the same as the ``events`` metric, so a
+    periodic controller ends at the number of samples.
 
     Parameters
     ----------
@@ -220,9 +225,9 @@ def cumulative_events(results: dict, title: str):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7.5, 3.6), constrained_layout=True)
     for name, r in results.items():
-        ax.plot(r.time, np.cumsum(r.events.sum(axis=0)), color=COLORS.get(name), lw=1.2, label=name)
+        ax.plot(r.time, np.cumsum(r.events.any(axis=0)), color=COLORS.get(name), lw=1.2, label=name)
     ax.set_xlabel("time t [s]")
-    ax.set_ylabel("cumulative events [-]")
+    ax.set_ylabel("cumulative events, any channel [-]")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", fontsize="small")
     fig.suptitle(title)
