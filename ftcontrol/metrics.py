@@ -190,6 +190,7 @@ def compute_metrics(time: np.ndarray, inputs: np.ndarray, events: np.ndarray, e1
     metrics_from : float
         Start of ``rms_error_after``.
     status : str
+        ``"ok"``, ``"diverged"`` or ``"non-finite"``; a faulty run has no settling time.
     samples : int, optional
         Ticks of the run; default the number recorded (shorter than planned if the
         run stopped early).
@@ -204,7 +205,9 @@ def compute_metrics(time: np.ndarray, inputs: np.ndarray, events: np.ndarray, e1
         "events": total,
         "events_per_channel": per_channel,
         "update_reduction": update_reduction(total, n),
-        "settling_time": settling_time(time, e1, settle_band),
+        # "Stays in the band for the rest of the run" is unknowable for a run that
+        # stopped at a fault, so such a run has no settling time (as in monte_carlo).
+        "settling_time": settling_time(time, e1, settle_band) if status == "ok" else None,
         "rms_error": rms(e1),
         "rms_error_after": rms(e1, time >= metrics_from - 1e-12),
         "peak_input": float(np.max(np.abs(u))) if u.size else None,

@@ -211,7 +211,8 @@ class SimulationResult:
         Parameters
         ----------
         path : str or path-like
-            Base name; a ``.npz``/``.json`` suffix is dropped.
+            Base name; a ``.npz``/``.json`` suffix is dropped, any other suffix is
+            kept (``run.v1`` writes ``run.v1.npz`` and ``run.v1.json``).
 
         Each file is written to a temporary file in the same directory and moved into
         place with `os.replace`; the metadata is written last.
@@ -225,7 +226,7 @@ class SimulationResult:
         if base.suffix in (".npz", ".json"):
             base = base.with_suffix("")
         base.parent.mkdir(parents=True, exist_ok=True)
-        npz, meta = base.with_suffix(".npz"), base.with_suffix(".json")
+        npz, meta = base.with_name(base.name + ".npz"), base.with_name(base.name + ".json")
         arrays = self.arrays()
         _atomic_write(npz, lambda fh: np.savez(fh, **arrays))
         digest = hashlib.sha256(npz.read_bytes()).hexdigest()
@@ -242,7 +243,9 @@ class SimulationResult:
         path : str or path-like
             The ``.npz`` file or its base name.
         """
-        with np.load(Path(path).with_suffix(".npz"), allow_pickle=False) as data:
+        p = Path(path)
+        p = p if p.suffix == ".npz" else p.with_name((p.stem if p.suffix == ".json" else p.name) + ".npz")
+        with np.load(p, allow_pickle=False) as data:
             return {k: data[k] for k in data.files}
 
 

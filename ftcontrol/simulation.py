@@ -22,6 +22,7 @@ import numpy as np
 import sympy as sp
 
 from symbolic.errors import InputError
+from symbolic.problem_file import revalidate
 from symbolic.problem import Problem
 from symbolic.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
 
@@ -36,8 +37,20 @@ _ENGINE_OPTIONS = ("hold", "compiled", "parameters", "seed", "verify")
 _ENGINES: dict = {}
 _ARG = "simulate() argument"
 
+#: Largest number of samples one `simulate` run records (10^7: 10^4 s at 1 kHz).
+MAX_SAMPLES = 10_000_000
+
 
 # ---------------------------------------------------------------------------- overrides
+def _plain(value):
+    """NumPy arrays and scalars as the plain Python values a problem file would hold."""
+    if isinstance(value, np.ndarray):
+        return tuple(value.reshape(-1).tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
 def apply_overrides(problem: Problem, overrides: dict) -> tuple[Problem, dict]:
     """Apply keyword overrides; return the new problem and the engine options.
 
@@ -67,6 +80,7 @@ def apply_overrides(problem: Problem, overrides: dict) -> tuple[Problem, dict]:
     options = {}
     sim_fields = {f.name for f in dataclasses.fields(SimulationSettings)}
     for key, value in overrides.items():
+        value = _plain(value)
         if key in _ENGINE_OPTIONS:
             options[key] = value
         elif key == "controller_settings":
@@ -86,7 +100,11 @@ def apply_overrides(problem: Problem, overrides: dict) -> tuple[Problem, dict]:
         else:
             allowed = sorted(sim_fields | set(_ENGINE_OPTIONS) | {"trigger", "observer", "simulation", "controller_settings"})
             raise InputError(key, f"unknown override; allowed: {', '.join(allowed)} or a dotted field like 'trigger.eta'", _ARG)
-    return problem.replace(**sections), options
+    if all(sections[name] is getattr(problem, name) for name in _SECTIONS):
+        return problem, options
+    # Every overridden value is checked by the problem-file rules (types, ranges,
+    # enumerations), and a changed disturbance is parsed again.
+    return revalidate(problem.replace(**sections), _ARG), options
 
 
 def _positive_finite(value: Any, field: str, source: Optional[str]) -> float:
@@ -102,7 +120,7 @@ def validate_simulation(problem: Problem, source: Optional[str] = None) -> Simul
     """Check the simulation settings against the plant; raise `InputError` naming the field.
 
     Checks: ``sample_time`` and ``duration`` positive and finite, ``duration >=
-    sample_time``; ``substeps`` a whole number >= 1; ``delay`` >= 0 and a whole
+    sample_time``, at most `MAX_SAMPLES` samples; ``substeps`` a whole number >= 1; ``delay`` >= 0 and a whole
     number of samples; ``x0`` one finite number per physical state; ``saturation``
     positive, one per input; ``divergence_bound`` positive.
 
@@ -118,6 +136,11 @@ def validate_simulation(problem: Problem, source: Optional[str] = None) -> Simul
     T = _positive_finite(s.duration, "simulation.duration", src)
     if T < dt:
         raise InputError("simulation.duration", f"{T!r} s is shorter than one sample ({dt!r} s)", src)
+    if T / dt > MAX_SAMPLES:
+        # The whole trajectory is recorded in memory (tens of bytes per sample and
+        # state); past this it would exhaust memory inside CasADi instead of failing here.
+        raise InputError("simulation.duration", f"{T!r} s at {dt!r} s is {T / dt:.3g} samples; at most {MAX_SAMPLES:.0e} "
+                         "are recorded in one run (shorten the run, or use monte_carlo for summaries)", src)
     if isinstance(s.substeps, bool) or not isinstance(s.substeps, (int, np.integer)) or s.substeps < 1:
         raise InputError("simulation.substeps", f"must be a whole number >= 1, got {s.substeps!r}", src)
     if isinstance(s.delay, bool) or not isinstance(s.delay, (int, float)) or not math.isfinite(float(s.delay)) or s.delay < 0:

@@ -66,6 +66,7 @@ _POSITIVE = {
     "simulation.duration",
     "simulation.sample_time",
     "simulation.settle_band",
+    "simulation.tilt_limit",
     "simulation.divergence_bound",
     "simulation.saturation",
 }
@@ -572,6 +573,44 @@ def problem_to_raw(problem: Problem) -> dict:
     return raw
 
 
+def revalidate(problem: Problem, source: str = "<override>") -> Problem:
+    """Check a problem's settings again, exactly as if they came from a problem file.
+
+    For settings changed in Python (``Problem.replace``, ``simulate(**overrides)``):
+    every field is type- and range-checked by the same rules as the loader, and the
+    disturbance expressions are parsed again from ``simulation.disturbance`` so that
+    they can never disagree with it.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem to check (its plant is not re-read).
+    source : str
+        Named in error messages in place of a file.
+
+    Returns
+    -------
+    Problem
+        The problem with validated settings and fresh disturbance expressions.
+
+    Raises
+    ------
+    InputError
+        Naming the dotted field, e.g. ``trigger.sign``, and what is allowed.
+    """
+    reader = _Reader(source)
+    plant = problem.plant
+    params = {str(s): s for s in plant.parameters}
+    sections = {}
+    for section, cls in SETTINGS_SECTIONS.items():
+        current = getattr(problem, section)
+        if not isinstance(current, cls):
+            raise InputError(section, f"expected a {cls.__name__}, got {type(current).__name__}", source)
+        sections[section] = reader.settings(section, cls, settings_to_raw(current), plant)
+    disturbance_exprs = reader.disturbances(settings_to_raw(sections["simulation"]), plant, params)
+    return dataclasses.replace(problem, disturbance_exprs=disturbance_exprs, **sections)
+
+
 def settings_to_raw(settings) -> dict:
     """A settings dataclass as a TOML table (``None`` fields are left out).
 
@@ -742,5 +781,6 @@ __all__ = [
     "write_problem",
     "problem_to_raw",
     "settings_to_raw",
+    "revalidate",
     "builtin_problems",
 ]

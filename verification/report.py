@@ -296,6 +296,15 @@ def _options(options: dict, source) -> dict:
     for key in ("rho_D",):
         if not (isinstance(opts[key], (int, float)) and math.isfinite(opts[key]) and opts[key] > 0):
             raise InputError(key, f"must be a finite number > 0, got {opts[key]!r}", source)
+    # Optional numbers: None (unknown) or finite; a bound, a budget or a constant
+    # cannot be negative. A NaN here would otherwise print "V_e <= nan" and pass.
+    for key, positive in (("theta_bar", False), ("observer_error_bound", False), ("settling_time", True), ("C_H", True), ("L", True)):
+        val = opts[key]
+        if val is None:
+            continue
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) or val < 0 or (positive and val == 0):
+            need = "> 0" if positive else ">= 0"
+            raise InputError(key, f"must be a finite number {need} (or left out), got {val!r}", source)
     return opts
 
 
@@ -404,7 +413,13 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
             terms, unknown = _delta_terms(inp, opts, ch)
             p, q = (1 + inp.gamma1) / 2, (1 + inp.gamma2) / 2
             delta = sum(terms.values())
-            level = residual_level(cb.a1, cb.a2, p, q, phi, delta)
+            if not (math.isfinite(delta) and delta >= 0):
+                # A trigger setting outside its range (e.g. m < 0) already fails D1;
+                # the residual set is then not defined, rather than a crash.
+                unknown.append("delta (a trigger parameter fails D1)")
+                level = math.nan
+            else:
+                level = residual_level(cb.a1, cb.a2, p, q, phi, delta)
             residuals.append((level, delta, terms, unknown))
     p, q = (1 + inp.gamma1) / 2, (1 + inp.gamma2) / 2
     bounds.update(p=p, q=q, channels=[cb.to_dict() for cb in channel_bounds])

@@ -30,7 +30,9 @@ def euler_divergence_radius(k: float, b: float, dt: float) -> float:
     float
         The radius ``|x|`` (not validated; ``b = 1`` divides by zero).
     """
-    return (2.0 / (k * dt)) ** (1.0 / (b - 1.0))
+    # In logs: for b just above 1 the power overflows a float; the radius is then inf.
+    log_r = math.log(2.0 / (k * dt)) / (b - 1.0)
+    return math.exp(log_r) if log_r < 709.0 else math.inf
 
 
 def euler_chatter_band(k: float, g: float, dt: float) -> float:
@@ -50,7 +52,9 @@ def euler_chatter_band(k: float, g: float, dt: float) -> float:
     float
         Half-width of the chattering band (not validated).
     """
-    return (k * dt / 2.0) ** (1.0 / (1.0 - g))
+    # In logs, like the divergence radius: g just below 1 would overflow (or underflow).
+    log_r = math.log(k * dt / 2.0) / (1.0 - g)
+    return math.exp(log_r) if log_r < 709.0 else math.inf
 
 
 def theta_step_bounds(mu: float, sigma: float) -> tuple[float, float]:

@@ -127,13 +127,13 @@ def test_plot_writes_png(tmp_path):
 # ---------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize("value", [0.0, -1e-3, float("nan"), float("inf")])
 def test_bad_sample_time(value):
-    with pytest.raises(InputError, match=r"simulation\.sample_time: must be a positive finite number"):
+    with pytest.raises(InputError, match=r"simulation\.sample_time: must be (> 0|a finite number)"):
         simulate(di_problem(), sample_time=value)
 
 
 @pytest.mark.parametrize("value", [0.0, -2.0, float("nan"), float("inf")])
 def test_bad_duration(value):
-    with pytest.raises(InputError, match=r"simulation\.duration: must be a positive finite number"):
+    with pytest.raises(InputError, match=r"simulation\.duration: must be (> 0|a finite number)"):
         simulate(di_problem(), duration=value)
 
 
@@ -143,7 +143,7 @@ def test_delay_not_a_whole_number_of_samples():
 
 
 def test_x0_of_wrong_length():
-    with pytest.raises(InputError, match=r"simulation\.x0: needs 2 numbers, one per physical state \(x1, x2\); got 3"):
+    with pytest.raises(InputError, match=r"simulation\.x0: needs (a list of )?2 numbers, one per physical state \(x1, x2\)"):
         simulate(di_problem(), x0=(1.0, 2.0, 3.0))
 
 
@@ -227,3 +227,42 @@ def test_to_nlsys_linearises_the_double_integrator_exactly():
     np.testing.assert_allclose(lin.A, [[0, 1], [0, 0]], atol=1e-9)
     np.testing.assert_allclose(lin.B, [[0, 0], [1, 1]], atol=1e-9)  # inputs u, d
     np.testing.assert_allclose(sys.dynamics(0.0, [1.0, 2.0], [3.0, 0.5]), [2.0, 3.5])
+
+
+def test_save_keeps_other_suffixes_apart(tmp_path):
+    res = simulate(di_problem(duration=0.2))
+    a = res.save(tmp_path / "run.v1")
+    b = res.save(tmp_path / "run.v2.npz")
+    assert [p.name for p in a] == ["run.v1.npz", "run.v1.json"] and [p.name for p in b] == ["run.v2.npz", "run.v2.json"]
+    np.testing.assert_array_equal(res.load_arrays(tmp_path / "run.v1")["states"], res.states)
+    np.testing.assert_array_equal(res.load_arrays(tmp_path / "run.v2.json")["states"], res.states)
+
+
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ({"trigger.sign": "bogus"}, r"trigger\.sign: 'bogus' is not allowed"),
+        ({"trigger.eta": "abc"}, r"trigger\.eta: expected a number"),
+        ({"settle_band": -1.0}, r"simulation\.settle_band: must be > 0"),
+        ({"metrics_from": float("nan")}, r"simulation\.metrics_from: must be a finite number"),
+        ({"disturbance": "foo(t)"}, r"simulation\.disturbance: calling 'foo' is not allowed"),
+        ({"duration": 1e5}, r"simulation\.duration: .* samples; at most 1e\+07"),
+    ],
+)
+def test_overrides_are_validated_like_a_problem_file(override, field):
+    with pytest.raises(InputError, match=field):
+        simulate(di_problem(), **override)
+
+
+def test_a_disturbance_override_is_the_one_simulated():
+    # A constant D = 2 on a double integrator: the true lumped disturbance recorded by
+    # the engine must be that constant, not the problem file's original disturbance.
+    res = simulate(di_problem(duration=0.2), disturbance="2.0", x0=np.array([0.1, 0.0]))
+    np.testing.assert_allclose(res.disturbance, 2.0)
+    assert res.states[0, 0] == pytest.approx(0.1)
+
+
+def test_a_run_stopped_by_a_fault_has_no_settling_time():
+    res = simulate(di_problem(duration=2.0), disturbance="1/(1 - t)")  # NaN/inf at t = 1 s
+    assert res.status != "ok"
+    assert res.metrics()["settling_time"] is None

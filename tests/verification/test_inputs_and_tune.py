@@ -109,3 +109,25 @@ def test_tune_output_passes_check(prob, bound, budget):
 def test_tune_rejects_bad_budget():
     with pytest.raises(InputError, match="settling_time"):
         tune(table3(), -1.0)
+
+
+def test_out_of_range_trigger_threshold_is_a_finding_not_a_crash():
+    report = check(make_problem(trigger=TriggerSettings(m=-1.0)))
+    assert report["D1.m"].status == "fail" and not report.ok
+
+
+@pytest.mark.parametrize("key, value", [("theta_bar", math.nan), ("theta_bar", -5.0), ("settling_time", -1.0), ("settling_time", math.inf)])
+def test_bad_optional_numbers_name_the_option(key, value):
+    with pytest.raises(InputError, match=key):
+        check(table3(), **{key: value})
+
+
+def test_euler_band_of_an_exponent_just_above_one_is_infinite_not_an_overflow():
+    from verification.sampling import euler_chatter_band, euler_divergence_radius
+
+    assert euler_divergence_radius(3.0, 1.0000001, 1e-3) == math.inf
+    assert euler_chatter_band(1e6, 0.9999999, 1.0) == math.inf
+    # and the ordinary value agrees with the closed form
+    assert euler_divergence_radius(3.0, 1.2, 1e-3) == pytest.approx((2 / 3e-3) ** 5)
+    report = check(make_problem(controller=ControllerSettings(gamma2=1.0000001)))
+    assert report["C1.gamma2"].status == "pass"
