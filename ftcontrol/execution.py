@@ -28,6 +28,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import re
 import sys
 import time
 import traceback
@@ -500,6 +501,11 @@ def connect(scheduler, timeout: float = CONNECT_TIMEOUT):
         raise InputError("scheduler", "a Dask scheduler needs the optional 'distributed' package: pip install 'ftcontrol[dask]'") from None
     if isinstance(scheduler, Client):
         return scheduler
+    # An address without a port cannot name a scheduler; refusing it here also avoids a
+    # half-built Client whose finaliser prints a traceback at exit.
+    if not re.fullmatch(r"((tcp|tls|ws|wss|inproc)://)?[^\s/:]+(:\d{1,5})(/.*)?|(tcp|tls|ws|wss|inproc)://\[[0-9a-fA-F:]+\]:\d{1,5}", str(scheduler)):
+        raise InputError("scheduler", f"{str(scheduler)[:60]!r} is not a scheduler address; give HOST:PORT or tcp://HOST:PORT "
+                                      "(e.g. tcp://127.0.0.1:8786), 'processes' for a local process pool, or leave it out")
     try:
         return Client(str(scheduler), timeout=f"{timeout}s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
@@ -530,7 +536,9 @@ def execute(store: OutputDirectory, workers: Optional[int] = None, scheduler=Non
     pending = store.pending()
     total = sum(c.runs for c in pending)
     bar = Progress(total, f"{store.config.kind} {store.config.problem_hash[:8]}", progress and total > 0)
-    W = max(1, int(workers or os.cpu_count() or 1))
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError("workers", f"must be a whole number >= 1 (or left out for one per core), got {workers!r}")
+    W = int(workers or os.cpu_count() or 1)
     try:
         if scheduler is None:
             for c in pending:

@@ -162,6 +162,8 @@ def observer_convergence_time(time: np.ndarray, dhat: np.ndarray, D: np.ndarray,
         Absolute band for every channel instead of the 5 % default.
     """
     err = np.abs(np.atleast_2d(dhat) - np.atleast_2d(D))
+    if err.size == 0:  # a run stopped at its first tick
+        return None
     if band is None:
         b = np.maximum(0.05 * np.max(np.abs(np.atleast_2d(D)), axis=1), 1e-9)[:, None]
     else:
@@ -210,7 +212,7 @@ def compute_metrics(time: np.ndarray, inputs: np.ndarray, events: np.ndarray, e1
         "settling_time": settling_time(time, e1, settle_band) if status == "ok" else None,
         "rms_error": rms(e1),
         "rms_error_after": rms(e1, time >= metrics_from - 1e-12),
-        "peak_input": float(np.max(np.abs(u))) if u.size else None,
+        "peak_input": float(np.max(np.abs(u))) if u.size else None,  # None: no tick recorded
         "energy": energy(u, sample_time),
         "mean_inter_event": float(intervals.mean()) if intervals.size else None,
         "min_inter_event": float(intervals.min()) if intervals.size else None,

@@ -234,7 +234,27 @@ def parse_expression(
         raise ExpressionError(field, "expression evaluates to an infinite or undefined value, e.g. a division by zero", source)
     for number in expr.atoms(sp.Number):
         _check_magnitude(number, field, source)
+    _check_constant_parts(expr, field, source)
     return expr
+
+
+def _check_constant_parts(expr: sp.Expr, field: str, source: Optional[str]) -> None:
+    """Refuse constant subexpressions that are not real finite numbers.
+
+    SymPy evaluates ``log(-1)`` to ``I*pi`` and keeps ``acos(2)`` as a complex
+    constant; ``exp(exp(exp(1000)))`` is too large for a double. A model's terms must be
+    real, so each constant part (a node with no free symbols) is evaluated once here.
+    """
+    if expr.has(sp.I):
+        raise ExpressionError(field, "expression has a complex value (e.g. log of a negative number, asin/acos outside [-1, 1]); terms must be real", source)
+    for sub in sp.preorder_traversal(expr):
+        if not sub.free_symbols and not isinstance(sub, sp.Number) and sub.args:
+            try:
+                val = complex(sp.N(sub, 20))
+            except (OverflowError, TypeError, ValueError):
+                raise ExpressionError(field, f"the constant {str(sub)[:40]} cannot be evaluated as a finite real number", source) from None
+            if val.imag != 0 or not math.isfinite(val.real):
+                raise ExpressionError(field, f"the constant {str(sub)[:40]} is not a finite real number (value {val:.4g}); terms must be real", source)
 
 
 def _check_magnitude(number: sp.Number, field: str, source: Optional[str]) -> None:

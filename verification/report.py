@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import sys
 from dataclasses import dataclass, field
 from typing import Iterable, Optional
@@ -272,8 +273,17 @@ def _compare_markdown(rep: GainReport) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: What ``ignore`` may name: a checklist id (math-audit section 6), optionally with
+#: its channel/part suffix (``C3[q1]``, ``D3.39``). A typo must not ignore nothing silently.
+_IGNORABLE = re.compile(r"(O[1-7]|C[1-8]|D[1-6]|S1|T1)([.\[].*)?")
+
+
 def _filter(findings: Iterable[Finding], ignore: Iterable[str]) -> tuple[tuple, tuple]:
     ign = tuple(ignore)
+    bad = [i for i in ign if not (isinstance(i, str) and _IGNORABLE.fullmatch(i))]
+    if bad:
+        raise InputError("ignore", f"unknown finding id(s) {', '.join(map(repr, bad))}; allowed: O1-O7, C1-C8, D1-D6, S1, T1 "
+                         "(optionally with a suffix such as D3.39 or C3[q1])")
 
     def hit(fid: str) -> bool:
         return any(fid == i or fid.startswith(i + ".") or fid.startswith(i + "[") for i in ign)

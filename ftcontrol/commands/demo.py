@@ -36,8 +36,11 @@ def run(args: argparse.Namespace) -> int:
 
     from ftcontrol.reproduction.manipulator import manipulator
 
+    from ._paths import output_directory
+
+    out = output_directory(Path(args.out))
     t0 = time.perf_counter()
-    res = manipulator(Path(args.out) / "manipulator", quick=False, progress_bar=True)
+    res = manipulator(out / "manipulator", quick=False, progress_bar=True)
     m = res["metrics"]
     print("events (10 s at 1 ms): " + ", ".join(f"{n} {m[n]['events']}" for n in m))
     print(f"done in {time.perf_counter() - t0:.1f} s")

@@ -13,7 +13,7 @@ EPILOG = """\
 examples:
   ftcontrol montecarlo manipulator --runs 1000 --radius 0.5 --out mc/
   ftcontrol montecarlo manipulator --runs 1000 --radius 0.5 --out mc/ --resume
-  ftcontrol montecarlo manipulator --runs 100000 --scheduler tcp://127.0.0.1:8786 --out mc/
+  ftcontrol montecarlo manipulator --runs 100000 --radius 0.5 --scheduler tcp://127.0.0.1:8786 --out mc/
   ftcontrol montecarlo manipulator --runs 10000 --radius 0.5 --vector-math libmvec --out mc-fast/
 
 run i starts from SeedSequence(--seed, spawn_key=(i,)): the table does not depend

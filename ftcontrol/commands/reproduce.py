@@ -52,7 +52,9 @@ def run(args: argparse.Namespace) -> int:
 
     from ftcontrol.reproduction import EXPERIMENTS, run_all, run_experiment
 
-    root = Path(args.out)
+    from ._paths import output_directory
+
+    root = output_directory(Path(args.out))
     if args.experiment == "all":
         report = run_all(root, args.quick, not args.no_progress)
     else:

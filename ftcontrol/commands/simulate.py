@@ -82,6 +82,10 @@ def run(args: argparse.Namespace) -> int:
 
     check_controller_name(args.controller)
     problem = load_problem(args.problem)
+    if args.out:
+        from ._paths import output_directory
+
+        output_directory(args.out)  # before simulating: a bad --out must cost nothing
     report = check(problem)
     verdict = "ok" if report.ok else "FAILED " + ", ".join(f.id for f in report.failures)
     print(f"verification: {verdict}", file=sys.stderr)

@@ -55,6 +55,10 @@ def run(args: argparse.Namespace) -> int:
     from verification.tune import tune
 
     problem = load_problem(args.problem)
+    if args.out:
+        from ._paths import output_file
+
+        output_file(args.out)  # before any work: a bad --out must cost nothing
     res = tune(problem, args.settling_time, bound=args.bound, stacked=args.stacked)
     label = "T*" if args.bound == "star" else "T_L1"
     print(f"# tuned for {label} <= {fmt(args.settling_time)} s: {label} = {fmt(res.bound)} s, effort sum(k) = {fmt(res.effort)}")

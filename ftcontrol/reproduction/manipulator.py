@@ -59,6 +59,15 @@ def ours_values(results: dict, duration: float) -> dict:
         vals["steady_state_error"] = steady_state_error(r)
         vals["energy_per_time"] = m["energy"] / duration
         out.update({f"{name}|{k}": v for k, v in vals.items()})
+    # The paper's relative claims, computed from the same runs (percent).
+    def saving(a: str, b: str, key: str):
+        x, y = out.get(f"{a}|{key}"), out.get(f"{b}|{key}")
+        return None if x is None or not y else 100.0 * (1.0 - x / y)
+
+    out["proposed|event_saving_vs_set_ft"] = saving("proposed", "set-ft", "events")
+    out["proposed|event_saving_vs_set_ft_conclusion"] = out["proposed|event_saving_vs_set_ft"]
+    out["proposed|energy_saving_vs_ft_cont"] = saving("proposed", "ft-cont", "energy")
+    out["proposed|energy_saving_vs_smc_do"] = saving("proposed", "smc-do", "energy")
     return out
 
 
@@ -79,13 +88,20 @@ def reason(pv: PaperValue) -> str:
         return "largest applied torque; the law asks for far more than the limit at t = 0, so the applied peak sits at the limit (C8)"
     if k == "energy":
         return "integral of the squared applied torque norm over the run (N^2 m^2 s); the paper's units are undeclared (E2)"
+    if k.startswith("event_saving"):
+        return "percent fewer events than set-ft in the same run (100 (1 - N_proposed / N_set-ft))"
+    if k.startswith("energy_saving"):
+        return "percent less energy than the named baseline in the same run (100 (1 - E_proposed / E_baseline)); negative = more"
+    if k == "energy_per_time_predicted":
+        return "not computed: Lemma 2's bound omits the feedforward, the hold error and the Cauchy-Schwarz factor (E1)"
     if k == "energy_per_time":
         return "our energy divided by the duration; the paper's own Table 5 energy contradicts this text value (E2)"
     if k in ("events", "update_reduction"):
         if c in ("ft-cont", "finite-time"):
             return "periodic: every sample transmits"
         if c == "proposed":
-            return "Girard's theta sign (D1, D2); the paper's two event counts contradict each other (F1)"
+            return ("the paper's own counts contradict each other (847 vs 1681, F1), and its trigger setup is not fully "
+                    "stated; ours is Girard's theta sign (D1, D2) with Table 3's eta, sigma, mu (the paper's sign: see the trigger-sign table)")
         return "static trigger with the same eta; the paper's set-ft numbers sit in misplaced rows (F3)"
     if k == "mean_inter_event":
         return "mean gap between ticks with a transmission (whole multiples of the sample time)"

@@ -79,6 +79,13 @@ MANIPULATOR_TEXT = [
     PaperValue("manipulator", "proposed", "observer_convergence_time", 0.5, "Section 6.5, Figure 14 text", "B10"),
     PaperValue("manipulator", "proposed", "steady_state_error", 0.005, "Section 6.5 'within ±0.005 rad'", "F2"),
     PaperValue("manipulator", "ft-cont", "steady_state_error", 0.004, "Section 6.5 '±0.004 rad'"),
+    PaperValue("manipulator", "proposed", "event_saving_vs_set_ft", 46.8, "Section 6.5 'cuts the update rate by an additional 46.8%'", "F1",
+               "percent fewer events than SET-FT; 1 - 1681/3162 = 46.8 %, so it uses the 1681 count, not Table 5's 847"),
+    PaperValue("manipulator", "proposed", "energy_saving_vs_ft_cont", 9.9, "Section 6.3 '9.9% lower than ... FT-Cont'", "F6"),
+    PaperValue("manipulator", "proposed", "energy_saving_vs_smc_do", 6.0, "Section 6.3 '6% lower than that of SMC-DO'"),
+    PaperValue("manipulator", "proposed", "energy_per_time_predicted", 315.0, "Section 6.3 'Lemma 2 ... predicted P_u ~ 315'", "E1",
+               "Lemma 2's bound is wrong as stated (it omits the feedforward); ftcontrol does not evaluate it"),
+    PaperValue("manipulator", "proposed", "event_saving_vs_set_ft_conclusion", 48.0, "Section 7 '48% fewer than the static event-trigger'"),
     PaperValue("manipulator", "finite-time", "steady_state_error", 0.02, "Section 6.5 '±0.02 rad'"),
 ]
 
@@ -127,6 +134,9 @@ TABLE6 = [
     for metric, value in zip((f"rms_error_q1@{d}ms", f"rms_error_q2@{d}ms", f"events@{d}ms", f"update_reduction@{d}ms"), row)
 ]
 DELAY_TEXT = [
+    PaperValue("delay", "proposed", "rms_q1_increase_0_to_5ms", 60.0, "Section 6.5.1 'increases by only ~60%'"),
+    PaperValue("delay", "proposed", "rms_q2_increase_0_to_5ms", 12.0, "Section 6.5.1 'grows by less than 12%'", "F2",
+               "an upper bound in the text; Table 6 gives 12.1 %"),
     PaperValue("delay", "proposed", "min_inter_event", 1.8e-3, "Section 6.5.1 text", "F5",
                "impossible on a 1 ms trigger grid: intervals are whole multiples of the sample time"),
 ]

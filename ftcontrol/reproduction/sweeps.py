@@ -25,6 +25,8 @@ def delay_reason(pv: PaperValue) -> str:
     ----------
     pv : PaperValue
     """
+    if pv.metric.endswith("_increase_0_to_5ms"):
+        return "percent change of the joint's RMS error from 0 to 5 ms delay in this sweep (100 (RMS_5 / RMS_0 - 1))"
     if pv.metric.startswith("rms"):
         base = "RMS of e1 after metrics_from (the paper's window is undeclared)"
         return base + ("; at zero delay the paper's Table 6 and Table 5 disagree (F2)" if pv.metric.endswith("@0ms") else "")
@@ -66,6 +68,10 @@ def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
                      f"proposed|events@{d}ms": m["events"], f"proposed|update_reduction@{d}ms": m["update_reduction"],
                      f"proposed|min_inter_event@{d}ms": m["min_inter_event"]})
     ours["proposed|min_inter_event"] = min(v for k, v in ours.items() if k.startswith("proposed|min_inter_event@") and v is not None)
+    # The text's relative claims about the largest delay, from the same runs (percent).
+    for q in ("q1", "q2"):
+        first, last = ours.get(f"proposed|rms_error_{q}@0ms"), ours.get(f"proposed|rms_error_{q}@{delays[-1]}ms")
+        ours[f"proposed|rms_{q}_increase_0_to_5ms"] = 100.0 * (last / first - 1.0) if first and last is not None and delays[-1] == 5 else None
     art.json("metrics.json", metrics)
     art.json("ours.json", ours)
     header = ("delay [ms]", "RMS e1 q1 [rad]", "RMS e1 q2 [rad]", "events", "update reduction [%]", "min inter-event [s]", "status")

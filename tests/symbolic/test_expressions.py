@@ -277,3 +277,21 @@ def test_identifiers_must_be_unique():
 
 def test_reserved_names_cover_sympy_singletons():
     assert {"I", "E", "S", "N", "O", "Q", "oo", "zoo", "nan", "pi", "t"} <= RESERVED
+
+
+@pytest.mark.parametrize("text, reason", [
+    ("log(-1)", "complex value"),
+    ("acos(2)", "not a finite real number"),
+    ("asin(3)*x1", "not a finite real number"),
+    ("exp(exp(exp(1000)))", "cannot be evaluated"),
+])
+def test_constants_must_be_real_and_finite(text, reason):
+    x1 = sp.Symbol("x1", real=True)
+    with pytest.raises(ExpressionError, match=rf"plant\.f\[0\]: .*{reason}"):
+        parse_expression(text, {"x1": x1}, field="plant.f[0]")
+
+
+def test_real_constants_still_parse():
+    x1 = sp.Symbol("x1", real=True)
+    expr = parse_expression("x1 + log(2) + asin(0.5)", {"x1": x1}, field="f")
+    assert float(expr.subs(x1, 0)) == pytest.approx(math.log(2) + math.asin(0.5))
