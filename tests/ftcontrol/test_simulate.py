@@ -266,3 +266,19 @@ def test_a_run_stopped_by_a_fault_has_no_settling_time():
     res = simulate(di_problem(duration=2.0), disturbance="1/(1 - t)")  # NaN/inf at t = 1 s
     assert res.status != "ok"
     assert res.metrics()["settling_time"] is None
+
+
+def test_vector_scope_on_two_channels_matches_the_stepper_and_transmits_together(manipulator):
+    # With scope = "vector" any channel's event sends every channel: the event rows must
+    # be identical, and the compiled engine must still equal the NumPy stepper.
+    trig = dataclasses.replace(manipulator.trigger, scope="vector", dwell=0.003)
+    problem = manipulator.replace(trigger=trig, simulation=dataclasses.replace(manipulator.simulation, duration=0.3))
+    eng = engine_for(problem, "proposed", "u")
+    rec = eng.run()
+    ref = simulate_reference(from_loop_model(eng.model), eng.model.x0, eng.samples, p=eng.model.p0)
+    for key in ref:
+        np.testing.assert_allclose(rec[key], ref[key], rtol=0, atol=1e-10, err_msg=key)
+    res = simulate(problem, "proposed")
+    np.testing.assert_array_equal(res.events[0], res.events[1])
+    gaps = np.diff(np.flatnonzero(res.events[0]))
+    assert gaps.min() >= 3  # the 3 ms dwell
