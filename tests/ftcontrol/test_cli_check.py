@@ -58,7 +58,7 @@ def test_check_is_fast_and_imports_little():
     r = run("check", str(EXAMPLE))
     elapsed = time.perf_counter() - t0
     assert r.returncode == 0
-    assert elapsed < 2.0  # < 1 s measured on an idle machine; slack for a shared CI core
+    assert elapsed < 3.0  # a regression guard: < 0.5 s measured on an idle machine; slack for a loaded CI core
     code = "import sys; from ftcontrol.cli import main; main(['check', %r]); print(sorted(m for m in ('casadi','scipy','matplotlib') if m in sys.modules))" % str(EXAMPLE)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT).stdout
     assert out.strip().splitlines()[-1] == "[]"

@@ -179,7 +179,10 @@ def test_attacks_are_rejected_quickly_with_the_field_and_a_reason(text, reason):
     with pytest.raises(ExpressionError, match=rf"^bad\.toml: plant\.f\[1\]: .*({reason})") as info:
         parse(text)
     elapsed = time.perf_counter() - start
-    assert elapsed < 0.05, f"took {elapsed * 1e3:.1f} ms"
+    # A denial-of-service guard, not a speed goal: unguarded, such inputs take tens of
+    # seconds and gigabytes in SymPy (reliability-anchors 2.1); rejected, they take
+    # about a millisecond. The bound leaves room for a loaded CI machine.
+    assert elapsed < 1.0, f"took {elapsed * 1e3:.1f} ms"
     assert info.value.field == FIELD and info.value.source == SOURCE
 
 
@@ -234,7 +237,7 @@ def test_random_strings_raise_only_expression_errors_and_are_fast(text):
     else:
         assert isinstance(result, sp.Expr)
         assert result.free_symbols <= set(NAMES.values())
-    assert time.perf_counter() - start < 0.05
+    assert time.perf_counter() - start < 1.0  # hang guard (see the attack test), not a speed goal
 
 
 # ------------------------------------------------------------------ identifiers
