@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import platform
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, Optional, Sequence
 
 import numpy as np
+
+from symbolic.files import atomic_write
 
 from . import metrics as _metrics
 
@@ -261,24 +261,8 @@ def _json_safe(obj):
 
 
 def _atomic_write(target: Path, write) -> None:
-    """Write through ``write(fh)`` into a temp file next to ``target``, fsync, then `os.replace`."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    # mkstemp creates the file 0600; results are ordinary files, so give them what a
-    # plain open() would (0666 less the umask) before they appear under their name.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write through ``write(fh)`` atomically (see `symbolic.files.atomic_write`)."""
+    atomic_write(target, write)
 
 
 def package_versions() -> dict:

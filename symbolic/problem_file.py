@@ -26,7 +26,6 @@ import math
 import os
 import re
 import sys
-import tempfile
 import typing
 from pathlib import Path
 from typing import Any, Mapping, Optional, Union
@@ -35,6 +34,7 @@ import sympy as sp
 
 from .errors import InputError
 from .expressions import parse_expression, validate_identifier
+from .files import atomic_write
 from .plant import TIME, MultiChannelPlant, StrictFeedbackPlant
 from .problem import Problem
 from .settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
@@ -678,7 +678,7 @@ def write_problem(path: Union[str, os.PathLike], problem_or_raw: Union[Problem, 
     Parameters
     ----------
     path : str or path-like
-        Destination file; its directory must exist. An existing file is replaced.
+        Destination file; its directory is created if missing. An existing file is replaced.
     problem_or_raw : Problem or mapping
         What to write, as for `dump_problem`.
 
@@ -697,24 +697,7 @@ def write_problem(path: Union[str, os.PathLike], problem_or_raw: Union[Problem, 
     path = Path(path)
     text = dump_problem(problem_or_raw)
     loads_problem(text, source=str(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    # mkstemp creates the file 0600; a problem file is an ordinary document, so give it
-    # the permissions a plain open() would (0666 less the umask).
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
     return path
 
 
