@@ -39,6 +39,7 @@ extensions = [
     "api_pages",  # docs/_ext: one automodule stub per existing public module
     "cli_reference",  # docs/_ext: the CLI reference from ftcontrol.cli.build_parser()
     "optional_toctree",  # docs/_ext: toctrees that skip pages not written yet
+    "computed_numbers",  # docs/_ext: {num}`key` roles, numbers computed at build time
 ]
 
 source_suffix = {".md": "myst-nb", ".ipynb": "myst-nb", ".rst": "restructuredtext"}

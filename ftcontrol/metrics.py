@@ -90,6 +90,144 @@ def rms(e1: np.ndarray, mask: Optional[np.ndarray] = None) -> list:
     return [float(v) for v in np.sqrt(np.mean(e**2, axis=1))]
 
 
+def _window(time: np.ndarray, signal: np.ndarray, mask: Optional[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    t, e = np.asarray(time, dtype=float), np.atleast_2d(np.asarray(signal, dtype=float))
+    if mask is not None:
+        t, e = t[mask], e[:, mask]
+    return t, e
+
+
+def _integral(t: np.ndarray, y: np.ndarray) -> list:
+    """Trapezoidal integral of each row of ``y`` over the tick times ``t`` (None without two ticks)."""
+    if t.size < 2:
+        return [None] * y.shape[0]
+    return [float(v) for v in np.sum((y[:, 1:] + y[:, :-1]) * np.diff(t) / 2.0, axis=1)]
+
+
+def ise(time: np.ndarray, e1: np.ndarray, mask: Optional[np.ndarray] = None) -> list:
+    """Integral of squared error ``ISE_j = int e_1j(t)^2 dt`` per channel over the ticks in ``mask``.
+
+    The tracking error is a continuous signal sampled at the ticks, so the integral is
+    the trapezoidal rule over the selected ticks (error ``O(Delta t^2)``). Units: output
+    unit squared times seconds.
+
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+    e1 : ndarray, shape (m, N)
+    mask : ndarray of bool, shape (N,), optional
+        Ticks to include (a contiguous window; all by default). `compute_metrics`
+        uses ``t >= metrics_from``.
+
+    Returns
+    -------
+    list of float or None
+        ``None`` entries when fewer than two ticks are selected.
+    """
+    t, e = _window(time, e1, mask)
+    return _integral(t, e ** 2)
+
+
+def iae(time: np.ndarray, e1: np.ndarray, mask: Optional[np.ndarray] = None) -> list:
+    """Integral of absolute error ``IAE_j = int |e_1j(t)| dt`` per channel (trapezoidal, as `ise`).
+
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+    e1 : ndarray, shape (m, N)
+    mask : ndarray of bool, shape (N,), optional
+        Ticks to include (all by default).
+    """
+    t, e = _window(time, e1, mask)
+    return _integral(t, np.abs(e))
+
+
+def itae(time: np.ndarray, e1: np.ndarray, mask: Optional[np.ndarray] = None) -> list:
+    """Integral of time-weighted absolute error ``ITAE_j = int t |e_1j(t)| dt`` (trapezoidal, as `ise`).
+
+    ``t`` is the time since the start of the run (not of the window), the usual
+    definition, so late errors weigh more.
+
+    Parameters
+    ----------
+    time : ndarray, shape (N,)
+    e1 : ndarray, shape (m, N)
+    mask : ndarray of bool, shape (N,), optional
+        Ticks to include (all by default).
+    """
+    t, e = _window(time, e1, mask)
+    return _integral(t, t[None, :] * np.abs(e))
+
+
+def overshoot(e1: np.ndarray) -> list:
+    """Overshoot per channel: how far the output goes past the reference after first crossing it.
+
+    With ``s = sgn(e_1j(0))`` (the side the output starts on) and ``t_c`` the first tick
+    with ``s e_1j <= 0`` (the output reaches the reference), the overshoot is
+    ``max_{t >= t_c} max(0, -s e_1j(t))``, in output units: the largest excursion to the
+    other side of the reference. It is 0 for a channel that never crosses or starts on
+    the reference (``e_1j(0) = 0``). Measured against the reference itself, not as a
+    percentage of a step, because the references here are time-varying.
+
+    Parameters
+    ----------
+    e1 : ndarray, shape (m, N)
+        Tracking errors over the whole run.
+
+    Returns
+    -------
+    list of float
+    """
+    e = np.atleast_2d(np.asarray(e1, dtype=float))
+    out = []
+    for row in e:
+        s = np.sign(row[0]) if row.size else 0.0
+        crossed = np.flatnonzero(s * row <= 0) if s != 0 else np.array([], dtype=int)
+        out.append(float(max(0.0, np.max(-s * row[crossed[0]:]))) if crossed.size else 0.0)
+    return out
+
+
+def control_tv(inputs: np.ndarray, sample_time: float, mask: Optional[np.ndarray] = None) -> list:
+    """Chattering index: total variation of each applied input per second.
+
+    ``TV_k = sum_j |u_k(t_{j+1}) - u_k(t_j)| / ((n - 1) Delta t)`` over the ``n`` selected
+    ticks, in input units per second. A held (event-triggered) input changes only at
+    events, so the index counts the size of the jumps, not their number.
+
+    Parameters
+    ----------
+    inputs : ndarray, shape (nu, N)
+        Applied physical input at each tick.
+    sample_time : float
+    mask : ndarray of bool, shape (N,), optional
+        Ticks to include (a contiguous window; all by default).
+
+    Returns
+    -------
+    list of float or None
+        ``None`` entries when fewer than two ticks are selected.
+    """
+    u = np.atleast_2d(np.asarray(inputs, dtype=float))
+    if mask is not None:
+        u = u[:, mask]
+    if u.shape[1] < 2:
+        return [None] * u.shape[0]
+    return [float(v) for v in np.sum(np.abs(np.diff(u, axis=1)), axis=1) / ((u.shape[1] - 1) * sample_time)]
+
+
+def rms_from_sums(sum_sq: np.ndarray, ticks: int) -> np.ndarray:
+    """`rms` from running sums: ``sqrt(sum_sq / ticks)`` (the lock-step engine keeps only the sums).
+
+    Parameters
+    ----------
+    sum_sq : ndarray
+        Sums of ``e_1^2`` over the selected ticks.
+    ticks : int
+        Number of selected ticks (at least 1).
+    """
+    return np.sqrt(np.asarray(sum_sq, dtype=float) / max(int(ticks), 1))
+
+
 def energy(inputs: np.ndarray, sample_time: float) -> float:
     """``E_u = int ||u||^2 dt`` of the applied input, as ``sum_j ||u(t_j)||^2 Delta t``.
 
@@ -109,7 +247,7 @@ def inter_event_times(events: np.ndarray, sample_time: float) -> np.ndarray:
     """Intervals between consecutive transmissions (union over channels), in seconds.
 
     Computed from tick indices, so every interval is an exact multiple of the sample
-    time (audit section 5: events live on the sample grid).
+    time (events live on the sample grid, errata R6).
 
     Parameters
     ----------
@@ -150,8 +288,8 @@ def observer_convergence_time(time: np.ndarray, dhat: np.ndarray, D: np.ndarray,
     """First time after which ``|Dhat_j - D_j| <= band_j`` in every channel until the end.
 
     ``band`` defaults to 5 % of ``sup_t |D_j|`` per channel (floored at ``1e-9``).
-    With a time-varying ``D`` the FTDO error need not converge at all (math-audit B7,
-    §2.2), and then the answer is ``None``.
+    With a time-varying ``D`` the FTDO error need not converge at all (errata B7,
+    R2), and then the answer is ``None``.
 
     Parameters
     ----------
@@ -176,9 +314,12 @@ def compute_metrics(time: np.ndarray, inputs: np.ndarray, events: np.ndarray, e1
     """All metrics of a run as a JSON-ready dict.
 
     Keys: ``samples, events, events_per_channel, update_reduction, settling_time,
-    rms_error, rms_error_after, peak_input, energy, mean_inter_event,
-    min_inter_event, inter_event_histogram, observer_convergence_time, status``
-    (see the functions of this module for the definitions).
+    rms_error, rms_error_after, ise, iae, itae, overshoot, control_tv, peak_input,
+    energy, mean_inter_event, min_inter_event, inter_event_histogram,
+    observer_convergence_time, status`` (see the functions of this module for the
+    definitions). ``ise``, ``iae``, ``itae`` and ``control_tv`` are taken over the
+    metrics window ``t >= metrics_from`` (as ``rms_error_after``), ``overshoot`` over
+    the whole run.
 
     Parameters
     ----------
@@ -202,6 +343,7 @@ def compute_metrics(time: np.ndarray, inputs: np.ndarray, events: np.ndarray, e1
     total, per_channel = event_counts(events)
     intervals = inter_event_times(events, sample_time)
     u = np.asarray(inputs)
+    window = time >= metrics_from - 1e-12
     return {
         "samples": int(n),
         "events": total,
@@ -211,7 +353,12 @@ def compute_metrics(time: np.ndarray, inputs: np.ndarray, events: np.ndarray, e1
         # stopped at a fault, so such a run has no settling time (as in monte_carlo).
         "settling_time": settling_time(time, e1, settle_band) if status == "ok" else None,
         "rms_error": rms(e1),
-        "rms_error_after": rms(e1, time >= metrics_from - 1e-12),
+        "rms_error_after": rms(e1, window),
+        "ise": ise(time, e1, window),
+        "iae": iae(time, e1, window),
+        "itae": itae(time, e1, window),
+        "overshoot": overshoot(e1),
+        "control_tv": control_tv(u, sample_time, window) if u.size else [],
         "peak_input": float(np.max(np.abs(u))) if u.size else None,  # None: no tick recorded
         "energy": energy(u, sample_time),
         "mean_inter_event": float(intervals.mean()) if intervals.size else None,
@@ -227,6 +374,12 @@ __all__ = [
     "update_reduction",
     "settling_time",
     "rms",
+    "rms_from_sums",
+    "ise",
+    "iae",
+    "itae",
+    "overshoot",
+    "control_tv",
     "energy",
     "inter_event_times",
     "inter_event_histogram",

@@ -141,6 +141,12 @@ DELAY_TEXT = [
                "impossible on a 1 ms trigger grid: intervals are whole multiples of the sample time"),
 ]
 
+#: Numbers the paper prints that the docs quote but no report compares (not in `ALL`).
+QUOTED = [
+    PaperValue("manipulator", "proposed", "energy", 3155.0, "Section 6.3 'E_u/T = 3155/10'", "E2",
+               "the total energy behind the text's P_u; Table 5 gives 142.6"),
+]
+
 ALL = [*TABLE5, *MANIPULATOR_TEXT, *TABLE4, *TABLE4_EXTRA_ROWS, *QUADROTOR_TEXT, *TABLE6, *DELAY_TEXT]
 
 
@@ -155,4 +161,4 @@ def values_for(experiment: str) -> list[PaperValue]:
     return [v for v in ALL if v.experiment == experiment]
 
 
-__all__ = ["PaperValue", "ALL", "values_for", "TABLE4", "TABLE4_EXTRA_ROWS", "TABLE5", "TABLE6"]
+__all__ = ["PaperValue", "ALL", "QUOTED", "values_for", "TABLE4", "TABLE4_EXTRA_ROWS", "TABLE5", "TABLE6"]

@@ -52,3 +52,63 @@ def test_observer_convergence_time():
     # 5 % band: |err| <= 0.05 from t = 4 only (t = 3 has 0.2)
     assert M.observer_convergence_time(t, dhat, D) == pytest.approx(4.0)
     assert M.observer_convergence_time(t, dhat, D, band=0.25) == pytest.approx(2.0)
+
+
+# ---------------------------------------------------------------- ISE, IAE, ITAE, overshoot, control TV
+def test_integral_errors_of_an_exponential_match_closed_forms():
+    # e1 = e^{-t} on [0, T]: ISE = (1 - e^{-2T})/2, IAE = 1 - e^{-T}, ITAE = 1 - (1 + T) e^{-T};
+    # the trapezoidal rule is O(dt^2), so 1e-3 s ticks agree to ~1e-7.
+    T, dt = 5.0, 1e-3
+    t = np.arange(int(round(T / dt)) + 1) * dt
+    e = np.vstack([np.exp(-t), -2.0 * np.exp(-t)])
+    assert M.ise(t, e) == pytest.approx([(1 - np.exp(-2 * T)) / 2, 4 * (1 - np.exp(-2 * T)) / 2], rel=1e-6)
+    assert M.iae(t, e) == pytest.approx([1 - np.exp(-T), 2 * (1 - np.exp(-T))], rel=1e-6)
+    assert M.itae(t, e)[0] == pytest.approx(1 - (1 + T) * np.exp(-T), rel=1e-6)
+    # Over a window [a, T] the integrals start at a, with t still measured from the run's start.
+    a = 3.0
+    w = t >= a - 1e-12
+    assert M.ise(t, e, w)[0] == pytest.approx((np.exp(-2 * a) - np.exp(-2 * T)) / 2, rel=1e-6)
+    assert M.itae(t, e, w)[0] == pytest.approx((1 + a) * np.exp(-a) - (1 + T) * np.exp(-T), rel=1e-6)
+    assert M.ise(t, e, t > 99.0) == [None, None]
+
+
+def test_overshoot_of_a_damped_oscillation():
+    # e1 = e^{-t} cos(2 pi t) starts above the reference; after the first crossing its
+    # largest excursion below is at tan(2 pi t) = -1/(2 pi): e^{-t*} 2 pi / sqrt(1 + 4 pi^2).
+    t = np.arange(0, 5.0, 1e-4)
+    e = np.exp(-t) * np.cos(2 * np.pi * t)
+    t_star = (np.pi - np.arctan(1 / (2 * np.pi))) / (2 * np.pi)
+    expected = np.exp(-t_star) * 2 * np.pi / np.sqrt(1 + 4 * np.pi ** 2)
+    got = M.overshoot(np.vstack([e, -e, np.exp(-t), np.zeros_like(t)]))
+    assert got[0] == pytest.approx(expected, rel=1e-6)
+    assert got[1] == pytest.approx(expected, rel=1e-6)  # starting below: the excursion above counts
+    assert got[2:] == [0.0, 0.0]  # never crosses; starts on the reference
+
+
+def test_control_tv_counts_the_jumps_per_second():
+    # A sine of amplitude A and frequency f over whole periods varies by 4 A f per second.
+    dt, f, A = 1e-4, 2.0, 3.0
+    t = np.arange(0, 1.0 + dt / 2, dt)
+    u = np.vstack([A * np.sin(2 * np.pi * f * t), np.full_like(t, 7.0)])
+    assert M.control_tv(u, dt) == pytest.approx([4 * A * f, 0.0], rel=1e-6)
+    # A held input: jumps +2 and -5 within 10 ticks (9 intervals of 0.1 s).
+    held = np.array([[0, 0, 2, 2, 2, -3, -3, -3, -3, -3]], dtype=float)
+    assert M.control_tv(held, 0.1) == pytest.approx([7.0 / 0.9])
+
+
+def test_new_metrics_of_a_run_against_an_independent_numpy_computation():
+    from ftcontrol import simulate
+    from symbolic.problem_file import load_problem
+
+    r = simulate(load_problem("manipulator"), "proposed", duration=4.0, verify=False)
+    m = r.metrics()
+    w = r.time >= r.metrics_from - 1e-12
+    trap = getattr(np, "trapezoid", None) or np.trapz
+    for j in range(r.e1.shape[0]):
+        assert m["ise"][j] == pytest.approx(trap(r.e1[j, w] ** 2, r.time[w]), rel=1e-9)
+        assert m["iae"][j] == pytest.approx(trap(np.abs(r.e1[j, w]), r.time[w]), rel=1e-9)
+        assert m["itae"][j] == pytest.approx(trap(r.time[w] * np.abs(r.e1[j, w]), r.time[w]), rel=1e-9)
+        assert 0.0 <= m["overshoot"][j] <= np.max(np.abs(r.e1[j]))
+    tv = np.abs(np.diff(r.inputs[:, w], axis=1)).sum(axis=1) / ((w.sum() - 1) * r.sample_time)
+    np.testing.assert_allclose(m["control_tv"], tv, rtol=1e-12)
+    assert {"ise", "iae", "itae", "overshoot", "control_tv"} <= set(r.metadata()["metrics"])
