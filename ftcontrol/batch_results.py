@@ -2,7 +2,6 @@
 
 Columns (each a NumPy array whose first axis is the run):
 
-- ``chunk``: chunk that produced the row
 - ``point``: grid point index (0 for a Monte Carlo)
 - ``<grid key>``: the swept value, e.g. ``trigger.eta`` (sweeps only)
 - ``run``: run index = spawn key: ``SeedSequence(seed, spawn_key=(run,))``
@@ -16,6 +15,9 @@ Columns (each a NumPy array whose first axis is the run):
 - ``update_reduction``: share of ticks without a transmission [%]
 
 The definitions are those of `ftcontrol.metrics` (tested against them run by run).
+Which chunk computed a row is bookkeeping, not a result: it is in the chunk files and
+``manifest.json``, not in the table, so the table is byte-identical for any
+``chunk_size`` and worker count.
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ from typing import Optional
 import numpy as np
 
 #: Columns every table has, in order (grid keys go after ``point``).
-BASE_COLUMNS = ("chunk", "point", "run", "x0", "status", "fault_time", "settling_time", "rms_after", "events", "update_reduction")
+BASE_COLUMNS = ("point", "run", "x0", "status", "fault_time", "settling_time", "rms_after", "events", "update_reduction")
 
 
 class BatchResult:

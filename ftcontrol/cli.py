@@ -4,7 +4,10 @@ Each subcommand lives in its own module under `ftcontrol.commands` and exposes
 ``add_parser(subparsers)`` and ``run(args) -> int``. Modules are imported only when
 their command runs, so ``ftcontrol check`` does not pay for CasADi or Matplotlib.
 
-Exit codes: 0 success; 1 a check failed (``check``); 2 bad input or usage.
+Exit codes: 0 success; 1 a check failed (``check``) or a run diverged; 2 bad input or
+usage; 3 the machine refused (disk full, read-only file system, permission denied, a
+broken C compiler); 70 an internal error (a bug); 130 interrupted (Ctrl-C). Every
+failure is one line on stderr; ``--debug`` adds the traceback.
 """
 from __future__ import annotations
 
@@ -35,8 +38,18 @@ Write a plant in a TOML problem file (or pick a built-in model), then:
   ftcontrol check PROBLEM.toml               verify its guarantees
   ftcontrol simulate PROBLEM.toml --plot     simulate the sampled-data loop
 
-Exit codes: 0 success, 1 a verification failed, 2 bad input or usage.
+Exit codes: 0 success, 1 a verification failed or a run diverged, 2 bad input
+or usage, 3 the machine refused (disk full, read-only, permission denied, a
+broken C compiler), 70 an internal error, 130 interrupted. Every failure is one
+line on stderr; add --debug to any command for the traceback.
 """
+
+#: Exit code of faults of the machine rather than of the input.
+EXIT_ENVIRONMENT = 3
+#: Exit code of an unexpected exception (a bug in ftcontrol).
+EXIT_INTERNAL = 70
+#: Exit code after Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
 
 
 def _available() -> dict:
@@ -71,8 +84,15 @@ def build_parser(load_all: bool = True) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, helptext) in _available().items():
         if load_all:
-            importlib.import_module(module).add_parser(sub, name, helptext)
+            _register(sub, name, module, helptext)
     return parser
+
+
+def _register(sub, name: str, module: str, helptext: str) -> None:
+    """Add one subcommand's parser, plus the ``--debug`` option every command has."""
+    p = importlib.import_module(module).add_parser(sub, name, helptext)
+    if p is not None and "--debug" not in p._option_string_actions:
+        p.add_argument("--debug", action="store_true", help="on failure, print the Python traceback too")
 
 
 def _parser_for(argv: Sequence[str]) -> argparse.ArgumentParser:
@@ -83,7 +103,7 @@ def _parser_for(argv: Sequence[str]) -> argparse.ArgumentParser:
         parser = argparse.ArgumentParser(prog="ftcontrol", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
         sub = parser.add_subparsers(dest="command", metavar="COMMAND")
         module, helptext = cmds[first]
-        importlib.import_module(module).add_parser(sub, first, helptext)
+        _register(sub, first, module, helptext)
         return parser
     return build_parser()
 
@@ -100,7 +120,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     -------
     int
         The subcommand's exit code; 2 without a subcommand (help is printed) or
-        for an `InputError` (printed as one line on stderr); 130 on Ctrl-C.
+        for an `InputError`; `EXIT_ENVIRONMENT` for an OS error (disk full,
+        read-only file system, permission denied) or a failed C compilation;
+        `EXIT_INTERNAL` for any other exception; `EXIT_INTERRUPTED` on Ctrl-C.
+        Each is one line on stderr (with the traceback under ``--debug``).
         Usage errors and ``--help`` exit through argparse's `SystemExit`.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -109,17 +132,61 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
-    from symbolic.errors import InputError
-
     module = importlib.import_module(COMMANDS[args.command][0])
     try:
         return int(module.run(args) or 0)
-    except InputError as exc:
-        print(f"ftcontrol {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except BaseException as exc:  # every failure becomes one line and an exit code
+        if isinstance(exc, SystemExit):
+            raise
+        code, line = failure(exc)
+        if getattr(args, "debug", False) and not isinstance(exc, KeyboardInterrupt):
+            import traceback
+
+            traceback.print_exception(type(exc), exc, exc.__traceback__, file=sys.stderr)
+        print(f"ftcontrol {args.command}: {line}", file=sys.stderr)
+        return code
+
+
+def failure(exc: BaseException) -> tuple[int, str]:
+    """The exit code and the one-line message of an exception that ended a command.
+
+    Parameters
+    ----------
+    exc : BaseException
+        What the command raised.
+
+    Returns
+    -------
+    (int, str)
+        2 for an `InputError`; `EXIT_INTERRUPTED` for Ctrl-C; `EXIT_ENVIRONMENT`
+        for an `OSError` (the file and the system's reason, with what to do for a
+        full disk or a read-only place) or a compiler failure; `EXIT_INTERNAL`
+        otherwise (the exception type and message; ``--debug`` shows where).
+    """
+    import errno
+
+    from symbolic.errors import InputError
+
+    if isinstance(exc, InputError):
+        return 2, f"error: {exc}"
+    if isinstance(exc, KeyboardInterrupt):
+        return EXIT_INTERRUPTED, "interrupted"
+    if isinstance(exc, OSError):
+        where = f" {exc.filename}" if exc.filename else ""
+        reason = exc.strerror or str(exc) or type(exc).__name__
+        advice = {errno.ENOSPC: "free some space (or choose another --out) and rerun",
+                  errno.EDQUOT: "free some space (or choose another --out) and rerun",
+                  errno.EROFS: "choose a writable location",
+                  errno.EACCES: "choose a location you may write to",
+                  errno.EPERM: "choose a location you may write to"}.get(exc.errno, "")
+        return EXIT_ENVIRONMENT, f"error:{where and ' ' + where.strip() + ':'} {reason}{'; ' + advice if advice else ''}"
+    from symbolic.errors import CompilerError
+
+    if isinstance(exc, CompilerError):
+        return EXIT_ENVIRONMENT, (f"error: the C compiler failed ({exc.reason or 'see --debug'}); repair it, or take it off "
+                                  "PATH (without a compiler the CasADi virtual machine runs the loop)")
+    text = str(exc).strip().splitlines()[0][:300] if str(exc).strip() else ""
+    return EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {text} (a bug in ftcontrol; rerun with --debug for the traceback)"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -50,8 +50,6 @@ VECTOR_MATH = ("exact", "libmvec")
 CONNECT_TIMEOUT = 3.0
 #: Result columns of every chunk file (vector columns have a second axis).
 STATUS_OF_FAULT = {0: "ok", 4: "diverged"}  # every other fault code is "non-finite"
-MANIFEST = "manifest.json"
-FORMAT = "ftcontrol-batch-1"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -284,156 +282,9 @@ def _run_chunk_task(config: BatchConfig, chunk: Chunk, threads: int = 1) -> dict
 
 
 # ------------------------------------------------------------------------ files
-def _atomic_bytes(target: Path, data: bytes) -> None:
-    from .result import _atomic_write
-
-    _atomic_write(target, lambda fh: fh.write(data))
-
-
-def npz_bytes(columns: dict) -> bytes:
-    """Columns as NPZ bytes (deterministic: equal columns give equal bytes).
-
-    Parameters
-    ----------
-    columns : dict
-        Name -> array; no object arrays (no pickle).
-    """
-    import io
-
-    buf = io.BytesIO()
-    np.savez(buf, **columns)
-    return buf.getvalue()
-
-
-class OutputDirectory:
-    """The files of one batch: chunk NPZs, the manifest, the aggregated table.
-
-    Parameters
-    ----------
-    path : str or path-like
-    config : BatchConfig
-    resume : bool
-        Continue a batch of the same configuration found there.
-
-    Raises
-    ------
-    InputError
-        ``out``: the directory holds another batch (different configuration hash),
-        files that are not a batch, or this batch without ``resume``.
-    """
-
-    def __init__(self, path, config: BatchConfig, resume: bool = False):
-        self.path = Path(path)
-        self.config = config
-        self.digest = config.digest()
-        self.plan = config.chunks()
-        self.status: dict = {c.index: {"state": "missing"} for c in self.plan}
-        manifest = self.path / MANIFEST
-        if self.path.exists() and not self.path.is_dir():
-            raise InputError("out", f"{str(self.path)!r} exists and is not a directory")
-        if manifest.exists():
-            try:
-                old = json.loads(manifest.read_text())
-            except (OSError, ValueError) as exc:
-                raise InputError("out", f"{str(manifest)!r} is not a readable manifest ({exc}); choose another directory") from None
-            if old.get("config_hash") != self.digest:
-                raise InputError("out", f"{str(self.path)!r} holds another batch (configuration {str(old.get('config_hash'))[:12]}, "
-                                        f"this one is {self.digest[:12]}); choose another directory")
-            if not resume:
-                raise InputError("out", f"{str(self.path)!r} already holds this batch; pass --resume (resume=True) to complete it, "
-                                        "or choose another directory")
-            for c in self.plan:
-                if self._chunk_ok(c):
-                    self.status[c.index] = {"state": "done", "file": self.chunk_file(c).name}
-                elif str(c.index) in old.get("chunks", {}):
-                    prev = old["chunks"][str(c.index)]
-                    if prev.get("state") == "failed":
-                        self.status[c.index] = {"state": "failed", "error": prev.get("error", "")}
-        elif self.path.is_dir() and any(self.path.iterdir()):
-            raise InputError("out", f"{str(self.path)!r} is not empty and has no {MANIFEST}; choose an empty or new directory")
-        (self.path / "chunks").mkdir(parents=True, exist_ok=True)
-        self._last_write = 0.0
-        self.write_manifest(force=True)
-
-    def chunk_file(self, chunk: Chunk) -> Path:
-        """Path of a chunk's NPZ file.
-
-        Parameters
-        ----------
-        chunk : Chunk
-        """
-        return self.path / "chunks" / f"chunk-{chunk.index:06d}.npz"
-
-    def _chunk_ok(self, chunk: Chunk) -> bool:
-        try:
-            with np.load(self.chunk_file(chunk), allow_pickle=False) as data:
-                return str(data["config_hash"]) == self.digest and data["run"].size == chunk.runs
-        except (OSError, KeyError, ValueError):
-            return False
-
-    def pending(self) -> list:
-        """Chunks not done yet (missing or failed), in chunk order."""
-        return [c for c in self.plan if self.status[c.index]["state"] != "done"]
-
-    def write_chunk(self, chunk: Chunk, columns: dict) -> None:
-        """Write one chunk's columns atomically and mark it done.
-
-        Parameters
-        ----------
-        chunk : Chunk
-        columns : dict
-        """
-        data = npz_bytes({**columns, "config_hash": np.array(self.digest)})
-        _atomic_bytes(self.chunk_file(chunk), data)
-        self.status[chunk.index] = {"state": "done", "file": self.chunk_file(chunk).name, "sha256": hashlib.sha256(data).hexdigest()}
-        self.write_manifest()
-
-    def fail_chunk(self, chunk: Chunk, error: str) -> None:
-        """Mark a chunk failed with its error text.
-
-        Parameters
-        ----------
-        chunk : Chunk
-        error : str
-        """
-        self.status[chunk.index] = {"state": "failed", "error": error[-2000:]}
-        self.write_manifest(force=True)
-
-    def write_manifest(self, force: bool = False) -> None:
-        """Rewrite ``manifest.json`` atomically (at most twice a second unless ``force``).
-
-        Parameters
-        ----------
-        force : bool
-        """
-        now = time.monotonic()
-        if not force and now - self._last_write < 0.5:
-            return
-        self._last_write = now
-        from .result import package_versions
-
-        cfg = {k: v for k, v in dataclasses.asdict(self.config).items() if k != "problem_text"}
-        counts = {s: sum(1 for v in self.status.values() if v["state"] == s) for s in ("done", "failed", "missing")}
-        doc = {"format": FORMAT, "config_hash": self.digest, "config": cfg, "counts": counts, "versions": package_versions(),
-               "chunks": {str(c.index): {"point": c.point, "runs": [c.start, c.stop], **self.status[c.index]} for c in self.plan}}
-        _atomic_bytes(self.path / MANIFEST, json.dumps(doc, sort_keys=True, indent=1, allow_nan=False).encode())
-        if not (self.path / "problem.toml").exists():
-            _atomic_bytes(self.path / "problem.toml", self.config.problem_text.encode())
-
-    def failed(self) -> list:
-        """Indices of failed chunks."""
-        return [i for i, v in self.status.items() if v["state"] == "failed"]
-
-    def read_columns(self) -> dict:
-        """Concatenate the done chunks' columns in chunk order (not completion order)."""
-        parts = []
-        for c in self.plan:
-            if self.status[c.index]["state"] == "done":
-                with np.load(self.chunk_file(c), allow_pickle=False) as data:
-                    parts.append({k: data[k] for k in data.files if k != "config_hash"})
-        if not parts:
-            return {}
-        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+# The store moved to ftcontrol.batch.store (with the directory lock and the hash checks);
+# these names stay importable from here.
+from .batch.store import FORMAT, MANIFEST, OutputDirectory, npz_bytes, write_bytes as _atomic_bytes  # noqa: E402
 
 
 # ------------------------------------------------------------------------ progress

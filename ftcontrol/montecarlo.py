@@ -91,8 +91,27 @@ def make_config(problem, controller: str, runs: int, radius: float, seed: int, c
                        vector_math=vector_math)
 
 
+def check_executor(workers, scheduler, source: str = _ARG) -> None:
+    """Refuse a bad ``workers`` count, or ``workers`` with a Dask scheduler (the cluster decides).
+
+    Parameters
+    ----------
+    workers : int or None
+    scheduler : None, "processes", str or distributed.Client
+    source : str
+        Where the arguments came from, for messages.
+    """
+    if workers is None:
+        return
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise InputError("workers", f"must be a whole number >= 1 (or left out for one per core), got {workers!r}", source)
+    if scheduler is not None and not (isinstance(scheduler, str) and scheduler == "processes"):
+        raise InputError("workers", "a Dask scheduler runs the chunks on its own workers, so workers has no effect there; "
+                                    "leave it out, or use scheduler='processes' (--scheduler processes) for a local pool", source)
+
+
 def run_config(config: BatchConfig, problem, out=None, resume: bool = False, workers: Optional[int] = None, scheduler=None,
-               progress: bool = False, result_type: type = BatchResult) -> BatchResult:
+               progress: bool = False, result_type: type = BatchResult, overwrite: bool = False) -> BatchResult:
     """Execute a batch into ``out`` (a temporary directory if None) and load its table.
 
     Parameters
@@ -101,18 +120,23 @@ def run_config(config: BatchConfig, problem, out=None, resume: bool = False, wor
     problem : Problem
         The base problem (labels for the table).
     out : str or path-like, optional
-        Output directory (see `ftcontrol.execution.OutputDirectory`).
+        Output directory (see `ftcontrol.batch.store.OutputDirectory`).
     resume : bool
     workers : int, optional
     scheduler : None, "processes", str or distributed.Client
     progress : bool
     result_type : type
         `BatchResult` subclass to return.
+    overwrite : bool
+        Replace a batch already in ``out``.
 
     When every chunk is done, ``results.npz`` (no pickle), ``results.csv`` and
     ``summary.md`` are written atomically from the chunks in chunk order, so they
-    are byte-identical whatever the worker count or completion order.
+    are byte-identical whatever the worker count or completion order; all three or
+    none (a full disk leaves the chunks, and ``resume`` writes the tables).
+    A batch refused or failed before its first chunk leaves ``out`` as it was.
     """
+    check_executor(workers, scheduler)
     if scheduler is not None and scheduler != "processes":
         from .execution import connect
 
@@ -120,38 +144,46 @@ def run_config(config: BatchConfig, problem, out=None, resume: bool = False, wor
     temp = out is None
     path = Path(tempfile.mkdtemp(prefix="ftcontrol-batch-")) if temp else Path(out)
     try:
-        store = OutputDirectory(path, config, resume=resume)
-        failed = execute(store, workers=workers, scheduler=scheduler, progress=progress)
-        cols = store.read_columns()
-        plan = {c.index: c for c in store.plan}
-        ordered = {}
-        for name, col in cols.items():
-            ordered[name] = col
-            if name == "point":
-                for k, (key, _) in enumerate(config.grid):
-                    ordered[key] = np.array([float(dict(plan[int(i)].overrides)[key]) for i in cols["chunk"]])
-        plant = problem.plant
-        meta = {"kind": config.kind, "problem": problem.name, "controller": config.controller, "runs": config.runs,
-                "radius": config.radius, "seed": config.seed, "chunk_size": config.chunk_size, "vector_math": config.vector_math,
-                "grid": [[k, list(v)] for k, v in config.grid], "config_hash": store.digest, "problem_hash": config.problem_hash,
-                "state_labels": [str(s) for s in plant.states], "channel_labels": [ch.name for ch in plant.channels],
-                "failed_chunks": failed, "out": None if temp else str(path)}
-        result = result_type(ordered, meta)
-        if not failed and not temp and len(result):
-            from .execution import _atomic_bytes
-
-            _atomic_bytes(path / "results.npz", npz_bytes(ordered))
-            _atomic_bytes(path / "results.csv", result.to_csv().encode())
-            _atomic_bytes(path / "summary.md", result.summary_markdown().encode())
+        store = OutputDirectory(path, config, resume=resume, overwrite=overwrite)
+        try:
+            failed = execute(store, workers=workers, scheduler=scheduler, progress=progress)
+            result = _result(store, config, problem, failed, None if temp else path, result_type)
+            if not failed and not temp and len(result):
+                store.write_tables({"results.npz": npz_bytes(result.columns), "results.csv": result.to_csv().encode(),
+                                    "summary.md": result.summary_markdown().encode()})
+        except BaseException:
+            store.discard()
+            raise
+        store.close()
         return result
     finally:
         if temp:
             shutil.rmtree(path, ignore_errors=True)
 
 
+def _result(store, config: BatchConfig, problem, failed: list, path, result_type: type) -> BatchResult:
+    cols = store.read_columns()
+    values = {c.point: dict(c.overrides) for c in store.plan}
+    ordered = {}
+    for name, col in cols.items():
+        if name == "chunk":  # bookkeeping (in the chunk files), not a result: the table must not depend on chunk_size
+            continue
+        ordered[name] = col
+        if name == "point":
+            for key, _ in config.grid:
+                ordered[key] = np.array([float(values[int(p)][key]) for p in col])
+    plant = problem.plant
+    meta = {"kind": config.kind, "problem": problem.name, "controller": config.controller, "runs": config.runs,
+            "radius": config.radius, "seed": config.seed, "chunk_size": config.chunk_size, "vector_math": config.vector_math,
+            "grid": [[k, list(v)] for k, v in config.grid], "config_hash": store.digest, "problem_hash": config.problem_hash,
+            "state_labels": [str(s) for s in plant.states], "channel_labels": [ch.name for ch in plant.channels],
+            "failed_chunks": failed, "out": None if path is None else str(path)}
+    return result_type(ordered, meta)
+
+
 def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: float = 0.5, seed: int = 0,
                 workers: Optional[int] = None, scheduler=None, out=None, resume: bool = False, chunk_size: int = 64,
-                progress: bool = False, vector_math: Optional[str] = None, **overrides) -> MonteCarloResult:
+                progress: bool = False, vector_math: Optional[str] = None, overwrite: bool = False, **overrides) -> MonteCarloResult:
     """Simulate ``runs`` closed loops from initial states sampled around ``x0``.
 
     Parameters
@@ -191,6 +223,10 @@ def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: 
         thousands). Still deterministic for a given machine and seed, and the same
         for any ``workers``. Falls back to "exact" arithmetic with a
         `RuntimeWarning` on a CPU without AVX2. Part of the configuration hash.
+    overwrite : bool
+        Replace a batch already in ``out`` (any configuration); without it such a
+        directory is refused unless ``resume``. A directory that holds files but
+        no batch is always refused.
     **overrides
         Dotted settings for every run, e.g. ``**{"simulation.duration": 5.0}``.
 
@@ -207,9 +243,10 @@ def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: 
     """
     from .execution import point_problem
 
+    check_executor(workers, scheduler)
     problem = point_problem(problem, overrides.items(), _ARG) if overrides else problem
     config = make_config(problem, controller, runs, radius, seed, chunk_size, vector_math=vector_math)
-    return run_config(config, problem, out, resume, workers, scheduler, progress, MonteCarloResult)
+    return run_config(config, problem, out, resume, workers, scheduler, progress, MonteCarloResult, overwrite)
 
 
-__all__ = ["monte_carlo", "make_config", "run_config", "check_vector_math"]
+__all__ = ["monte_carlo", "make_config", "run_config", "check_vector_math", "check_executor"]

@@ -48,7 +48,7 @@ def normalise_grid(grid: Mapping, source: str = _ARG) -> tuple:
 
 def sweep(problem, grid: Mapping, controller: str = "proposed", runs: int = 1, radius: float = 0.0, seed: int = 0,
           workers: Optional[int] = None, scheduler=None, out=None, resume: bool = False, chunk_size: int = 64,
-          progress: bool = False, vector_math: Optional[str] = None) -> SweepResult:
+          progress: bool = False, vector_math: Optional[str] = None, overwrite: bool = False) -> SweepResult:
     """Simulate every point of a settings grid (optionally a Monte Carlo at each).
 
     Parameters
@@ -79,6 +79,8 @@ def sweep(problem, grid: Mapping, controller: str = "proposed", runs: int = 1, r
     vector_math : {None, "exact", "libmvec"}
         Scalar runs bit-identical to `ftcontrol.simulate` (default) or the faster
         SIMD lanes with vector libm, as for `ftcontrol.monte_carlo`.
+    overwrite : bool
+        Replace a batch already in ``out``, as for `ftcontrol.monte_carlo`.
 
     Returns
     -------
@@ -88,12 +90,15 @@ def sweep(problem, grid: Mapping, controller: str = "proposed", runs: int = 1, r
     g = normalise_grid(grid)
     import itertools
 
+    from .montecarlo import check_executor
+
+    check_executor(workers, scheduler, _ARG)
     keys = [key for key, _ in g]
     for values in itertools.product(*[vals for _, vals in g]):  # every point valid before anything runs
         point_problem(problem, zip(keys, values), _ARG)
     config = make_config(problem, controller, runs, radius, seed, chunk_size, kind="sweep", grid=g, source=_ARG,
                          vector_math=vector_math)
-    return run_config(config, problem, out, resume, workers, scheduler, progress, SweepResult)
+    return run_config(config, problem, out, resume, workers, scheduler, progress, SweepResult, overwrite)
 
 
 __all__ = ["sweep", "normalise_grid"]

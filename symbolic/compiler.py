@@ -133,8 +133,8 @@ def build_shared_library(source: Path, library: Path, opt: OptLevel = "-O2") -> 
         If ``opt`` is not one of `OPT_LEVELS`.
     FileNotFoundError
         If neither ``gcc`` nor ``cc`` is on ``PATH``.
-    RuntimeError
-        If the compiler exits non-zero (the message holds the command and the
+    symbolic.errors.CompilerError
+        (a `RuntimeError`) If the compiler exits non-zero (the message holds the command and the
         first 2000 characters of its error output).
     subprocess.TimeoutExpired
         If compilation takes longer than 600 s.
@@ -146,7 +146,10 @@ def build_shared_library(source: Path, library: Path, opt: OptLevel = "-O2") -> 
     cmd = [cc, "-shared", "-fPIC", opt, *MATH_FLAGS, "-o", str(library), str(source), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     if proc.returncode != 0:
-        raise RuntimeError(f"C compilation failed ({' '.join(cmd)}):\n{proc.stderr.strip()[:2000]}")
+        from .errors import CompilerError
+
+        first = next((line.strip() for line in proc.stderr.splitlines() if line.strip()), f"exit status {proc.returncode}")
+        raise CompilerError(f"C compilation failed ({' '.join(cmd)}):\n{proc.stderr.strip()[:2000]}", reason=f"{cc}: {first[:200]}")
 
 
 def compile_function(function: ca.Function, opt: OptLevel = "-O2") -> ca.Function:

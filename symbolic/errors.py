@@ -61,8 +61,24 @@ class PlantStructureError(InputError):
     """A plant is not in strict-feedback form (the field names the term)."""
 
 
+class CompilerError(FtcontrolError, RuntimeError):
+    """The C compiler was found but failed (a fault of the machine, not of the input).
+
+    Parameters
+    ----------
+    message : str
+        The command and the compiler's first error lines.
+    reason : str
+        The compiler's first error line, for a one-line report.
+    """
+
+    def __init__(self, message: str, reason: str = ""):
+        self.reason = reason
+        super().__init__(message)
+
+
 class DerivationError(FtcontrolError):
     """The controller could not be derived for this plant and settings."""
 
 
-__all__ = ["FtcontrolError", "InputError", "ExpressionError", "PlantStructureError", "DerivationError"]
+__all__ = ["FtcontrolError", "InputError", "ExpressionError", "PlantStructureError", "CompilerError", "DerivationError"]

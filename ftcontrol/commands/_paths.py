@@ -1,14 +1,98 @@
-"""Check output locations before any work starts, so a bad ``--out`` costs nothing.
+"""Check every output location before any work starts, so a bad ``--out`` costs nothing.
 
 A run that has computed for a minute and then fails on ``--out`` with a traceback is
 the worst outcome; these checks raise `symbolic.errors.InputError` (exit 2) first.
+
+`OutputPlan` collects every file a command is going to write and checks them
+together: each target is not a directory, not a FIFO, device or socket, not one of
+the command's input files, and not an existing file unless ``--overwrite`` was
+given; its directory (or the nearest existing ancestor, for a directory still to be
+made) must accept a new file. That last check *creates and removes a probe file*:
+permission bits say nothing to root, and only a write finds a read-only mount
+(EROFS). Nothing else is created: a refused run leaves no empty ``--out`` behind;
+the directories are made by the atomic writes themselves.
 """
 from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Iterable, Sequence
 
 from symbolic.errors import InputError
+from symbolic.files import probe_directory, special_file
+
+
+class OutputPlan:
+    """Every file a command will write, checked before any work.
+
+    Parameters
+    ----------
+    overwrite : bool
+        Whether existing files may be replaced (``--overwrite``).
+    inputs : iterable of path-like
+        The command's input files; no output may be one of them.
+    """
+
+    def __init__(self, overwrite: bool = False, inputs: Iterable = ()):
+        self.overwrite = bool(overwrite)
+        self.inputs = [Path(p) for p in inputs if p is not None and Path(p).is_file()]
+        self.targets: list = []
+
+    def file(self, path, option: str) -> Path:
+        """Check one output file and add it to the plan.
+
+        Parameters
+        ----------
+        path : str or path-like
+            The file to be written (atomically).
+        option : str
+            The command-line option named in errors.
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        out = Path(path)
+        if out.is_dir():
+            raise InputError(option, f"{out} is a directory; give a file name")
+        kind = special_file(out)
+        if kind:
+            raise InputError(option, f"{out} is {kind}; give a regular file to write")
+        for src in self.inputs:
+            if out.exists() and os.path.samefile(out, src):
+                raise InputError(option, f"{out} is the input file {src}; write the result to another file")
+        if out.exists() and not self.overwrite:
+            raise InputError(option, f"{out} exists; pass --overwrite to replace it, or choose another name")
+        if out in self.targets:
+            raise InputError(option, f"{out} would be written twice by this command")
+        probe_directory(out.parent if str(out.parent) else Path("."), option)
+        self.targets.append(out)
+        return out
+
+    def directory(self, path, option: str, files: Sequence[str] = ()) -> Path:
+        """Check an output directory and the ``files`` the command will write into it.
+
+        The directory is not created here (a refused run must leave nothing behind).
+
+        Parameters
+        ----------
+        path : str or path-like
+        option : str
+            The command-line option named in errors.
+        files : sequence of str
+            Names of the files to be written inside.
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        out = Path(path)
+        if out.exists() and not out.is_dir():
+            raise InputError(option, f"{out} exists and is not a directory; give a directory to write into")
+        probe_directory(out, option)
+        for name in files:
+            self.file(out / name, option)
+        return out
 
 
 def output_directory(path, option: str = "--out") -> Path:
@@ -29,17 +113,16 @@ def output_directory(path, option: str = "--out") -> Path:
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise InputError(option, f"{out} exists and is not a directory; give a directory to write into")
+    probe_directory(out, option)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(option, f"cannot create the directory {out}: {exc.strerror or exc}") from None
-    if not os.access(out, os.W_OK | os.X_OK):
-        raise InputError(option, f"the directory {out} is not writable")
     return out
 
 
 def output_file(path, option: str = "--out") -> Path:
-    """Return ``path`` after checking that its directory exists and is writable.
+    """Return ``path`` after checking that its directory exists and accepts a new file.
 
     Parameters
     ----------
@@ -51,14 +134,17 @@ def output_file(path, option: str = "--out") -> Path:
     Raises
     ------
     InputError
-        If the path is a directory, or its parent is missing or not writable.
+        If the path is a directory, a FIFO or device, or its parent is missing or
+        not writable.
     """
     out = Path(path)
     parent = out.parent if str(out.parent) else Path(".")
     if out.is_dir():
         raise InputError(option, f"{out} is a directory; give a file name such as {out / 'tuned.toml'}")
+    kind = special_file(out)
+    if kind:
+        raise InputError(option, f"{out} is {kind}; give a regular file to write")
     if not parent.is_dir():
         raise InputError(option, f"the directory {parent} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(option, f"the directory {parent} is not writable")
+    probe_directory(parent, option)
     return out

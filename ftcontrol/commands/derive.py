@@ -71,6 +71,7 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     p.add_argument("--latex", action="store_true", help="print every derived quantity in LaTeX")
     p.add_argument("--emit-c", metavar="DIR", default=None, help="write standalone C for u_star into DIR (created if missing)")
     p.add_argument("--route", choices=("auto", "sympy", "ad"), default="auto", help="derivative route (default: auto)")
+    p.add_argument("--overwrite", action="store_true", help="replace existing files in the --emit-c directory (default: refuse them)")
     return p
 
 
@@ -125,6 +126,10 @@ def _run(args: argparse.Namespace) -> int:
     from symbolic.problem_file import load_problem
 
     problem = load_problem(args.problem)
+    if args.emit_c is not None:  # before deriving: a bad --emit-c must cost nothing
+        from ._paths import OutputPlan
+
+        OutputPlan(args.overwrite, [args.problem]).directory(args.emit_c, "--emit-c", ["u_star.c", "u_star.h"])
     settings = problem.controller
     plant = problem.plant
     laws: List[Any] = []

@@ -25,6 +25,28 @@ with --resume); 2 bad input, an unreachable scheduler, or DIR holds another batc
 """
 
 
+def whole(low: int):
+    """An argparse ``type``: a whole number ``>= low`` (so ``--workers 0`` is a usage error at once).
+
+    Parameters
+    ----------
+    low : int
+        The smallest allowed value.
+    """
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number >= {low}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
+        return value
+
+    parse.__name__ = f"whole number >= {low}"
+    return parse
+
+
 def add_common(p: argparse.ArgumentParser) -> None:
     """Options shared by ``montecarlo`` and ``sweep``.
 
@@ -36,15 +58,18 @@ def add_common(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
     p.add_argument("--controller", default="proposed", metavar="NAME", help=f"one of: {', '.join(CONTROLLERS)} (default: proposed)")
-    p.add_argument("--seed", type=int, default=0, help="root entropy of the initial states (default: 0)")
-    p.add_argument("--workers", type=int, default=None, metavar="W",
-                   help="local threads (or processes with --scheduler processes); default: all cores")
+    p.add_argument("--seed", type=whole(0), default=0, help="root entropy of the initial states (default: 0)")
+    p.add_argument("--workers", type=whole(1), default=None, metavar="W",
+                   help="local threads (or processes with --scheduler processes); default: all cores. "
+                        "Not with a Dask scheduler address (the cluster has its own workers)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler address (tcp://host:8786), or 'processes' for a local process pool; "
                         "default: run in this process")
-    p.add_argument("--chunk-size", type=int, default=64, metavar="RUNS", help="runs per task and per chunk file (default: 64)")
+    p.add_argument("--chunk-size", type=whole(1), default=64, metavar="RUNS", help="runs per task and per chunk file (default: 64)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory (new or empty, or this batch's with --resume)")
-    p.add_argument("--resume", action="store_true", help="complete the batch in DIR: rerun only missing or failed chunks")
+    p.add_argument("--resume", action="store_true", help="complete the batch in DIR: rerun only missing or failed chunks "
+                                                         "(each done chunk is checked against its recorded SHA-256)")
+    p.add_argument("--overwrite", action="store_true", help="replace the batch in DIR (a directory with other files is never touched)")
     p.add_argument("--vector-math", choices=("exact", "libmvec"), default="exact",
                    help="speed against bit-identity with 'ftcontrol simulate'. exact (default): scalar compiled "
                         "runs, every row bit-identical to 'simulate' from its x0. libmvec: SIMD lanes with glibc's "
@@ -68,7 +93,7 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     """
     p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common(p)
-    p.add_argument("--runs", type=int, required=True, metavar="N", help="number of runs")
+    p.add_argument("--runs", type=whole(1), required=True, metavar="N", help="number of runs")
     p.add_argument("--radius", type=float, required=True, metavar="R",
                    help="initial states uniform in the Euclidean ball of radius R around the problem's x0 (state units)")
     return p
@@ -114,5 +139,5 @@ def run(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem)
     result = monte_carlo(problem, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,
                          scheduler=args.scheduler, out=args.out, resume=args.resume, chunk_size=args.chunk_size,
-                         progress=not args.no_progress, vector_math=args.vector_math)
+                         progress=not args.no_progress, vector_math=args.vector_math, overwrite=args.overwrite)
     return finish(result, args.out)

@@ -36,6 +36,7 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("table", "json"), default="table", dest="fmt", help="metrics output format (default: table)")
     p.add_argument("--plot", action="store_true", help="save a plot (DIR/result.png with --out, else ./<problem>-<controller>.png)")
     p.add_argument("--strict", action="store_true", help="refuse to simulate when a necessary or sufficient condition fails")
+    p.add_argument("--overwrite", action="store_true", help="replace existing output files (default: refuse them)")
     return p
 
 
@@ -66,6 +67,22 @@ def metrics_table(metrics: dict) -> str:
     return "".join(f"{k.ljust(width)}  {v}\n" for k, v in rows)
 
 
+def _outputs(args: argparse.Namespace, name: str):
+    """Check every file this run will write, before it runs: ``(out dir or None, plot path or None)``."""
+    from pathlib import Path
+
+    from ._paths import OutputPlan
+
+    plan = OutputPlan(overwrite=args.overwrite, inputs=[args.problem])
+    out = plot = None
+    if args.out:
+        out = plan.directory(args.out, "--out", ["result.npz", "result.json"] + (["result.png"] if args.plot else []))
+        plot = out / "result.png" if args.plot else None
+    elif args.plot:
+        plot = plan.file(Path(f"{name}-{args.controller}.png"), "--plot")
+    return out, plot
+
+
 def run(args: argparse.Namespace) -> int:
     """Load, verify, simulate; print metrics; return the exit code.
 
@@ -82,10 +99,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_controller_name(args.controller)
     problem = load_problem(args.problem)
-    if args.out:
-        from ._paths import output_directory
-
-        output_directory(args.out)  # before simulating: a bad --out must cost nothing
+    out, plot = _outputs(args, problem.name)  # before simulating: a bad --out must cost nothing
     report = check(problem)
     verdict = "ok" if report.ok else "FAILED " + ", ".join(f.id for f in report.failures)
     print(f"verification: {verdict}", file=sys.stderr)
@@ -100,15 +114,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"{problem.name} / {args.controller}: {result.status} ({result.message})")
         print(metrics_table(metrics), end="")
-    if args.out:
-        from pathlib import Path
-
-        out = Path(args.out)
+    if out is not None:
         result.save(out / "result")
-        if args.plot:
-            result.plot(out / "result.png")
-    elif args.plot:
-        result.plot(f"{problem.name}-{args.controller}.png")
+    if plot is not None:
+        result.plot(plot)
     if result.status != "ok":
         print(f"ftcontrol simulate: {result.status}: {result.message}", file=sys.stderr)
         return 1

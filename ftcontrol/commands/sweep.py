@@ -32,13 +32,13 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     helptext : str
         One-line help.
     """
-    from ftcontrol.commands.montecarlo import add_common
+    from ftcontrol.commands.montecarlo import add_common, whole
 
     p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common(p)
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...", dest="grid", required=True,
                    help="a dotted setting and its values, e.g. trigger.eta=0.1,0.2 (repeat for more axes)")
-    p.add_argument("--runs", type=int, default=1, metavar="N", help="runs per grid point (default: 1)")
+    p.add_argument("--runs", type=whole(1), default=1, metavar="N", help="runs per grid point (default: 1)")
     p.add_argument("--radius", type=float, default=0.0, metavar="R", help="ball of initial states around x0 (default: 0)")
     return p
 
@@ -91,5 +91,5 @@ def run(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem)
     result = sweep(problem, grid, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,
                    scheduler=args.scheduler, out=args.out, resume=args.resume, chunk_size=args.chunk_size,
-                   progress=not args.no_progress, vector_math=args.vector_math)
+                   progress=not args.no_progress, vector_math=args.vector_math, overwrite=args.overwrite)
     return finish(result, args.out)

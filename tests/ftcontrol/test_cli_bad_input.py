@@ -37,8 +37,13 @@ def test_check_refuses_an_unknown_ignore_id(capsys):
 @pytest.mark.parametrize("extra, word", [(["--workers", "0"], "workers"), (["--scheduler", "nonsense"], "scheduler")])
 def test_montecarlo_refuses_bad_execution_options(tmp_path, extra, word, capsys):
     argv = ["montecarlo", "examples/example.toml", "--runs", "2", "--radius", "0.1", "--out", str(tmp_path / "mc"), "--no-progress", *extra]
-    assert main(argv) == 2
+    try:
+        code = main(argv)
+    except SystemExit as stop:  # a usage error, found by argparse before anything runs
+        code = stop.code
+    assert code == 2
     assert word in capsys.readouterr().err
+    assert not (tmp_path / "mc").exists()  # a refused batch leaves nothing that would block the corrected rerun
 
 
 def test_a_law_that_is_non_finite_at_the_first_tick_reports_instead_of_crashing(tmp_path, capsys):

@@ -149,7 +149,7 @@ def test_cli_montecarlo_writes_table_summary_and_plots(tmp_path, capsys):
     for name in ("results.npz", "results.csv", "summary.md", "summary.png", "summary.pdf", "manifest.json"):
         assert (out / name).stat().st_size > 0
     header = (out / "results.csv").read_text().splitlines()[0]
-    assert header.startswith("chunk,point,run,x0[q1]") and "settling_time" in header
+    assert header.startswith("point,run,x0[q1]") and "settling_time" in header
     assert main(["montecarlo", str(toml), "--runs", "3", "--radius", "0.3", "--out", str(out), "--no-progress"]) == 2
     assert "--resume" in capsys.readouterr().err
     assert main(["montecarlo", str(toml), "--runs", "3", "--radius", "-1", "--out", str(tmp_path / "z"), "--no-progress"]) == 2
