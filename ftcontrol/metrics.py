@@ -32,17 +32,24 @@ def event_counts(events: np.ndarray) -> tuple[int, list]:
     return int(ev.any(axis=0).sum()), [int(k) for k in ev.sum(axis=1)]
 
 
-def update_reduction(events: int, samples: int) -> float:
+def update_reduction(events, samples):
     """``100 (1 - events / samples)``: the share of ticks without a transmission, in %.
 
     Parameters
     ----------
-    events : int
+    events : int or ndarray
         Ticks with a transmission.
-    samples : int
-        Ticks in the run.
+    samples : int or ndarray
+        Ticks in the run (0 gives 0).
+
+    Returns
+    -------
+    float or ndarray
+        A float for scalar arguments, else an array (one entry per run).
     """
-    return 100.0 * (1.0 - events / samples) if samples else 0.0
+    ev, n = np.asarray(events, dtype=float), np.asarray(samples, dtype=float)
+    out = np.where(n > 0, 100.0 * (1.0 - ev / np.maximum(n, 1.0)), 0.0)
+    return float(out) if out.ndim == 0 else out
 
 
 def settling_time(time: np.ndarray, e1: np.ndarray, band: float) -> Optional[float]:
@@ -61,11 +68,35 @@ def settling_time(time: np.ndarray, e1: np.ndarray, band: float) -> Optional[flo
     float or None
         ``None`` if the last tick is outside the band (the run never settled).
     """
-    inside = np.all(np.abs(np.atleast_2d(e1)) < band, axis=0)
-    if inside.size == 0 or not inside[-1]:
+    outside = ~np.all(np.abs(np.atleast_2d(e1)) < band, axis=0)
+    if outside.size == 0:
         return None
-    outside = np.flatnonzero(~inside)
-    return float(time[0]) if outside.size == 0 else float(time[outside[-1] + 1])
+    k = int(settle_index(outside))
+    return None if k < 0 else float(time[k])
+
+
+def settle_index(outside: np.ndarray) -> np.ndarray:
+    """Tick index of `settling_time` from the "outside the band" flags (the one definition).
+
+    The lock-step engine of Monte Carlo runs records only these flags, so both it and
+    `settling_time` use this function.
+
+    Parameters
+    ----------
+    outside : ndarray of bool, shape (N,) or (N, B)
+        True where some channel has ``|e_1| >= band`` (column ``b`` for run ``b``).
+
+    Returns
+    -------
+    int or ndarray of int
+        The first tick after the last one outside the band; 0 if never outside;
+        -1 if the last tick is outside (never settled).
+    """
+    out = np.asarray(outside, dtype=bool)
+    N = out.shape[0]
+    last_out = N - 1 - out[::-1].argmax(axis=0)
+    idx = np.where(out.any(axis=0), last_out + 1, 0)
+    return np.where(out[-1], -1, idx)
 
 
 def rms(e1: np.ndarray, mask: Optional[np.ndarray] = None) -> list:
@@ -373,6 +404,7 @@ __all__ = [
     "event_counts",
     "update_reduction",
     "settling_time",
+    "settle_index",
     "rms",
     "rms_from_sums",
     "ise",

@@ -191,6 +191,48 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     return "\n".join(lines)
 
 
+#: Header of the performance-index table (`index_rows`).
+INDEX_HEADER = ("run", "channel", "ISE [{u}^2 s]", "IAE [{u} s]", "ITAE [{u} s^2]", "overshoot [{u}]",
+                "control TV [{iu}/s]")
+
+
+def index_header(unit: str, input_unit: str) -> tuple:
+    """`INDEX_HEADER` with the output and input units filled in.
+
+    Parameters
+    ----------
+    unit : str
+        Output unit (e.g. ``rad``).
+    input_unit : str
+        Unit of the applied input (e.g. ``N m``).
+    """
+    return tuple(h.format(u=unit, iu=input_unit) for h in INDEX_HEADER)
+
+
+def index_rows(metrics: dict, channels: Sequence[str], inputs: Sequence[str]) -> list[tuple]:
+    """Rows of the performance indices (ISE, IAE, ITAE, overshoot, control TV) of every run.
+
+    One row per run and channel; channel ``j`` is paired with input ``j`` for the
+    control TV (the inputs of a fully actuated plant). Values are the runs' own
+    `SimulationResult.metrics` (definitions in `ftcontrol.metrics`).
+
+    Parameters
+    ----------
+    metrics : dict
+        Run name -> metrics dict.
+    channels : sequence of str
+        Channel names.
+    inputs : sequence of str
+        Input names, same length as ``channels``.
+    """
+    rows = []
+    for name, m in metrics.items():
+        for j, ch in enumerate(channels):
+            tv = m["control_tv"][j] if j < len(m["control_tv"]) else None
+            rows.append((name, f"{ch} ({inputs[j]})", m["ise"][j], m["iae"][j], m["itae"][j], m["overshoot"][j], tv))
+    return rows
+
+
 #: Column names of the comparison table in every ``report.md``.
 COMPARE_HEADER = ("source", "controller", "metric", "paper", "ours", "difference", "reason")
 
@@ -228,4 +270,4 @@ def comparison_rows(values: Sequence[PaperValue], ours: dict, reason: Callable[[
     return rows
 
 
-__all__ = ["Artefacts", "COMPARE_HEADER", "comparison_rows", "fmt", "markdown_table", "progress"]
+__all__ = ["Artefacts", "COMPARE_HEADER", "INDEX_HEADER", "index_header", "index_rows", "comparison_rows", "fmt", "markdown_table", "progress"]

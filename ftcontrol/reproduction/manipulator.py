@@ -14,7 +14,7 @@ import numpy as np
 from symbolic.problem_file import load_problem
 
 from . import figures
-from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, markdown_table, progress
+from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
 from .paper_values import PaperValue, values_for
 from .runs import CONTROLLERS, PAPER_SIGN, commanded_inputs, observer_error, run, steady_state_error
 
@@ -179,6 +179,10 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
                         int(np.sum(np.any(r.theta < 0, axis=0))), metrics[n]["settling_time"]))
     art.table("trigger_sign", ts_header, ts_rows)
 
+    idx_header = index_header("rad", "N m")
+    idx_rows = index_rows(metrics, ["q1", "q2"], ["tau1", "tau2"])
+    art.table("indices", idx_header, idx_rows)
+
     obs_header = ("case", "joint", "k1", "k2", "sup |D|", "sup |D - D-hat|", "RMS D", "RMS (D - D-hat)")
     obs_rows, obs_data = _observer_study(problem, quick, progress_bar)
     art.table("observer", obs_header, obs_rows)
@@ -221,6 +225,14 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "## Table 5 for all runs (ours)",
         "",
         markdown_table(t5_header, t5_rows),
+        "",
+        "## Performance indices (ours)",
+        "",
+        "ISE, IAE and ITAE of e1 and the control total variation (the chattering index) over [metrics_from, T]; overshoot "
+        "past the reference after the first crossing, over the whole run (definitions: `ftcontrol.metrics`). The paper "
+        "reports none of them.",
+        "",
+        markdown_table(idx_header, idx_rows),
         "",
         "## Trigger sign: Girard vs the paper's Eq. (28)",
         "",

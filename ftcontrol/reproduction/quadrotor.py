@@ -14,7 +14,7 @@ from symbolic.models import thrust_and_tilt
 from symbolic.problem_file import load_problem
 
 from . import figures
-from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, markdown_table, progress
+from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
 from .paper_values import PaperValue, values_for
 from .runs import CONTROLLERS, run
 
@@ -98,6 +98,10 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
     rows = [(n, *[ours[f"{n}|{k}"] for k in keys]) for n in CONTROLLERS]
     art.table("table4", header, rows)
 
+    idx_header = index_header("m", "N")
+    idx_rows = index_rows(metrics, ["x", "y", "z"], ["F_x", "F_y", "F_z"])
+    art.table("indices", idx_header, idx_rows)
+
     paper_rep = check(problem, mode="paper")
     corr_rep = check(problem)
     fail_header = ("id", "status", "requirement", "message")
@@ -141,6 +145,12 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "## Table 4 for all controllers (ours)",
         "",
         markdown_table(header, rows),
+        "",
+        "## Performance indices (ours)",
+        "",
+        "Over [3 s, T] except the overshoot (whole run); definitions in `ftcontrol.metrics`.",
+        "",
+        markdown_table(idx_header, idx_rows),
         "",
         f"Largest roll/pitch command of `proposed` (from `thrust_and_tilt` of the applied force): {fmt(tilt_max)} rad.",
         "",

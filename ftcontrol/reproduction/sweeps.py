@@ -10,7 +10,7 @@ from __future__ import annotations
 from symbolic.problem_file import load_problem
 
 from . import figures
-from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, markdown_table, progress
+from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
 from .paper_values import DELAYS_MS, PaperValue, values_for
 from .runs import run
 
@@ -78,6 +78,9 @@ def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
     rows = [(d, ours[f"proposed|rms_error_q1@{d}ms"], ours[f"proposed|rms_error_q2@{d}ms"], ours[f"proposed|events@{d}ms"],
              ours[f"proposed|update_reduction@{d}ms"], ours[f"proposed|min_inter_event@{d}ms"], metrics[f"proposed@{d}ms"]["status"]) for d in delays]
     art.table("table6", header, rows)
+    idx_header = index_header("rad", "N m")
+    idx_rows = index_rows(metrics, ["q1", "q2"], ["tau1", "tau2"])
+    art.table("indices", idx_header, idx_rows)
     art.figure(figures.sweep(list(delays), {"RMS e1 q1": [r[1] for r in rows], "RMS e1 q2": [r[2] for r in rows]}, "one-way delay tau_d [ms]",
                              "RMS tracking error after metrics_from [rad]", "Manipulator: delay sweep (Table 6)", logy=True,
                              right=("events", [r[3] for r in rows], "events [-]")), "delay_sweep")
@@ -93,6 +96,10 @@ def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "## Ours",
         "",
         markdown_table(header, rows),
+        "",
+        "## Performance indices (ours)",
+        "",
+        markdown_table(idx_header, idx_rows),
         "",
         "Figure: `delay_sweep.png` / `.pdf` (RMS per joint and events against the delay).",
         "",

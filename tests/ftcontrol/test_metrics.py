@@ -112,3 +112,15 @@ def test_new_metrics_of_a_run_against_an_independent_numpy_computation():
     tv = np.abs(np.diff(r.inputs[:, w], axis=1)).sum(axis=1) / ((w.sum() - 1) * r.sample_time)
     np.testing.assert_allclose(m["control_tv"], tv, rtol=1e-12)
     assert {"ise", "iae", "itae", "overshoot", "control_tv"} <= set(r.metadata()["metrics"])
+
+
+def test_settle_index_is_the_one_definition_for_batches_and_single_runs():
+    # Columns are runs: settled at 2, never outside, never settled.
+    outside = np.array([[1, 0, 0], [1, 0, 1], [0, 0, 0], [0, 0, 1]], dtype=bool)
+    np.testing.assert_array_equal(M.settle_index(outside), [2, 0, -1])
+    t = np.arange(4) * 0.5
+    for b, expected in enumerate([1.0, 0.0, None]):
+        e1 = np.where(outside[:, b], 1.0, 0.0)[None, :]
+        assert M.settling_time(t, e1, 0.5) == expected
+    np.testing.assert_allclose(M.update_reduction(np.array([1, 5]), np.array([10, 0])), [90.0, 0.0])
+    np.testing.assert_allclose(M.rms_from_sums(np.array([[4.0, 9.0]]), 4), [[1.0, 1.5]])

@@ -50,7 +50,11 @@ def test_artefacts_written(manip):
         assert (out / f"{stem}.png").stat().st_size > 0 and (out / f"{stem}.pdf").stat().st_size > 0
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(metrics) == set(RUNS)
-    assert {"events", "settling_time", "rms_error_after", "energy"} <= set(metrics["proposed"])
+    assert {"events", "settling_time", "rms_error_after", "energy", "ise", "iae", "itae", "overshoot", "control_tv"} <= set(metrics["proposed"])
+    # The index table is the runs' own metrics, at full precision in the CSV.
+    rows = [r.split(",") for r in (out / "indices.csv").read_text().splitlines()[1:]]
+    q1 = next(r for r in rows if r[0] == "proposed" and r[1].startswith("q1"))
+    assert float(q1[2]) == metrics["proposed"]["ise"][0] and float(q1[6]) == metrics["proposed"]["control_tv"][0]
     assert not list(out.glob(".*.tmp"))
 
 
