@@ -13,16 +13,15 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
 import weakref
-from typing import Any, Optional
+from typing import Optional
 
 import casadi as ca
 import numpy as np
 import sympy as sp
 
 from symbolic.errors import InputError
-from symbolic.problem_file import revalidate
+from symbolic.problem_file import revalidate, validate_settings
 from symbolic.problem import Problem
 from symbolic.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
 
@@ -107,22 +106,13 @@ def apply_overrides(problem: Problem, overrides: dict) -> tuple[Problem, dict]:
     return revalidate(problem.replace(**sections), _ARG), options
 
 
-def _positive_finite(value: Any, field: str, source: Optional[str]) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InputError(field, f"expected a positive finite number, got {type(value).__name__} {value!r}", source)
-    v = float(value)
-    if not (math.isfinite(v) and v > 0):
-        raise InputError(field, f"must be a positive finite number, got {value!r}", source)
-    return v
-
-
 def validate_simulation(problem: Problem, source: Optional[str] = None) -> SimulationSettings:
     """Check the simulation settings against the plant; raise `InputError` naming the field.
 
-    Checks: ``sample_time`` and ``duration`` positive and finite, ``duration >=
-    sample_time``, at most `MAX_SAMPLES` samples; ``substeps`` a whole number >= 1; ``delay`` >= 0 and a whole
-    number of samples; ``x0`` one finite number per physical state; ``saturation``
-    positive, one per input; ``divergence_bound`` positive.
+    Every field is checked by its declaration in `symbolic.settings` (types, ranges,
+    ``duration >= sample_time``, a delay of whole samples) and its length against the
+    plant, exactly as a problem file would be (`symbolic.problem_file.validate_settings`);
+    then the run must record at most `MAX_SAMPLES` samples.
 
     Parameters
     ----------
@@ -130,37 +120,14 @@ def validate_simulation(problem: Problem, source: Optional[str] = None) -> Simul
     source : str, optional
         Where the settings came from (default ``problem.source``), for messages.
     """
-    s = problem.simulation
     src = source or problem.source
-    dt = _positive_finite(s.sample_time, "simulation.sample_time", src)
-    T = _positive_finite(s.duration, "simulation.duration", src)
-    if T < dt:
-        raise InputError("simulation.duration", f"{T!r} s is shorter than one sample ({dt!r} s)", src)
+    s = validate_settings(problem.simulation, problem.plant, src)
+    dt, T = s.sample_time, s.duration
     if T / dt > MAX_SAMPLES:
         # The whole trajectory is recorded in memory (tens of bytes per sample and
         # state); past this it would exhaust memory inside CasADi instead of failing here.
         raise InputError("simulation.duration", f"{T!r} s at {dt!r} s is {T / dt:.3g} samples; at most {MAX_SAMPLES:.0e} "
                          "are recorded in one run (shorten the run, or use monte_carlo for summaries)", src)
-    if isinstance(s.substeps, bool) or not isinstance(s.substeps, (int, np.integer)) or s.substeps < 1:
-        raise InputError("simulation.substeps", f"must be a whole number >= 1, got {s.substeps!r}", src)
-    if isinstance(s.delay, bool) or not isinstance(s.delay, (int, float)) or not math.isfinite(float(s.delay)) or s.delay < 0:
-        raise InputError("simulation.delay", f"must be a finite number of seconds >= 0, got {s.delay!r}", src)
-    ratio = float(s.delay) / dt
-    if abs(ratio - round(ratio)) > 1e-6:
-        raise InputError("simulation.delay", f"{s.delay!r} s is not a whole number of samples of {dt!r} s; allowed: 0, {dt!r}, {2 * dt!r}, ...", src)
-    nx = len(problem.plant.states)
-    if s.x0 is not None:
-        x0 = np.asarray(s.x0, dtype=float).reshape(-1) if np.ndim(s.x0) <= 1 else None
-        names = ", ".join(map(str, problem.plant.states))
-        if x0 is None or x0.size != nx:
-            raise InputError("simulation.x0", f"needs {nx} numbers, one per physical state ({names}); got {len(np.atleast_1d(s.x0))}", src)
-        if not np.all(np.isfinite(x0)):
-            raise InputError("simulation.x0", f"must be finite, got {list(s.x0)!r}", src)
-    if s.saturation is not None:
-        for k, lim in enumerate(s.saturation):
-            if isinstance(lim, bool) or not isinstance(lim, (int, float)) or not float(lim) > 0:
-                raise InputError(f"simulation.saturation[{k}]", f"must be a positive number of input units (inf = no limit), got {lim!r}", src)
-    _positive_finite(s.divergence_bound, "simulation.divergence_bound", src)
     return s
 
 

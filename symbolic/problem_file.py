@@ -21,12 +21,10 @@ Every error is an `InputError` naming the file and the dotted field
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import os
 import re
 import sys
-import typing
 from pathlib import Path
 from typing import Any, Mapping, Optional, Union
 
@@ -37,7 +35,8 @@ from .expressions import parse_expression, validate_identifier
 from .files import atomic_write
 from .plant import TIME, MultiChannelPlant, StrictFeedbackPlant
 from .problem import Problem
-from .settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
+from . import schema
+from .settings import SECTIONS as SETTINGS_SECTIONS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -47,33 +46,10 @@ else:  # pragma: no cover - Python 3.10
 #: Largest problem file read, in bytes (a problem file is a few hundred bytes).
 MAX_FILE_BYTES = 1_000_000
 
-#: Section name -> settings dataclass; the dataclass field names are the TOML keys.
-SETTINGS_SECTIONS = {
-    "controller": ControllerSettings,
-    "observer": ObserverSettings,
-    "trigger": TriggerSettings,
-    "simulation": SimulationSettings,
-}
 SECTIONS = ("plant", "reference", *SETTINGS_SECTIONS)
 PLANT_KEYS = ("name", "description", "model", "states", "input", "f", "g", "parameters", "channel")
 CHANNEL_KEYS = ("name", "states", "input", "f", "g")
 REFERENCE_KEYS = ("y",)
-
-# Structural ranges: without these nothing can run. Gain conditions are not here.
-_POSITIVE = {
-    "controller.patch_width",
-    "controller.filter_time_constant",
-    "simulation.duration",
-    "simulation.sample_time",
-    "simulation.settle_band",
-    "simulation.tilt_limit",
-    "simulation.divergence_bound",
-    "simulation.saturation",
-}
-_NONNEGATIVE = {"simulation.delay", "simulation.metrics_from", "trigger.dwell"}
-_AT_LEAST_ONE = {"simulation.substeps"}
-# Handled with the plant in view (lengths depend on it), after the generic pass.
-_PLANT_DEPENDENT = {"controller.k1", "controller.k2", "controller.k3", "simulation.x0", "simulation.disturbance", "simulation.saturation"}
 
 _LABEL = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 _BUILTIN = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")
@@ -179,47 +155,15 @@ class _Reader:
     def keys(self, table: Mapping, allowed, field: str) -> None:
         for key in table:
             if key not in allowed:
-                close = difflib.get_close_matches(str(key), list(allowed), n=1, cutoff=0.5)
-                hint = f" (did you mean '{close[0]}'?)" if close else ""
                 where = f"{field}.{key}" if field else str(key)
-                raise self.error(where, f"unknown key{hint}; allowed: {', '.join(allowed)}")
+                raise self.error(where, f"unknown key{_hint(key, allowed)}; allowed: {', '.join(allowed)}")
 
+    # The value rules are those of the settings schema, so a file and Python agree.
     def number(self, value: Any, field: str) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(field, f"expected a number, got {_kind(value)}")
-        if not math.isfinite(value):
-            raise self.error(field, f"must be a finite number, got {value!r} (1e400 overflows to inf)")
-        return float(value)
-
-    def integer(self, value: Any, field: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(field, f"expected a whole number (integer), got {_kind(value)}")
-        return value
+        return schema.as_number(value, field, self.source)
 
     def string(self, value: Any, field: str) -> str:
-        if not isinstance(value, str):
-            raise self.error(field, f"expected a string, got {_kind(value)}")
-        return value
-
-    def boolean(self, value: Any, field: str) -> bool:
-        if not isinstance(value, bool):
-            raise self.error(field, f"expected true or false, got {_kind(value)}")
-        return value
-
-    def numbers(self, value: Any, field: str) -> tuple[float, ...]:
-        """A number or a non-empty list of numbers, as a tuple."""
-        if isinstance(value, list):
-            if not value:
-                raise self.error(field, "is an empty list; give a number or a list of numbers")
-            return tuple(self.number(v, f"{field}[{k}]") for k, v in enumerate(value))
-        return (self.number(value, field),)
-
-    def strings(self, value: Any, field: str) -> tuple[str, ...]:
-        if isinstance(value, list):
-            if not value:
-                raise self.error(field, "is an empty list")
-            return tuple(self.string(v, f"{field}[{k}]") for k, v in enumerate(value))
-        return (self.string(value, field),)
+        return schema.as_string(value, field, self.source)
 
     def expression_list(self, value: Any, field: str) -> list:
         if not isinstance(value, list):
@@ -420,87 +364,49 @@ class _Reader:
 
     # ----------------------------------------------------------- settings tables
     def settings(self, section: str, cls: type, value: Any, plant: MultiChannelPlant):
+        """A settings table checked against its declaration (`symbolic.schema`) and the plant."""
         table = self.table(value, section)
-        hints = typing.get_type_hints(cls)
-        names = [f.name for f in dataclasses.fields(cls)]
-        self.keys(table, names, section)
+        declared = {s.name: s for s in schema.specs(cls)}
+        self.keys(table, list(declared), section)
         values = {}
         for key, val in table.items():
-            field = f"{section}.{key}"
-            if field in _PLANT_DEPENDENT:
-                values[key] = self.plant_dependent(field, val, plant)
-            else:
-                values[key] = self.typed(val, hints[key], field)
-            self.check_range(field, values[key])
-        if section == "simulation":
-            self.check_delay(values)
+            spec = declared[key]
+            if spec.per == "disturbances":  # the strings are kept; `disturbances` parses them
+                values[key] = self.disturbance_texts(spec.field, val, plant)
+                continue
+            values[key] = schema.convert(spec, val, self.source)
+            if spec.per is not None:
+                values[key] = self.plant_length(spec, values[key], plant, isinstance(schema.plain(val), (list, tuple)))
+        check = getattr(cls, "cross_check", None)
+        broken = check(values) if check is not None else None
+        if broken is not None:
+            raise self.error(*broken)
         return cls(**values)
 
-    def typed(self, value: Any, hint: Any, field: str):
-        """Convert ``value`` to the settings field type ``hint``."""
-        origin, args = typing.get_origin(hint), typing.get_args(hint)
-        if origin is Union:  # Optional[X]: TOML has no null, so a present key is an X
-            (hint,) = [a for a in args if a is not type(None)]
-            return self.typed(value, hint, field)
-        if origin is typing.Literal:
-            val = self.string(value, field)
-            if val not in args:
-                raise self.error(field, f"{val[:40]!r} is not allowed{_hint(val, args)}; allowed: {', '.join(map(repr, args))}")
-            return val
-        if origin is tuple:
-            return self.strings(value, field) if args[0] is str else self.numbers(value, field)
-        if hint is bool:
-            return self.boolean(value, field)
-        if hint is int:
-            return self.integer(value, field)
-        if hint is float:
-            return self.number(value, field)
-        if hint is str:
-            return self.string(value, field)
-        raise TypeError(f"{field}: unsupported settings type {hint!r}")  # a programming error, not bad input
-
-    def plant_dependent(self, field: str, value: Any, plant: MultiChannelPlant):
-        if field.startswith("controller.k"):
-            gains = self.numbers(value, field)
+    def plant_length(self, spec, value: tuple, plant: MultiChannelPlant, is_list: bool) -> tuple:
+        """Lengths that follow the plant (``spec.per``): gains per step, x0 per state, limits per input."""
+        field = spec.field
+        if spec.per == "steps":
             n = max(plant.orders)
-            if len(gains) not in (1, n):
-                raise self.error(field, f"has {len(gains)} entries; give one number or a list of {n} (one per backstepping step)")
-            return gains
-        if field == "simulation.x0":
-            x0 = self.numbers(value, field)
-            if not isinstance(value, list) or len(x0) != len(plant.states):
+            if len(value) not in (1, n):
+                raise self.error(field, f"has {len(value)} entries; give one number or a list of {n} (one per backstepping step)")
+            return value
+        if spec.per == "states":
+            if not is_list or len(value) != len(plant.states):
                 raise self.error(field, f"needs a list of {len(plant.states)} numbers, one per physical state ({', '.join(map(str, plant.states))})")
-            return x0
-        if field == "simulation.saturation":
-            limits = self.numbers(value, field)
-            m = len(plant.inputs)
-            if len(limits) not in (1, m):
-                raise self.error(field, f"has {len(limits)} entries; give one number or a list of {m} (one per input)")
-            return limits * m if len(limits) == 1 else limits
-        # simulation.disturbance: the strings are kept; they are parsed by `disturbances`.
+            return value
+        m = len(plant.inputs)  # per input
+        if len(value) not in (1, m):
+            raise self.error(field, f"has {len(value)} entries; give one number or a list of {m} (one per input)")
+        return value * m if len(value) == 1 else value
+
+    def disturbance_texts(self, field: str, value: Any, plant: MultiChannelPlant) -> tuple:
+        """``simulation.disturbance``: one expression string per disturbance input (parsed by `disturbances`)."""
         m = len(plant.disturbances)
         items = value if isinstance(value, list) else [value] * m
         if isinstance(value, list) and len(value) != m:
             raise self.error(field, f"has {len(value)} entries; the plant has {m} disturbance input(s), so give 1 string or {m}")
         return tuple(_expression_text(self.expression(v, f"{field}[{k}]" if isinstance(value, list) else field)) for k, v in enumerate(items))
-
-    def check_range(self, field: str, value: Any) -> None:
-        items = value if isinstance(value, tuple) else (value,)
-        for k, v in enumerate(items):
-            where = f"{field}[{k}]" if isinstance(value, tuple) and len(value) > 1 else field
-            if field in _POSITIVE and not v > 0:
-                raise self.error(where, f"must be > 0, got {v!r}")
-            if field in _NONNEGATIVE and not v >= 0:
-                raise self.error(where, f"must be >= 0, got {v!r}")
-            if field in _AT_LEAST_ONE and not v >= 1:
-                raise self.error(where, f"must be at least 1, got {v!r}")
-
-    def check_delay(self, values: dict) -> None:
-        dt = values.get("sample_time", SimulationSettings.sample_time)
-        delay = values.get("delay", 0.0)
-        # Relative to the sample time: 0.003 s at 0.001 s is 3 samples despite rounding.
-        if abs(delay / dt - round(delay / dt)) > 1e-6:
-            raise self.error("simulation.delay", f"{delay!r} s is not a whole number of samples of {dt!r} s; allowed: 0, {dt!r}, {2 * dt!r}, ...")
 
     def disturbances(self, value: Any, plant: MultiChannelPlant, params: dict) -> tuple:
         texts = self.table(value, "simulation").get("disturbance")
@@ -519,24 +425,8 @@ def _expression_text(value: Union[str, int, float]) -> str:
     return value if isinstance(value, str) else repr(value)
 
 
-def _hint(name: str, candidates) -> str:
-    close = difflib.get_close_matches(name, [str(c) for c in candidates], n=1, cutoff=0.5)
-    return f" (did you mean '{close[0]}'?)" if close else ""
-
-
-def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return f"a boolean ({str(value).lower()})"
-    if isinstance(value, str):
-        shown = value if len(value) <= 40 else value[:40] + "..."
-        return f"a string {shown!r}"
-    if isinstance(value, (int, float)):
-        return f"a number ({value!r})"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, dict):
-        return "a table"
-    return type(value).__name__
+_hint = schema.did_you_mean
+_kind = schema.kind_of
 
 
 # ---------------------------------------------------------------------- writing
@@ -606,9 +496,37 @@ def revalidate(problem: Problem, source: str = "<override>") -> Problem:
         current = getattr(problem, section)
         if not isinstance(current, cls):
             raise InputError(section, f"expected a {cls.__name__}, got {type(current).__name__}", source)
-        sections[section] = reader.settings(section, cls, settings_to_raw(current), plant)
+        sections[section] = validate_settings(current, plant, source)
     disturbance_exprs = reader.disturbances(settings_to_raw(sections["simulation"]), plant, params)
     return dataclasses.replace(problem, disturbance_exprs=disturbance_exprs, **sections)
+
+
+def validate_settings(settings, plant: MultiChannelPlant, source: str = "<override>"):
+    """Check one settings object built in Python exactly as if it came from a problem file.
+
+    Parameters
+    ----------
+    settings : ControllerSettings, ObserverSettings, TriggerSettings or SimulationSettings
+        The object to check.
+    plant : MultiChannelPlant
+        The plant that lengths (gains per step, ``x0`` per state, ...) are checked against.
+    source : str
+        Named in error messages in place of a file.
+
+    Returns
+    -------
+    settings dataclass
+        A validated copy with plain Python values.
+
+    Raises
+    ------
+    InputError
+        Naming ``source``, the dotted field and what is allowed.
+    """
+    for section, cls in SETTINGS_SECTIONS.items():
+        if isinstance(settings, cls):
+            return _Reader(source).settings(section, cls, settings_to_raw(settings), plant)
+    raise InputError("settings", f"expected one of {', '.join(c.__name__ for c in SETTINGS_SECTIONS.values())}, got {type(settings).__name__}", source)
 
 
 def settings_to_raw(settings) -> dict:
@@ -629,11 +547,12 @@ def settings_to_raw(settings) -> dict:
     """
     out = {}
     for f in dataclasses.fields(settings):
-        value = getattr(settings, f.name)
+        value = schema.plain(getattr(settings, f.name))
         if value is None or (isinstance(value, tuple) and not value):
             continue
         if isinstance(value, tuple):
-            value = value[0] if len(value) == 1 and f.name in ("k1", "k2", "k3", "disturbance") else list(value)
+            per = f.metadata.get("schema", {}).get("per")
+            value = value[0] if len(value) == 1 and per in ("steps", "disturbances") else list(value)
         out[f.name] = value
     return out
 
@@ -765,5 +684,6 @@ __all__ = [
     "problem_to_raw",
     "settings_to_raw",
     "revalidate",
+    "validate_settings",
     "builtin_problems",
 ]

@@ -6,11 +6,17 @@ file's sections map one-to-one onto them. The problem-file loader
 (`symbolic.problem_file`) builds them; users may also build them directly.
 
 Every field name is the key used in the TOML problem file (see ``docs/problem-file.md``).
+Each field declares its rules once with `symbolic.schema.setting` (unit, structural
+range, gain condition with its finding id, equation); the loader, the ``simulate()``
+overrides and `verification` all read them from there.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
-from typing import Literal, Optional
+from typing import ClassVar, Literal, Optional
+
+from .errors import InputError
+from .schema import AT_LEAST_ONE, NONNEGATIVE, POSITIVE, Condition, Range, setting
 
 Coupling = Literal["standard", "paper"]
 Singularity = Literal["patched", "raw", "filter"]
@@ -44,17 +50,19 @@ class ControllerSettings:
         Time constant ``tau`` of the command filter (``singularity = "filter"``).
     """
 
-    k1: tuple[float, ...] = (5.0,)
-    k2: tuple[float, ...] = (3.0,)
-    k3: tuple[float, ...] = (4.0,)
-    gamma1: float = 0.6
-    gamma2: float = 1.4
-    coupling: Coupling = "standard"
-    singularity: Singularity = "patched"
-    patch_width: float = 0.02
-    filter_time_constant: float = 0.01
+    SECTION: ClassVar[str] = "controller"
 
-    def gains_for(self, n: int) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    k1: tuple[float, ...] = setting((5.0,), per="steps", equation="(21)-(25)", condition=Condition("C2", POSITIVE))
+    k2: tuple[float, ...] = setting((3.0,), per="steps", equation="(21)-(25)", condition=Condition("C2", POSITIVE))
+    k3: tuple[float, ...] = setting((4.0,), per="steps", equation="(21)-(25)", condition=Condition("C2", NONNEGATIVE))
+    gamma1: float = setting(0.6, equation="(21); audit 2.3", condition=Condition("C1", Range(0.0, 1.0)))
+    gamma2: float = setting(1.4, equation="(21); audit 2.3", condition=Condition("C1", Range(1.0, None)))
+    coupling: Coupling = setting("standard", equation="(21)-(25)")
+    singularity: Singularity = setting("patched", equation="audit 3")
+    patch_width: float = setting(0.02, range=POSITIVE, equation="audit 3")
+    filter_time_constant: float = setting(0.01, unit="s", range=POSITIVE)
+
+    def gains_for(self, n: int, source: Optional[str] = None) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
         """Return ``(k1, k2, k3)`` broadcast to ``n`` steps.
 
         A one-element tuple is repeated; a longer tuple must have at least ``n`` entries
@@ -64,6 +72,8 @@ class ControllerSettings:
         ----------
         n : int
             Order of the channel, i.e. the number of backstepping steps.
+        source : str, optional
+            The problem file, for the message.
 
         Returns
         -------
@@ -72,8 +82,8 @@ class ControllerSettings:
 
         Raises
         ------
-        ValueError
-            If a gain has more than one but fewer than ``n`` entries.
+        InputError
+            (a ``ValueError``) If a gain has more than one but fewer than ``n`` entries.
         """
         out = []
         for name in ("k1", "k2", "k3"):
@@ -83,7 +93,7 @@ class ControllerSettings:
             elif len(val) >= n:
                 out.append(tuple(val[:n]))
             else:
-                raise ValueError(f"controller.{name}: has {len(val)} entries, a channel of order {n} needs 1 or {n}")
+                raise InputError(f"controller.{name}", f"has {len(val)} entries; a channel of order {n} needs 1 or at least {n}", source)
         return out[0], out[1], out[2]
 
 
@@ -111,17 +121,21 @@ class ObserverSettings:
         (no disturbance compensation) and the checker skips the observer conditions.
     """
 
-    l1: float = 8.0
-    l2: float = 5.0
-    l3: float = 10.0
-    l4: float = 6.0
-    alpha2: float = 0.6
-    beta2: float = 1.4
-    alpha1: Optional[float] = None
-    beta1: Optional[float] = None
-    disturbance_bound: Optional[float] = None
-    disturbance_rate_bound: Optional[float] = None
-    enabled: bool = True
+    SECTION: ClassVar[str] = "observer"
+
+    l1: float = setting(8.0, equation="(8)-(9)", condition=Condition("O1", POSITIVE))
+    l2: float = setting(5.0, equation="(8)-(9)", condition=Condition("O1", POSITIVE))
+    l3: float = setting(10.0, equation="(8)-(9)", condition=Condition("O1", POSITIVE))
+    l4: float = setting(6.0, equation="(8)-(9)", condition=Condition("O1", POSITIVE))
+    alpha2: float = setting(0.6, equation="Thm 1; audit 2.2, B9",
+                            condition=Condition("O2", Range(0.0, 1.0), paper=Range(0.5, 1.0), paper_equation="Thm 1"))
+    beta2: float = setting(1.4, equation="Thm 1; audit 2.2, B9",
+                           condition=Condition("O3", Range(1.0, None), paper=Range(1.0, 1.5), paper_equation="Thm 1"))
+    alpha1: Optional[float] = setting(None, equation="(8)")
+    beta1: Optional[float] = setting(None, equation="(8)")
+    disturbance_bound: Optional[float] = setting(None, equation="Thm 1")
+    disturbance_rate_bound: Optional[float] = setting(None, equation="Thm 1")
+    enabled: bool = setting(True)
 
     @property
     def a1(self) -> float:
@@ -164,19 +178,21 @@ class TriggerSettings:
         FT-DETM gains (``sign = "ft"``).
     """
 
-    kind: TriggerKind = "dynamic"
-    eta: float = 0.3
-    sigma: float = 0.1
-    mu: float = 2.0
-    theta0: float = 1.0
-    sign: TriggerSign = "girard"
-    projection: bool = False
-    m: float = 0.0
-    dwell: float = 0.0
-    scope: TriggerScope = "channel"
-    rho: Optional[float] = None
-    mu1: float = 0.0
-    mu2: float = 0.0
+    SECTION: ClassVar[str] = "trigger"
+
+    kind: TriggerKind = setting("dynamic", equation="(26)-(28)")
+    eta: float = setting(0.3, equation="(27)", condition=Condition("D1", POSITIVE))
+    sigma: float = setting(0.1, equation="(27)", condition=Condition("D1", POSITIVE))
+    mu: float = setting(2.0, unit="1/s", equation="(28)", condition=Condition("D1", POSITIVE))
+    theta0: float = setting(1.0, equation="(28)", condition=Condition("D1", NONNEGATIVE))
+    sign: TriggerSign = setting("girard", equation="(28); audit D1, D2")
+    projection: bool = setting(False, equation="audit D2")
+    m: float = setting(0.0, equation="audit 2.4", condition=Condition("D1", NONNEGATIVE))
+    dwell: float = setting(0.0, unit="s", range=NONNEGATIVE, equation="audit 2.4", condition=Condition("D1", NONNEGATIVE))
+    scope: TriggerScope = setting("channel")
+    rho: Optional[float] = setting(None, range=POSITIVE, equation="audit 2.3")
+    mu1: float = setting(0.0, unit="1/s", equation="audit 2.4")
+    mu2: float = setting(0.0, unit="1/s", equation="audit 2.4")
 
 
 @dataclass(frozen=True)
@@ -215,18 +231,20 @@ class SimulationSettings:
         A state of larger magnitude stops the run with status ``diverged``.
     """
 
-    duration: float = 10.0
-    sample_time: float = 0.001
-    x0: Optional[tuple[float, ...]] = None
-    disturbance: tuple[str, ...] = ()
-    substeps: int = 4
-    delay: float = 0.0
-    saturation: Optional[tuple[float, ...]] = None
-    saturation_kind: Literal["box", "norm", "thrust-tilt"] = "box"
-    tilt_limit: Optional[float] = None
-    settle_band: float = 0.01
-    metrics_from: float = 3.0
-    divergence_bound: float = 1e6
+    SECTION: ClassVar[str] = "simulation"
+
+    duration: float = setting(10.0, unit="s", range=POSITIVE)
+    sample_time: float = setting(0.001, unit="s", range=POSITIVE, equation="Alg. 1", condition=Condition("S1", POSITIVE))
+    x0: Optional[tuple[float, ...]] = setting(None, per="states")
+    disturbance: tuple[str, ...] = setting((), per="disturbances")
+    substeps: int = setting(4, range=AT_LEAST_ONE)
+    delay: float = setting(0.0, unit="s", range=NONNEGATIVE, equation="Section 6.5.1")
+    saturation: Optional[tuple[float, ...]] = setting(None, range=POSITIVE, per="inputs")
+    saturation_kind: Literal["box", "norm", "thrust-tilt"] = setting("box")
+    tilt_limit: Optional[float] = setting(None, unit="rad", range=POSITIVE, equation="Section 6.4")
+    settle_band: float = setting(0.01, range=POSITIVE)
+    metrics_from: float = setting(3.0, unit="s", range=NONNEGATIVE)
+    divergence_bound: float = setting(1e6, range=POSITIVE)
 
     @property
     def samples(self) -> int:
@@ -237,6 +255,34 @@ class SimulationSettings:
     def delay_samples(self) -> int:
         """Delay as a whole number of samples (validated by the loader)."""
         return int(round(self.delay / self.sample_time))
+
+    @staticmethod
+    def cross_check(values: dict) -> Optional[tuple[str, str]]:
+        """The rules between fields: a run is at least one sample; the delay is whole samples.
+
+        Parameters
+        ----------
+        values : dict
+            Field name -> value (fields not given take their defaults).
+
+        Returns
+        -------
+        (str, str) or None
+            ``(dotted field, message)`` of the first broken rule, or None.
+        """
+        dt = values.get("sample_time", SimulationSettings.sample_time)
+        duration = values.get("duration", SimulationSettings.duration)
+        delay = values.get("delay", SimulationSettings.delay)
+        if duration < dt:
+            return "simulation.duration", f"{duration!r} s is shorter than one sample ({dt!r} s)"
+        # Relative to the sample time: 0.003 s at 0.001 s is 3 samples despite rounding.
+        if abs(delay / dt - round(delay / dt)) > 1e-6:
+            return "simulation.delay", f"{delay!r} s is not a whole number of samples of {dt!r} s; allowed: 0, {dt!r}, {2 * dt!r}, ..."
+        return None
+
+
+#: Problem-file section -> settings dataclass; the dataclass field names are the keys.
+SECTIONS = {cls.SECTION: cls for cls in (ControllerSettings, ObserverSettings, TriggerSettings, SimulationSettings)}
 
 
 def with_overrides(settings, **changes):
@@ -272,5 +318,6 @@ __all__ = [
     "ObserverSettings",
     "TriggerSettings",
     "SimulationSettings",
+    "SECTIONS",
     "with_overrides",
 ]

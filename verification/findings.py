@@ -9,7 +9,8 @@ check prints the same kind of requirement and margin.
 Two layers are kept apart on purpose:
 
 * a value of the wrong *type* (missing, ``str``, ``bool``, NaN, inf) is bad input:
-  `require_number` raises `symbolic.errors.InputError` naming the dotted field;
+  `verification.inputs` checks it by its declaration (`symbolic.schema`) and raises
+  `symbolic.errors.InputError` naming the dotted field;
 * a finite number *outside its range* (``gamma1 = 1.2``) is a verdict: a ``fail``
   finding, never a crash.
 
@@ -21,10 +22,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from numbers import Real
 from typing import Any, Literal, Optional
 
-from symbolic.errors import InputError
+from symbolic import schema
+from symbolic.schema import Range
+from symbolic.settings import SECTIONS
 
 Status = Literal["pass", "fail", "unknown", "uncertified", "info"]
 Kind = Literal["necessary", "sufficient", "report-only", "estimate"]
@@ -190,45 +192,8 @@ def compare(value: float, threshold: float, op: str) -> bool:
     return {">": value > threshold, ">=": value > threshold, "<": value < threshold, "<=": value < threshold}[op]
 
 
-def require_number(value: Any, field: str, source: Optional[str] = None) -> float:
-    """Return ``value`` as a float, or raise `InputError` naming ``field``.
-
-    Booleans, strings, None, NaN and infinities are rejected: a gain must be a
-    finite real number.
-
-    Parameters
-    ----------
-    value : object
-        The raw value read from the settings.
-    field : str
-        Dotted field for the message, e.g. ``"controller.k1[2]"``.
-    source : str, optional
-        The problem file, for the message.
-
-    Returns
-    -------
-    float
-        ``float(value)``.
-
-    Raises
-    ------
-    InputError
-        If ``value`` is missing, not a real number, a boolean, or not finite.
-    """
-    if value is None:
-        raise InputError(field, "is missing; expected a finite number", source)
-    if isinstance(value, bool) or not isinstance(value, Real):
-        shown = f"{type(value).__name__} {value!r}"
-        raise InputError(field, f"expected a finite number, got {shown}", source)
-    x = float(value)
-    if not math.isfinite(x):
-        raise InputError(field, f"expected a finite number, got {x!r}", source)
-    return x
-
-
-@dataclass(frozen=True)
-class Interval:
-    """An admissible range, as in scikit-learn's ``Interval(Real, left, right, closed=...)``.
+class Interval(Range):
+    """An admissible range with the tie rule of `compare` (a `symbolic.schema.Range`).
 
     Parameters
     ----------
@@ -237,15 +202,6 @@ class Interval:
     closed : {"neither", "left", "right", "both"}
         Which bounds belong to the interval.
     """
-
-    left: Optional[float]
-    right: Optional[float]
-    closed: Literal["neither", "left", "right", "both"] = "neither"
-
-    def _ops(self) -> tuple[str, str]:
-        lo = ">=" if self.closed in ("left", "both") else ">"
-        hi = "<=" if self.closed in ("right", "both") else "<"
-        return lo, hi
 
     def contains(self, x: float) -> bool:
         """Whether ``x`` lies in the interval (tie rule of `compare`).
@@ -289,58 +245,39 @@ class Interval:
             parts.append(self.right - x)
         return min(parts) if parts else math.inf
 
-    def describe(self, name: str) -> str:
-        """``"0 < gamma1 < 1"`` style text.
+    def describe(self, name: str, number=None) -> str:
+        """``"0 < gamma1 < 1"`` style text, bounds formatted by `fmt`.
 
         Parameters
         ----------
         name : str
             The quantity's name, put between the bounds.
+        number : callable, optional
+            Formats a bound (default `fmt`).
 
         Returns
         -------
         str
             E.g. ``"0 < gamma1 < 1"`` or ``"0 <= m"``.
         """
-        lo, hi = self._ops()
-        left = f"{fmt(self.left)} {'<=' if lo == '>=' else '<'} " if self.left is not None else ""
-        right = f" {'<=' if hi == '<=' else '<'} {fmt(self.right)}" if self.right is not None else ""
-        return f"{left}{name}{right}"
+        return super().describe(name, number or fmt)
 
 
 POSITIVE = Interval(0.0, None, "neither")
 NONNEGATIVE = Interval(0.0, None, "left")
 
-#: Admissible ranges of the corrected design (math-audit section 6), as data.
-#: Keys are the dotted problem-file fields; ``[i]`` stands for every step.
-PARAMETER_CONSTRAINTS: dict[str, tuple[str, Interval, str]] = {
-    # field: (checklist id, interval, source equation)
-    "controller.gamma1": ("C1", Interval(0.0, 1.0, "neither"), "(21); audit 2.3"),
-    "controller.gamma2": ("C1", Interval(1.0, None, "neither"), "(21); audit 2.3"),
-    "controller.k1[i]": ("C2", POSITIVE, "(21)-(25)"),
-    "controller.k2[i]": ("C2", POSITIVE, "(21)-(25)"),
-    "controller.k3[i]": ("C2", NONNEGATIVE, "(21)-(25)"),
-    "observer.l1": ("O1", POSITIVE, "(8)-(9)"),
-    "observer.l2": ("O1", POSITIVE, "(8)-(9)"),
-    "observer.l3": ("O1", POSITIVE, "(8)-(9)"),
-    "observer.l4": ("O1", POSITIVE, "(8)-(9)"),
-    "observer.alpha2": ("O2", Interval(0.0, 1.0, "neither"), "Thm 1; audit 2.2, B9"),
-    "observer.beta2": ("O3", Interval(1.0, None, "neither"), "Thm 1; audit 2.2, B9"),
-    "trigger.eta": ("D1", POSITIVE, "(27)"),
-    "trigger.sigma": ("D1", POSITIVE, "(27)"),
-    "trigger.mu": ("D1", POSITIVE, "(28)"),
-    "trigger.theta0": ("D1", NONNEGATIVE, "(28)"),
-    "trigger.m": ("D1", NONNEGATIVE, "audit 2.4"),
-    "trigger.dwell": ("D1", NONNEGATIVE, "audit 2.4"),
-    "simulation.sample_time": ("S1", POSITIVE, "Alg. 1"),
-}
 
-#: The paper's own (narrower) ranges, used in ``mode="paper"``.
-PAPER_CONSTRAINTS: dict[str, tuple[str, Interval, str]] = {
-    **PARAMETER_CONSTRAINTS,
-    "observer.alpha2": ("O2", Interval(0.5, 1.0, "neither"), "Thm 1"),
-    "observer.beta2": ("O3", Interval(1.0, 1.5, "neither"), "Thm 1"),
-}
+def _constraints(paper: bool) -> dict[str, tuple[str, Interval, str]]:
+    return {key: (fid, Interval(r.left, r.right, r.closed), eq) for key, (fid, r, eq) in schema.conditions(SECTIONS.values(), paper).items()}
+
+
+#: Admissible ranges of the corrected design, read off the settings declarations
+#: (`symbolic.settings`): dotted field -> (checklist id, interval, source equation);
+#: ``[i]`` stands for every backstepping step.
+PARAMETER_CONSTRAINTS: dict[str, tuple[str, Interval, str]] = _constraints(paper=False)
+
+#: The paper's own (narrower) ranges where one is declared, used in ``mode="paper"``.
+PAPER_CONSTRAINTS: dict[str, tuple[str, Interval, str]] = _constraints(paper=True)
 
 
 def interval_finding(fid: str, name: str, value: float, interval: Interval, equation: str, kind: Kind = "necessary", why: str = "") -> Finding:
@@ -389,5 +326,4 @@ __all__ = [
     "fmt",
     "finite_or_none",
     "interval_finding",
-    "require_number",
 ]

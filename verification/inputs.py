@@ -1,9 +1,11 @@
 """Read and validate the numbers the checker needs from a `symbolic.problem.Problem`.
 
-One job: turn the problem's settings into plain floats, raising
-`symbolic.errors.InputError` with the dotted field (``controller.k1[2]``) for any
-missing, non-finite or wrongly typed value. Range checks are *not* done here;
-they become findings (`verification.findings`).
+One job: turn the problem's settings into plain floats. Every settings object is
+checked by its declaration (`symbolic.schema.validate`, the rules the problem-file
+loader applies), so a missing, non-finite or wrongly typed value, an unknown choice
+or a structurally impossible value raises `symbolic.errors.InputError` with the
+dotted field (``controller.k1[2]``). Gain conditions of the theorems are *not*
+checked here; they become findings (`verification.findings`).
 """
 from __future__ import annotations
 
@@ -11,16 +13,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
-from symbolic.errors import InputError
-
-from .findings import require_number
-
-CHOICES = {
-    "controller.coupling": ("standard", "paper"),
-    "controller.singularity": ("patched", "raw", "filter"),
-    "trigger.kind": ("periodic", "static", "dynamic"),
-    "trigger.sign": ("girard", "paper", "ft"),
-}
+from symbolic import schema
+from symbolic.settings import SECTIONS
 
 
 @dataclass(frozen=True)
@@ -149,34 +143,6 @@ class Inputs:
         return tuple(ch.n for ch in self.channels)
 
 
-def _choice(value, fld: str, source) -> str:
-    allowed = CHOICES[fld]
-    if value not in allowed:
-        raise InputError(fld, f"must be one of {', '.join(map(repr, allowed))}, got {value!r}", source)
-    return value
-
-
-def _optional(value, fld: str, source) -> Optional[float]:
-    return None if value is None else require_number(value, fld, source)
-
-
-def _gains(ctrl, name: str, n: int, source) -> tuple:
-    raw = getattr(ctrl, name, None)
-    fld = f"controller.{name}"
-    if raw is None:
-        raise InputError(fld, "is missing; expected a number or a list of numbers", source)
-    if isinstance(raw, (int, float)) and not isinstance(raw, bool):
-        raw = (raw,)
-    if not isinstance(raw, (tuple, list)) or len(raw) == 0:
-        raise InputError(fld, f"expected a number or a non-empty list of numbers, got {type(raw).__name__}", source)
-    vals = tuple(require_number(v, f"{fld}[{i}]", source) for i, v in enumerate(raw))
-    if len(vals) == 1:
-        return vals * n
-    if len(vals) < n:
-        raise InputError(fld, f"has {len(vals)} entries; a channel of order {n} needs 1 or at least {n}", source)
-    return vals[:n]
-
-
 def _g_abs(channel) -> tuple:
     out = []
     for gi in channel.g:
@@ -205,62 +171,51 @@ def read_inputs(problem) -> Inputs:
     Raises
     ------
     symbolic.errors.InputError
-        For a missing, non-finite or wrongly typed value, an unknown choice, a gain
-        list too short for a channel, or ``trigger.rho <= 0``, naming its dotted field.
+        For a value its declaration in `symbolic.settings` refuses (missing,
+        non-finite, wrongly typed, an unknown choice, ``trigger.rho <= 0``, ...) or a
+        gain list too short for a channel, naming its dotted field.
     """
     src = getattr(problem, "source", None)
-    ctrl, obs, trig, sim = problem.controller, problem.observer, problem.trigger, problem.simulation
+    ctrl, obs, trig, sim = (schema.validate(getattr(problem, name, None), cls, src) for name, cls in SECTIONS.items())
     chans = []
     for j, ch in enumerate(problem.plant.channels):
-        n = ch.n
-        chans.append(Channel(str(getattr(ch, "name", f"channel{j}")), n, _gains(ctrl, "k1", n, src), _gains(ctrl, "k2", n, src), _gains(ctrl, "k3", n, src), _g_abs(ch)))
-    num = lambda obj, sec, name: require_number(getattr(obj, name, None), f"{sec}.{name}", src)  # noqa: E731
-    alpha2, beta2 = num(obs, "observer", "alpha2"), num(obs, "observer", "beta2")
-    a1_raw, b1_raw = getattr(obs, "alpha1", None), getattr(obs, "beta1", None)
-    alpha1 = (1 + alpha2) / 2 if a1_raw is None else require_number(a1_raw, "observer.alpha1", src)
-    beta1 = (1 + beta2) / 2 if b1_raw is None else require_number(b1_raw, "observer.beta1", src)
-    eta = num(trig, "trigger", "eta")
-    rho_raw = getattr(trig, "rho", None)
-    rho = _optional(rho_raw, "trigger.rho", src)
-    if rho is not None and rho <= 0:
-        raise InputError("trigger.rho", f"must be > 0 (a Young weight), got {rho}", src)
-    if rho is None:
-        # sqrt(eta) minimises rho/2 + eta/(2 rho) (audit 2.3); eta <= 0 is reported by D1.
-        rho = math.sqrt(eta) if eta > 0 else 1.0
+        chans.append(Channel(str(getattr(ch, "name", f"channel{j}")), ch.n, *ctrl.gains_for(ch.n, src), _g_abs(ch)))
+    # sqrt(eta) minimises rho/2 + eta/(2 rho) (audit 2.3); eta <= 0 is reported by D1.
+    rho = trig.rho if trig.rho is not None else (math.sqrt(trig.eta) if trig.eta > 0 else 1.0)
     return Inputs(
         source=src,
         channels=tuple(chans),
-        gamma1=num(ctrl, "controller", "gamma1"),
-        gamma2=num(ctrl, "controller", "gamma2"),
-        coupling=_choice(getattr(ctrl, "coupling", None), "controller.coupling", src),
-        singularity=_choice(getattr(ctrl, "singularity", None), "controller.singularity", src),
-        patch_width=num(ctrl, "controller", "patch_width"),
-        l=tuple(num(obs, "observer", f"l{i}") for i in range(1, 5)),
-        alpha1=alpha1,
-        alpha2=alpha2,
-        beta1=beta1,
-        beta2=beta2,
-        alpha1_given=a1_raw is not None,
-        beta1_given=b1_raw is not None,
-        disturbance_bound=_optional(getattr(obs, "disturbance_bound", None), "observer.disturbance_bound", src),
-        disturbance_rate_bound=_optional(getattr(obs, "disturbance_rate_bound", None), "observer.disturbance_rate_bound", src),
-        observer_enabled=bool(getattr(obs, "enabled", True)),
-        kind=_choice(getattr(trig, "kind", None), "trigger.kind", src),
-        sign=_choice(getattr(trig, "sign", None), "trigger.sign", src),
-        eta=eta,
-        sigma=num(trig, "trigger", "sigma"),
-        mu=num(trig, "trigger", "mu"),
-        theta0=num(trig, "trigger", "theta0"),
-        m=num(trig, "trigger", "m"),
-        dwell=num(trig, "trigger", "dwell"),
-        projection=bool(getattr(trig, "projection", False)),
+        gamma1=ctrl.gamma1,
+        gamma2=ctrl.gamma2,
+        coupling=ctrl.coupling,
+        singularity=ctrl.singularity,
+        patch_width=ctrl.patch_width,
+        l=(obs.l1, obs.l2, obs.l3, obs.l4),
+        alpha1=obs.a1,
+        alpha2=obs.alpha2,
+        beta1=obs.b1,
+        beta2=obs.beta2,
+        alpha1_given=obs.alpha1 is not None,
+        beta1_given=obs.beta1 is not None,
+        disturbance_bound=obs.disturbance_bound,
+        disturbance_rate_bound=obs.disturbance_rate_bound,
+        observer_enabled=obs.enabled,
+        kind=trig.kind,
+        sign=trig.sign,
+        eta=trig.eta,
+        sigma=trig.sigma,
+        mu=trig.mu,
+        theta0=trig.theta0,
+        m=trig.m,
+        dwell=trig.dwell,
+        projection=trig.projection,
         rho=rho,
-        rho_given=rho_raw is not None,
-        mu1=num(trig, "trigger", "mu1"),
-        mu2=num(trig, "trigger", "mu2"),
-        dt=num(sim, "simulation", "sample_time"),
-        settle_band=num(sim, "simulation", "settle_band"),
-        divergence_bound=num(sim, "simulation", "divergence_bound"),
+        rho_given=trig.rho is not None,
+        mu1=trig.mu1,
+        mu2=trig.mu2,
+        dt=sim.sample_time,
+        settle_band=sim.settle_band,
+        divergence_bound=sim.divergence_bound,
     )
 
 

@@ -32,11 +32,11 @@ def test_bad_gains_name_their_field(ctrl, field):
 
 
 def test_bad_observer_and_trigger_fields():
-    with pytest.raises(InputError, match=r"observer\.l3: expected a finite number, got str"):
+    with pytest.raises(InputError, match=r"observer\.l3: expected a number, got a string"):
         check(make_problem(observer=ObserverSettings(l3="10")))
     with pytest.raises(InputError, match=r"trigger\.eta"):
         check(make_problem(trigger=TriggerSettings(eta=math.inf)))
-    with pytest.raises(InputError, match=r"trigger\.sign: must be one of"):
+    with pytest.raises(InputError, match=r"trigger\.sign: .other. is not allowed; allowed: .girard., .paper."):
         check(make_problem(trigger=TriggerSettings(sign="other")))
     with pytest.raises(InputError, match="mode"):
         check(table3(), mode="strict")

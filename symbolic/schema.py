@@ -1,0 +1,607 @@
+"""The settings schema: each settings field declares its rules once, here they are read.
+
+A field of a settings dataclass (`symbolic.settings`) is declared with `setting`::
+
+    sample_time: float = setting(0.001, unit="s", range=POSITIVE, equation="Alg. 1",
+                                 condition=Condition("S1", POSITIVE))
+
+Its *type* and *choices* come from the annotation (``float``, ``Literal[...]``,
+``tuple[float, ...]``, ``Optional[...]``); the metadata adds the *unit*, the
+*structural range* (without it nothing can run: the loader refuses the value), the
+*gain condition* (a theorem's range: `verification` reports it as a finding with its
+id, never refuses it), the *equation* it comes from, and ``per`` when its length
+follows the plant (``"steps"``, ``"states"``, ``"inputs"``, ``"disturbances"``).
+
+Everything that checks a settings value derives from that declaration: the problem
+file loader (`symbolic.problem_file`) converts TOML values with `convert`; the
+``simulate()`` overrides and `verification.inputs` check settings objects built in
+Python with `validate`; `verification.findings.PARAMETER_CONSTRAINTS` is read off
+the declared conditions by `conditions`. Messages name the file (``source``), the
+dotted field and what is allowed.
+
+This module imports neither SymPy nor CasADi.
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import functools
+import math
+import typing
+from dataclasses import dataclass
+from typing import Any, Literal, Optional, Union
+
+from .errors import InputError
+
+Closed = Literal["neither", "left", "right", "both"]
+
+
+# ---------------------------------------------------------------------- declarations
+@dataclass(frozen=True)
+class Range:
+    """An admissible interval, in the style of scikit-learn's ``Interval``.
+
+    Parameters
+    ----------
+    left, right : float or None
+        Bounds; None means unbounded on that side.
+    closed : {"neither", "left", "right", "both"}
+        Which bounds belong to the interval.
+    """
+
+    left: Optional[float] = None
+    right: Optional[float] = None
+    closed: Closed = "neither"
+
+    def _ops(self) -> tuple[str, str]:
+        lo = ">=" if self.closed in ("left", "both") else ">"
+        hi = "<=" if self.closed in ("right", "both") else "<"
+        return lo, hi
+
+    def contains(self, x: float) -> bool:
+        """Whether ``x`` lies in the interval (exact comparison).
+
+        Parameters
+        ----------
+        x : float
+            The value tested.
+
+        Returns
+        -------
+        bool
+            True inside the interval.
+        """
+        lo, hi = self._ops()
+        ok_lo = self.left is None or (x >= self.left if lo == ">=" else x > self.left)
+        ok_hi = self.right is None or (x <= self.right if hi == "<=" else x < self.right)
+        return bool(ok_lo and ok_hi)
+
+    def requirement(self, integer: bool = False) -> str:
+        """The rule as it ends a message: ``"must be > 0"``, ``"must be at least 1"``.
+
+        Parameters
+        ----------
+        integer : bool
+            Whether the value is a whole number (``>= 1`` reads "at least 1").
+
+        Returns
+        -------
+        str
+            A short sentence fragment.
+        """
+        lo, hi = self._ops()
+        if self.right is None and self.left is not None:
+            if integer and lo == ">=":
+                return f"must be at least {self.left:g}"
+            return f"must be {lo} {self.left:g}"
+        if self.left is None and self.right is not None:
+            return f"must be {hi} {self.right:g}"
+        return f"must satisfy {self.describe('x')}"
+
+    def describe(self, name: str, number=None) -> str:
+        """``"0 < gamma1 < 1"`` style text.
+
+        Parameters
+        ----------
+        name : str
+            The quantity's name, put between the bounds.
+        number : callable, optional
+            Formats a bound (default ``format(x, "g")``).
+
+        Returns
+        -------
+        str
+            E.g. ``"0 < gamma1 < 1"`` or ``"0 <= m"``.
+        """
+        show = number or (lambda v: f"{v:g}")
+        lo, hi = self._ops()
+        left = f"{show(self.left)} {'<=' if lo == '>=' else '<'} " if self.left is not None else ""
+        right = f" {'<=' if hi == '<=' else '<'} {show(self.right)}" if self.right is not None else ""
+        return f"{left}{name}{right}"
+
+
+POSITIVE = Range(0.0, None, "neither")
+NONNEGATIVE = Range(0.0, None, "left")
+AT_LEAST_ONE = Range(1.0, None, "left")
+
+
+@dataclass(frozen=True)
+class Condition:
+    """A gain condition of a theorem: reported by `verification` as a finding, not refused.
+
+    Parameters
+    ----------
+    finding : str
+        Checklist id of the finding, e.g. ``"C1"``.
+    range : Range
+        The admissible range of the corrected design.
+    equation : str, optional
+        Where the condition comes from; default: the field's ``equation``.
+    paper : Range, optional
+        The paper's own (narrower) range, used in ``mode="paper"``.
+    paper_equation : str, optional
+        Where the paper states ``paper``.
+    """
+
+    finding: str
+    range: Range
+    equation: str = ""
+    paper: Optional[Range] = None
+    paper_equation: str = ""
+
+
+def setting(default: Any = None, *, unit: str = "", range: Optional[Range] = None, condition: Optional[Condition] = None,
+            equation: str = "", per: Optional[str] = None):
+    """Declare a settings field: its default and its rules (see the module docstring).
+
+    Parameters
+    ----------
+    default : object
+        The default value (immutable: settings are frozen).
+    unit : str
+        Physical unit, e.g. ``"s"``; ``""`` for a dimensionless value.
+    range : Range, optional
+        Structural range: a value outside it is refused on load.
+    condition : Condition, optional
+        Gain condition checked by `verification`.
+    equation : str
+        Paper equation or section the field belongs to.
+    per : {"steps", "states", "inputs", "disturbances"}, optional
+        The field has one entry per backstepping step / physical state / input /
+        disturbance input; its length is checked against the plant.
+
+    Returns
+    -------
+    dataclasses.Field
+        A field whose ``metadata["schema"]`` holds the rules.
+    """
+    meta = {"unit": unit, "range": range, "condition": condition, "equation": equation, "per": per}
+    return dataclasses.field(default=default, metadata={"schema": meta})
+
+
+@dataclass(frozen=True)
+class Spec:
+    """The resolved declaration of one settings field.
+
+    Attributes
+    ----------
+    section, name : str
+        ``"trigger"``, ``"eta"``: the dotted field is ``section.name``.
+    base : type
+        ``float``, ``int``, ``bool`` or ``str``: the type of one entry.
+    sequence : bool
+        Whether the value is a tuple of ``base`` (a scalar in a file is one entry).
+    optional : bool
+        Whether ``None`` is allowed (then the field may be absent).
+    choices : tuple of str
+        Allowed values of a ``Literal`` field (empty otherwise).
+    default : object
+        The default value.
+    unit, equation : str
+        As declared.
+    range : Range or None
+        Structural range.
+    condition : Condition or None
+        Gain condition.
+    per : str or None
+        What the length follows.
+    """
+
+    section: str
+    name: str
+    base: type
+    sequence: bool
+    optional: bool
+    choices: tuple
+    default: Any
+    unit: str = ""
+    equation: str = ""
+    range: Optional[Range] = None
+    condition: Optional[Condition] = None
+    per: Optional[str] = None
+
+    @property
+    def field(self) -> str:
+        """The dotted field, ``"section.name"``."""
+        return f"{self.section}.{self.name}"
+
+
+def _resolve(hint: Any) -> tuple[type, bool, bool, tuple]:
+    """(base type, sequence, optional, choices) of a settings annotation."""
+    optional = False
+    if typing.get_origin(hint) is Union:
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        optional = len(args) < len(typing.get_args(hint))
+        (hint,) = args
+    if typing.get_origin(hint) is Literal:
+        return str, False, optional, tuple(typing.get_args(hint))
+    if typing.get_origin(hint) is tuple:
+        return typing.get_args(hint)[0], True, optional, ()
+    if hint in (float, int, bool, str):
+        return hint, False, optional, ()
+    raise TypeError(f"unsupported settings type {hint!r}")  # a programming error, not bad input
+
+
+@functools.lru_cache(maxsize=None)
+def specs(cls: type) -> tuple:
+    """The `Spec` of every field of a settings dataclass, in declaration order.
+
+    Parameters
+    ----------
+    cls : type
+        A settings dataclass with a ``SECTION`` class attribute.
+
+    Returns
+    -------
+    tuple of Spec
+    """
+    hints = typing.get_type_hints(cls)
+    out = []
+    for f in dataclasses.fields(cls):
+        base, sequence, optional, choices = _resolve(hints[f.name])
+        meta = dict(f.metadata.get("schema", {}))
+        out.append(Spec(cls.SECTION, f.name, base, sequence, optional, choices, f.default, **meta))
+    return tuple(out)
+
+
+def spec_of(cls: type, name: str) -> Spec:
+    """The `Spec` of field ``name`` of ``cls``.
+
+    Parameters
+    ----------
+    cls : type
+        A settings dataclass.
+    name : str
+        A field name.
+
+    Returns
+    -------
+    Spec
+
+    Raises
+    ------
+    KeyError
+        If ``cls`` has no such field.
+    """
+    for s in specs(cls):
+        if s.name == name:
+            return s
+    raise KeyError(f"{cls.__name__} has no field {name!r}")
+
+
+# ---------------------------------------------------------------------- primitives
+def kind_of(value: Any) -> str:
+    """How a value is named in a message: ``"a string 'abc'"``, ``"a boolean (true)"``.
+
+    Parameters
+    ----------
+    value : object
+        Any value read from a file or passed in Python.
+
+    Returns
+    -------
+    str
+        A short description (strings cut at 40 characters).
+    """
+    if value is None:
+        return "nothing (None)"
+    if isinstance(value, bool):
+        return f"a boolean ({str(value).lower()})"
+    if isinstance(value, str):
+        shown = value if len(value) <= 40 else value[:40] + "..."
+        return f"a string {shown!r}"
+    if isinstance(value, (int, float)):
+        return f"a number ({value!r})"
+    if isinstance(value, (list, tuple)):
+        return "a list"
+    if isinstance(value, dict):
+        return "a table"
+    return type(value).__name__
+
+
+def did_you_mean(name: str, candidates) -> str:
+    """``" (did you mean 'gamma1'?)"`` for the closest candidate, or ``""``.
+
+    Parameters
+    ----------
+    name : str
+        The unknown name.
+    candidates : iterable
+        The allowed names.
+
+    Returns
+    -------
+    str
+        The hint, with a leading space, or an empty string.
+    """
+    close = difflib.get_close_matches(str(name), [str(c) for c in candidates], n=1, cutoff=0.5)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def plain(value: Any) -> Any:
+    """NumPy scalars and arrays as Python numbers and lists (without importing NumPy).
+
+    Parameters
+    ----------
+    value : object
+        Any value.
+
+    Returns
+    -------
+    object
+        ``value.item()`` for a NumPy scalar, ``value.tolist()`` for an array,
+        else ``value`` itself.
+    """
+    if type(value).__module__ == "numpy":
+        if getattr(value, "ndim", None) == 0:
+            return value.item()
+        if hasattr(value, "tolist"):
+            return value.tolist()
+    return value
+
+
+def as_number(value: Any, field: str, source: Optional[str] = None) -> float:
+    """A finite real number (not a boolean), as a float.
+
+    Parameters
+    ----------
+    value : object
+        The value.
+    field : str
+        Dotted field, for the message.
+    source : str, optional
+        The file, for the message.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    InputError
+        For a non-number, a boolean, NaN or an infinity.
+    """
+    value = plain(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(field, f"expected a number, got {kind_of(value)}", source)
+    if not math.isfinite(value):
+        raise InputError(field, f"must be a finite number, got {value!r} (1e400 overflows to inf)", source)
+    return float(value)
+
+
+def as_integer(value: Any, field: str, source: Optional[str] = None) -> int:
+    """A whole number (a TOML integer; ``4.0`` is not one).
+
+    Parameters
+    ----------
+    value : object
+    field : str
+    source : str, optional
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    InputError
+        For anything but an integer.
+    """
+    value = plain(value)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise InputError(field, f"expected a whole number (integer), got {kind_of(value)}", source)
+    return value
+
+
+def as_string(value: Any, field: str, source: Optional[str] = None) -> str:
+    """A string.
+
+    Parameters
+    ----------
+    value : object
+    field : str
+    source : str, optional
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+        For anything but a string.
+    """
+    if not isinstance(value, str):
+        raise InputError(field, f"expected a string, got {kind_of(value)}", source)
+    return value
+
+
+def as_boolean(value: Any, field: str, source: Optional[str] = None) -> bool:
+    """``true`` or ``false``.
+
+    Parameters
+    ----------
+    value : object
+    field : str
+    source : str, optional
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    InputError
+        For anything but a boolean.
+    """
+    value = plain(value)
+    if not isinstance(value, bool):
+        raise InputError(field, f"expected true or false, got {kind_of(value)}", source)
+    return value
+
+
+_CONVERT = {float: as_number, int: as_integer, str: as_string, bool: as_boolean}
+
+
+# ---------------------------------------------------------------------- checking
+def convert(spec: Spec, value: Any, source: Optional[str] = None):
+    """Check one value against its declaration and return it in the field's type.
+
+    Accepts what a TOML file holds (a list for a sequence, a scalar meaning one
+    entry) and what Python passes (tuples, NumPy scalars). Checks the type, the
+    choices and the structural range; not the length against the plant (that is
+    `symbolic.problem_file`'s, which sees the plant) and not the gain condition.
+
+    Parameters
+    ----------
+    spec : Spec
+        The field's declaration.
+    value : object
+        The value; ``None`` is allowed for optional fields only.
+    source : str, optional
+        The file (or ``"simulate() argument"``), for messages.
+
+    Returns
+    -------
+    object
+        ``float``, ``int``, ``bool``, ``str``, a tuple of those, or ``None``.
+
+    Raises
+    ------
+    InputError
+        Naming ``source``, the dotted field and what is allowed.
+    """
+    fld = spec.field
+    value = plain(value)
+    if value is None:
+        if spec.optional:
+            return None
+        raise InputError(fld, f"is missing; expected {_expected(spec)}", source)
+    if spec.sequence:
+        items = list(value) if isinstance(value, (list, tuple)) else [value]
+        if not items and spec.default != ():  # () is a declared "none" (no disturbance strings)
+            raise InputError(fld, f"is an empty list; give {_expected(spec)}", source)
+        many = isinstance(value, (list, tuple))
+        return tuple(_one(spec, v, f"{fld}[{k}]" if many else fld, source) for k, v in enumerate(items))
+    return _one(spec, value, fld, source)
+
+
+def _expected(spec: Spec) -> str:
+    what = {float: "number", int: "whole number", str: "string", bool: "true or false"}[spec.base]
+    return f"a {what} or a list of {what}s" if spec.sequence else ("true or false" if spec.base is bool else f"a {what}")
+
+
+def _one(spec: Spec, value: Any, fld: str, source: Optional[str]):
+    out = _CONVERT[spec.base](value, fld, source)
+    if spec.choices and out not in spec.choices:
+        raise InputError(fld, f"{out[:40]!r} is not allowed{did_you_mean(out, spec.choices)}; allowed: {', '.join(map(repr, spec.choices))}", source)
+    if spec.range is not None and not spec.range.contains(out):
+        raise InputError(fld, f"{spec.range.requirement(spec.base is int)}, got {out!r}", source)
+    return out
+
+
+def validate(settings: Any, cls: type, source: Optional[str] = None):
+    """Check a settings object field by field; return a validated ``cls`` instance.
+
+    For settings built in Python (``simulate(**overrides)``, `verification.check`
+    on a hand-made `Problem`): every declared field is read by attribute (duck-typed
+    stand-ins work; a missing attribute counts as ``None``) and passed to `convert`,
+    then the class's cross-field rule ``cls.cross_check`` (if any) runs.
+
+    Parameters
+    ----------
+    settings : object
+        The settings object.
+    cls : type
+        The settings dataclass it should be.
+    source : str, optional
+        For messages.
+
+    Returns
+    -------
+    cls instance
+        With plain Python values (tuples, floats).
+
+    Raises
+    ------
+    InputError
+        As `convert`, or the cross-field rule.
+    """
+    values = {s.name: convert(s, getattr(settings, s.name, None), source) for s in specs(cls)}
+    check = getattr(cls, "cross_check", None)
+    problem = check(values) if check is not None else None
+    if problem is not None:
+        raise InputError(problem[0], problem[1], source)
+    return cls(**values)
+
+
+def conditions(classes, paper: bool = False) -> dict:
+    """Declared gain conditions by dotted field (``"controller.k1[i]"`` for per-step gains).
+
+    Parameters
+    ----------
+    classes : iterable of type
+        Settings dataclasses.
+    paper : bool
+        Use the paper's ranges where one is declared.
+
+    Returns
+    -------
+    dict
+        ``field -> (finding id, Range, equation)``.
+    """
+    out = {}
+    for cls in classes:
+        for s in specs(cls):
+            c = s.condition
+            if c is None:
+                continue
+            key = s.field + ("[i]" if s.per == "steps" else "")
+            if paper and c.paper is not None:
+                out[key] = (c.finding, c.paper, c.paper_equation or c.equation or s.equation)
+            else:
+                out[key] = (c.finding, c.range, c.equation or s.equation)
+    return out
+
+
+__all__ = [
+    "Range",
+    "Condition",
+    "Spec",
+    "POSITIVE",
+    "NONNEGATIVE",
+    "AT_LEAST_ONE",
+    "setting",
+    "specs",
+    "spec_of",
+    "convert",
+    "validate",
+    "conditions",
+    "kind_of",
+    "plain",
+    "did_you_mean",
+    "as_number",
+    "as_integer",
+    "as_string",
+    "as_boolean",
+]
