@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from symbolic.settings import TriggerSettings
+from symbolic.settings import TriggerSettings, lyapunov_exponents
 
 from .observer import sig
 
@@ -80,7 +80,7 @@ class TriggerSpec:
             Controller exponents; the FT-DETM uses ``p = (1+gamma1)/2``, ``q = (1+gamma2)/2``.
         """
         dwell = max(0, math.ceil(settings.dwell / sample_time - 1e-9)) if settings.dwell > 0 else 0
-        return cls(settings, dwell, (1.0 + gamma1) / 2.0, (1.0 + gamma2) / 2.0)
+        return cls(settings, dwell, *lyapunov_exponents(gamma1, gamma2))
 
     @property
     def kind(self) -> str:

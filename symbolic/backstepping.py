@@ -37,7 +37,7 @@ import sympy as sp
 
 from .errors import DerivationError
 from .plant import StrictFeedbackPlant
-from .settings import ControllerSettings
+from .settings import ControllerSettings, default_patch_smoothness, patch_plan
 from .sig import PatchedSig, sig
 
 Route = Literal["sympy"]
@@ -189,20 +189,6 @@ def _coupling_constant(coupling: str) -> int:
     if coupling == "paper":
         return 0
     raise DerivationError(f"controller.coupling: {coupling!r} is not one of 'standard', 'paper'")
-
-
-def default_patch_smoothness(n: int) -> int:
-    """``m`` of the patch: C1 cubic for ``n <= 2``, ``C^(n-1)`` for ``n >= 3`` (quintic at ``n = 3``).
-
-    ``alpha_1`` is differentiated ``n - 1`` times on the way to ``u*`` (audit section 2.3:
-    ``alpha_i`` must be ``C^(n-i)``), so ``u*`` is continuous only with ``m >= n - 1``.
-
-    Parameters
-    ----------
-    n : int
-        Order of the channel.
-    """
-    return 1 if n <= 2 else n - 1
 
 
 class _Graph:
@@ -518,11 +504,7 @@ def derive(
 def _shapers(n: int, g1, g2, mode: str, width: float, m: Optional[int], notes: List[str]):
     """Per step ``i`` the two maps replacing ``sig(., gamma1)`` and ``sig(., gamma2)``.
 
-    ``"patched"``: ``sig^gamma1`` is patched in every step (``gamma1 < 1``), ``u*``
-    included (audit section 3: Lipschitz ``u*`` for the trigger); for ``n >= 3``
-    ``sig^gamma2`` is patched in step ``i < n`` when ``gamma2 < n - i + 1`` (audit
-    section 2.3: ``alpha_i`` must be ``C^(n-i)``), unless ``gamma2`` is an odd
-    integer (then ``sig^gamma2 = e^gamma2`` is a polynomial).
+    ``"patched"``: the terms `symbolic.settings.patch_plan` patches, with smoothness ``m``.
     """
     raw = lambda a: (lambda e: sig(e, a))  # noqa: E731
     if mode != "patched":
@@ -530,21 +512,9 @@ def _shapers(n: int, g1, g2, mode: str, width: float, m: Optional[int], notes: L
     w = sp.Float(width)
     if not w > 0:
         raise DerivationError(f"controller.patch_width: must be positive, got {width}")
-    patch = lambda a: (lambda e: PatchedSig(e, a, w, sp.Integer(m), sp.S.Zero))  # noqa: E731
-    out = []
-    odd_int = float(g2).is_integer() and int(g2) % 2 == 1
-    for i in range(1, n + 1):
-        s1 = patch(g1) if g1 < 1 else raw(g1)
-        s2 = raw(g2)
-        if n >= 3 and i < n and g2 < n - i + 1 and not odd_int:
-            if g2 >= 3:
-                raise DerivationError(
-                    f"controller.gamma2: {float(g2):g} needs a patch in step {i} (alpha_{i} must be C^{n - i}), but "
-                    "the odd polynomial patch is monotone only for exponents below 3; choose gamma2 < 3, "
-                    f"an odd integer, or gamma2 >= {n}"
-                )
-            s2 = patch(g2)
-        out.append((s1, s2))
+    patch = lambda a, mi: (lambda e: PatchedSig(e, a, w, sp.Integer(mi), sp.S.Zero))  # noqa: E731
+    out = [(patch(g1, m1) if m1 is not None else raw(g1), patch(g2, m2) if m2 is not None else raw(g2))
+           for m1, m2 in patch_plan(n, float(g1), float(g2), m)]
     if g1 >= 1:
         notes.append(f"gamma1 = {float(g1):g} >= 1: sig^gamma1 is not patched (it is not the fixed-time form)")
     return out

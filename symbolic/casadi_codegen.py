@@ -33,7 +33,7 @@ import sympy as sp
 from .casadi_convert import SympyToCasadi
 from .errors import DerivationError, InputError
 from .plant import MultiChannelPlant, StrictFeedbackPlant
-from .settings import ControllerSettings
+from .settings import ControllerSettings, default_patch_smoothness, patch_plan
 
 #: What CasADi may be given as a Function or IO name: it does not escape IO names
 #: in generated C (reliability-anchors section 2.3), so only plain identifiers pass.
@@ -410,69 +410,6 @@ def _sig_patched(e: ca.SX, a: float, w: float, smoothness: int) -> ca.SX:
     inside = ca.fabs(e) < w
     e_out = ca.if_else(inside, w, e)
     return ca.if_else(inside, _patch_poly(e, a, w, smoothness), _sig_raw(e_out, a))
-
-
-def default_patch_smoothness(n: int) -> int:
-    """``m`` of the patch: 1 (C1 cubic) for ``n <= 2``, else ``n - 1``.
-
-    ``alpha_1`` is differentiated ``n - 1`` times on the way to ``u*``
-    (checklist C7: ``alpha_i`` must be ``C^(n-i)``). Same policy as
-    `symbolic.backstepping`, so that both routes derive the same law.
-
-    Parameters
-    ----------
-    n : int
-        Channel order.
-
-    Returns
-    -------
-    int
-        The patch smoothness ``m``.
-    """
-    return 1 if n <= 2 else n - 1
-
-
-def patch_plan(n: int, gamma1: float, gamma2: float, smoothness: Optional[int] = None) -> tuple:
-    """Per step ``i = 1..n``: the patch smoothness of ``sig(., gamma1)`` and ``sig(., gamma2)``.
-
-    Returns a tuple of ``(m1, m2)`` pairs, ``None`` meaning "not patched":
-    ``gamma1 < 1`` is patched in every step, ``u*`` included (math-audit section 3);
-    for ``n >= 3``, ``gamma2`` is patched in step ``i < n`` when
-    ``gamma2 < n - i + 1`` (``alpha_i`` must be ``C^(n-i)``) unless it is an odd
-    integer (then ``sig(e, gamma2) = e^gamma2`` is a polynomial).
-
-    Parameters
-    ----------
-    n : int
-        Channel order.
-    gamma1, gamma2 : float
-        The controller exponents (`ControllerSettings`).
-    smoothness : int, optional
-        Patch smoothness ``m`` for every patched term; default
-        `default_patch_smoothness` of ``n``.
-
-    Returns
-    -------
-    tuple of (int or None, int or None)
-        ``n`` pairs ``(m1, m2)``, step 1 first.
-
-    Raises
-    ------
-    DerivationError
-        When ``gamma2 >= 3`` would need a patch (the odd patch is monotone only below 3).
-    """
-    m = default_patch_smoothness(n) if smoothness is None else int(smoothness)
-    odd_int = float(gamma2).is_integer() and int(gamma2) % 2 == 1
-    plan = []
-    for i in range(1, n + 1):
-        m1 = m if gamma1 < 1 else None
-        m2 = None
-        if n >= 3 and i < n and gamma2 < n - i + 1 and not odd_int:
-            if gamma2 >= 3:
-                raise DerivationError(f"controller.gamma2: {gamma2:g} needs a patch in step {i}; choose gamma2 < 3")
-            m2 = m
-        plan.append((m1, m2))
-    return tuple(plan)
 
 
 def derive_ad(

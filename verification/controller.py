@@ -11,6 +11,9 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+from symbolic.errors import DerivationError
+from symbolic.settings import lyapunov_exponents, patch_plan
+
 from .findings import Finding, compare, fmt, interval_finding, PARAMETER_CONSTRAINTS
 from .inputs import Channel, Inputs
 from .lemmas import aggregation_constants, patch_residual, t_l1, t_phi, t_star, residual_level
@@ -276,7 +279,7 @@ def paper_bounds(inp: Inputs) -> dict:
     ValueError
         If the constants or exponents are outside the lemmas' domain.
     """
-    p, q = (1 + inp.gamma1) / 2, (1 + inp.gamma2) / 2
+    p, q = lyapunov_exponents(inp.gamma1, inp.gamma2)
     k1 = min(min(ch.k1) for ch in inp.channels)
     k2 = min(min(ch.k2) for ch in inp.channels)
     a1, a2 = 2 ** p * k1, 2 ** q * k2
@@ -309,10 +312,13 @@ def smoothness_findings(inp: Inputs) -> list[Finding]:
         g = patch_residual(inp.patch_width, inp.gamma1) if 0 < inp.gamma1 < 1 and inp.patch_width >= 0 else math.nan
         ok = inp.patch_width > 0
         note = ""
-        # Same rule as the derivation's patch plan (audit 2.3): alpha_i must be
-        # C^(n-i) with a Lipschitz last derivative, so sig(e, gamma2) is patched in
-        # step i < n whenever gamma2 < n - i + 1; step 1 is the most demanding.
-        if n_max >= 3 and inp.gamma2 < n_max:
+        # The derivation's own patch plan (audit 2.3): alpha_i must be C^(n-i), so
+        # sig(e, gamma2) is patched in the steps i < n with gamma2 < n - i + 1.
+        try:
+            gamma2_patched = any(m2 is not None for _, m2 in patch_plan(n_max, inp.gamma1, inp.gamma2))
+        except DerivationError:  # gamma2 >= 3 would need a patch: derive refuses it
+            gamma2_patched = True
+        if gamma2_patched:
             note = f"; for n = {n_max} sig(e, gamma2) is patched too in the steps i < n with gamma2 = {fmt(inp.gamma2)} < n - i + 1"
         out.append(Finding("C7", "pass" if ok else "fail", inp.patch_width, "patch_width > 0", inp.patch_width, "(21)-(25); audit 3", "necessary",
                            (f"polynomial patch of half-width {fmt(inp.patch_width)} makes alpha_i smooth; residual g(w) = {fmt(g)} per unit k_i1{note}" if ok

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+from symbolic.settings import lyapunov_exponents
+
 
 def _check(a: float, b: float, p: float, q: float) -> None:
     if not (a > 0 and b > 0):
@@ -181,8 +183,7 @@ def aggregation_constants(k1_min: float, k2_min: float, gamma1: float, gamma2: f
     tuple of float
         ``(p, q, a1, a2)``; nothing is validated.
     """
-    p = (1.0 + gamma1) / 2.0
-    q = (1.0 + gamma2) / 2.0
+    p, q = lyapunov_exponents(gamma1, gamma2)
     return p, q, 2.0 ** p * k1_min, 2.0 ** q * N ** (1.0 - q) * k2_min
 
 

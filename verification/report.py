@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Iterable, Optional
 
 from symbolic.errors import FtcontrolError, InputError
+from symbolic.settings import lyapunov_exponents
 
 from . import controller as ctl
 from . import observer as obs
@@ -421,7 +422,7 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
             findings.append(Finding(f"C4[{ch.name}]", "info", cb.a2, f"a1 = 2^p min k~1 = {fmt(cb.a1)}, a2 = 2^q N^(1-q) min k~2 = {fmt(cb.a2)} (N = {cb.N})", None, "(40) corrected; audit A3, C5", "report-only",
                                     f"aggregation constants a1 = {fmt(cb.a1)}, a2 = {fmt(cb.a2)} for {cb.N} errors"))
             terms, unknown = _delta_terms(inp, opts, ch)
-            p, q = (1 + inp.gamma1) / 2, (1 + inp.gamma2) / 2
+            p, q = lyapunov_exponents(inp.gamma1, inp.gamma2)
             delta = sum(terms.values())
             if not (math.isfinite(delta) and delta >= 0):
                 # A trigger setting outside its range (e.g. m < 0) already fails D1;
@@ -431,7 +432,7 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
             else:
                 level = residual_level(cb.a1, cb.a2, p, q, phi, delta)
             residuals.append((level, delta, terms, unknown))
-    p, q = (1 + inp.gamma1) / 2, (1 + inp.gamma2) / 2
+    p, q = lyapunov_exponents(inp.gamma1, inp.gamma2)
     bounds.update(p=p, q=q, channels=[cb.to_dict() for cb in channel_bounds])
     if precond and absorbed_ok and channel_bounds:
         use_ft = inp.kind == "dynamic" and inp.sign == "ft" and inp.mu1 > 0 and inp.mu2 > 0

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass, replace
 
 from symbolic.errors import InputError
+from symbolic.settings import lyapunov_exponents
 
 from . import controller as ctl
 from .inputs import read_inputs
@@ -150,7 +151,7 @@ def tune(problem, settling_time: float, bound: str = "star", stacked: bool = Fal
         costs, _known = ctl.coupling_costs(ch, inp.coupling, bracket, rho_D)
         for i, c in enumerate(costs):
             k3[i] = max(k3[i], c)
-    p, q = (1 + inp.gamma1) / 2, (1 + inp.gamma2) / 2
+    p, q = lyapunov_exponents(inp.gamma1, inp.gamma2)
     N = sum(inp.orders) if stacked else n_max
     ft = inp.kind == "dynamic" and inp.sign == "ft"
     K1, K2 = optimal_gains(p, q, N, settling_time, bound, 2 ** (1 - q) if ft else 1.0)
