@@ -83,9 +83,9 @@ def main(argv=None) -> int:
     import control
 
     import ftcontrol
-    from ftcontrol.engine import build_run, initial_state
+    from ftcontrol.simulation.runner import build_run, initial_state
     from ftcontrol.execution import initial_states
-    from ftcontrol.reference_stepper import from_loop_model, simulate_reference
+    from ftcontrol.simulation.reference_stepper import from_loop_model, simulate_reference
     from ftcontrol.simulation import engine_for
     from symbolic.compiler import jit_options
 

@@ -41,8 +41,8 @@ def main(argv=None) -> int:
 
     import control
 
-    from ftcontrol.engine import build_run, initial_state
-    from ftcontrol.reference_stepper import from_loop_model, simulate_reference
+    from ftcontrol.simulation.runner import build_run, initial_state
+    from ftcontrol.simulation.reference_stepper import from_loop_model, simulate_reference
     from ftcontrol.simulation import engine_for, simulate
     from symbolic.compiler import jit_options
     from symbolic.problem_file import load_problem

@@ -19,7 +19,7 @@ _LAZY = {
     "derive": "symbolic.backstepping",
     "check": "verification.report",
     "simulate": "ftcontrol.simulation",
-    "SimulationResult": "ftcontrol.result",
+    "SimulationResult": "ftcontrol.simulation.result",
     "monte_carlo": "ftcontrol.montecarlo",
     "sweep": "ftcontrol.sweeps",
 }

@@ -74,7 +74,7 @@ def sig_shared(x, exponents):
     of it and ``|z|`` (``|z|^1.4 = |z| (|z|^0.2)^2``), shared by CSE. Measured on
     the manipulator (benchmarks in docs/how-to/sweeps.md): 2-5 % less CPU per run
     than four ``pow`` calls, and faster than ``exp(a log|z|)``, whose ``exp``/``log``
-    have no vector form in `ftcontrol.simd`. Each product rounds, so a power is
+    have no vector form in `ftcontrol.simulation.simd`. Each product rounds, so a power is
     within a few ulp of ``pow``'s (the NumPy reference stepper, which uses ``pow``,
     agrees to 1e-10). ``z = 0`` gives exactly 0 (``sgn(0) = 0``), NaN and inf
     propagate as with ``pow``. Exponents without a small common step (or <= 0)

@@ -18,7 +18,7 @@ from typing import Any, Callable, Iterable, Optional, Sequence
 
 import numpy as np
 
-from ..result import _atomic_write, _json_safe
+from ..simulation.result import _atomic_write, _json_safe
 from .paper_values import PaperValue
 
 

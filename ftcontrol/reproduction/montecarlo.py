@@ -35,8 +35,9 @@ import numpy as np
 
 from symbolic.problem_file import load_problem
 
-from ..engine import Engine, LoopModel, first_fault
 from ..simulation import apply_overrides, build_loop
+from ..simulation.model import LoopModel
+from ..simulation.runner import Engine, first_fault
 from . import figures
 from .artefacts import Artefacts, fmt, markdown_table, progress
 

@@ -12,7 +12,7 @@ from typing import Optional
 import numpy as np
 
 from ..controllers import CONTROLLERS
-from ..result import SimulationResult
+from ..simulation.result import SimulationResult
 from ..simulation import apply_overrides, engine_for, simulate
 
 #: The paper-sign variant of ``proposed`` is listed under this name.

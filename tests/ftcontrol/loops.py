@@ -10,10 +10,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ftcontrol.actuator import ActuatorSettings
-from ftcontrol.engine import LoopModel
 from ftcontrol.observer import ObserverGains
-from ftcontrol.reference_stepper import NumericLoop
+from ftcontrol.simulation.actuator import ActuatorSettings
+from ftcontrol.simulation.model import LoopModel
+from ftcontrol.simulation.reference_stepper import NumericLoop
 from ftcontrol.triggers import TriggerSpec
 from symbolic.settings import ObserverSettings, TriggerSettings
 

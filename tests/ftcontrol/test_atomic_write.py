@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from ftcontrol.result import _atomic_write
+from ftcontrol.simulation.result import _atomic_write
 
 
 @pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])

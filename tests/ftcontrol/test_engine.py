@@ -13,8 +13,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ftcontrol.engine import Engine, first_fault
-from ftcontrol.reference_stepper import simulate_reference
+from ftcontrol.simulation.reference_stepper import simulate_reference
+from ftcontrol.simulation.runner import Engine, first_fault
 from symbolic.settings import TriggerSettings
 
 from loops import double_integrator_loop, double_integrator_numeric
@@ -173,7 +173,7 @@ def test_nan_disturbance_is_flagged_with_its_own_code():
 
 
 def test_nan_command_is_not_hidden_by_saturation():
-    from ftcontrol.actuator import saturate
+    from ftcontrol.simulation.actuator import saturate
 
     u = ca.SX.sym("u", 3)
     f = ca.Function("f", [u], [saturate(u, (1.0, 1.0, 1.0))])
@@ -185,7 +185,7 @@ def test_nan_command_is_not_hidden_by_saturation():
 
 
 def test_cache_directory_is_private_or_refused(tmp_path, monkeypatch):
-    from ftcontrol.engine import cache_directory
+    from ftcontrol.simulation.cache import cache_directory
 
     private = tmp_path / "cache"
     monkeypatch.setenv("FTCONTROL_CACHE_DIR", str(private))

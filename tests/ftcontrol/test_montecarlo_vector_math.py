@@ -16,7 +16,7 @@ import pytest
 
 import ftcontrol
 from ftcontrol.cli import main
-from ftcontrol.engine import _cpu_flags
+from ftcontrol.simulation.simd import cpu_flags as _cpu_flags
 from symbolic.compiler import find_compiler
 from symbolic.errors import InputError
 

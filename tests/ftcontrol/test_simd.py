@@ -16,9 +16,9 @@ import pytest
 
 import ftcontrol
 from ftcontrol.simulation import engine_for
-from ftcontrol.engine import Engine, _cpu_flags, first_fault
+from ftcontrol.simulation.runner import Engine, first_fault
 from ftcontrol.execution import initial_states
-from ftcontrol.simd import Unsupported, vector_summary_source
+from ftcontrol.simulation.simd import Unsupported, cpu_flags as _cpu_flags, vector_summary_source
 from symbolic.compiler import find_compiler
 from symbolic.settings import TriggerSettings
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ftcontrol.controllers import CONTROLLERS
-from ftcontrol.reference_stepper import from_loop_model, simulate_reference
+from ftcontrol.simulation.reference_stepper import from_loop_model, simulate_reference
 from ftcontrol.simulation import engine_for, simulate
 from symbolic.errors import InputError
 from symbolic.models import thrust_and_tilt
@@ -79,7 +79,7 @@ def test_sampled_ft_cont_approaches_the_continuous_loop():
     """
     import control
 
-    from ftcontrol.interop import ft_cont_nlsys
+    from ftcontrol.simulation.interop import ft_cont_nlsys
 
     T = 2.0
     errs = []
@@ -220,7 +220,7 @@ def test_thrust_tilt_saturation_matches_the_numpy_stepper():
 def test_to_nlsys_linearises_the_double_integrator_exactly():
     import control
 
-    from ftcontrol.interop import to_nlsys
+    from ftcontrol.simulation.interop import to_nlsys
 
     sys = to_nlsys(di_problem().plant)
     lin = control.linearize(sys, [0.3, -0.2], [0.0, 0.0])

@@ -26,10 +26,11 @@ from symbolic.problem import Problem
 from symbolic.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
 
 from .actuator import ActuatorSettings
-from .controllers import build_controller, check_controller_name
-from .engine import FAULTS, Engine, LoopModel, first_fault
+from ..controllers import build_controller, check_controller_name
+from .model import LoopModel
+from .runner import Engine, first_fault
 from .result import SimulationResult
-from .triggers import TriggerSpec
+from ..triggers import TriggerSpec
 
 _SECTIONS = {"simulation": SimulationSettings, "trigger": TriggerSettings, "observer": ObserverSettings, "controller": ControllerSettings}
 _ENGINE_OPTIONS = ("hold", "compiled", "parameters", "seed", "verify")
@@ -164,7 +165,7 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
     controller : str
         A name of `ftcontrol.controllers.CONTROLLERS`.
     hold : {"u", "v"}
-        What the actuator holds (see `ftcontrol.actuator`).
+        What the actuator holds (see `ftcontrol.simulation.actuator`).
     """
     from symbolic.casadi_codegen import expr_function
 

@@ -1,0 +1,296 @@
+"""`Engine`: a loop model compiled into a run of ``samples`` ticks, and its entry points.
+
+The whole run is ``step.mapaccum(N)`` of the sample step of
+`ftcontrol.simulation.tick.build_step` (the pattern of CasADi's ``sysid.py``
+example), compiled to C once per loop (`ftcontrol.simulation.cache.compile_loop`,
+cached by the content hash of the generated C) or run on the CasADi VM when no
+compiler exists. There is no per-step Python on this path.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import casadi as ca
+import numpy as np
+
+from .cache import compile_loop
+from .layout import StateLayout, record_sizes
+from .lockstep import build_lockstep, build_summary_run, summarise
+from .model import LoopModel
+from .tick import build_step
+
+
+def initial_state(model: LoopModel, x0: Optional[Sequence[float]] = None, p: Optional[Sequence[float]] = None) -> np.ndarray:
+    """The engine state at ``t = 0`` (``xi(0) = x_n(0)``, ``Dhat(0) = 0``, ``theta(0) = theta0``).
+
+    Parameters
+    ----------
+    model : LoopModel
+    x0 : sequence of float, optional
+        Physical initial state (default ``model.x0``).
+    p : sequence of float, optional
+        Plant parameters (default ``model.p0``).
+
+    Returns
+    -------
+    numpy.ndarray
+    """
+    lay = StateLayout.of(model)
+    sl = lay.slices()
+    z = np.zeros(lay.size)
+    x0 = np.asarray(model.x0 if x0 is None else x0, dtype=float).reshape(-1)
+    z[sl["x"]] = x0
+    x_n = np.asarray(model.observer_terms(0.0, x0)[0]).reshape(-1)
+    z[sl["xi"]] = x_n
+    z[sl["theta"]] = model.trigger.settings.theta0 if model.trigger.kind == "dynamic" else 0.0
+    z[sl["k_last"]] = -1e9
+    if model.c_init is not None:
+        z[sl["c"]] = np.asarray(model.c_init(x0), dtype=float).reshape(-1)
+    z[sl["p"]] = np.asarray(model.p0 if p is None else p, dtype=float)
+    return z
+
+
+def build_run(step: ca.Function, samples: int, state_size: int) -> ca.Function:
+    """``run(z0) -> Y``: ``samples`` steps by ``mapaccum``, ``Y`` one column per tick.
+
+    Parameters
+    ----------
+    step : casadi.Function
+        The sample step of `build_step`.
+    samples : int
+        Number of ticks ``N``.
+    state_size : int
+        Length of ``z``.
+    """
+    acc = step.mapaccum("all_samples", samples)
+    z0 = ca.MX.sym("z0", state_size)
+    grid = ca.DM(np.arange(samples, dtype=float)).T
+    _, y = acc(z0, grid)
+    return ca.Function("run", [z0], [y], ["z0"], ["y"])
+
+
+@dataclass(eq=False)
+class Engine:
+    """A loop model turned into a runnable, compiled simulation of ``samples`` ticks.
+
+    Parameters
+    ----------
+    model : LoopModel
+    samples : int
+        Number of controller ticks ``N``.
+    compiled : bool
+        Compile to C (default); ``False`` uses the CasADi VM.
+
+    Examples
+    --------
+    ``Engine(model, 10000).run()`` returns a dict of arrays, one column per tick.
+    """
+
+    model: LoopModel
+    samples: int
+    compiled: bool = True
+    step: ca.Function = field(init=False)
+    run_function: ca.Function = field(init=False)
+    _summary: dict = field(init=False, default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.samples < 1:
+            raise ValueError("an engine needs at least one sample")
+        self.layout = StateLayout.of(self.model)
+        self.step = build_step(self.model)
+        run = build_run(self.step, self.samples, self.layout.size)
+        self.run_function = compile_loop(run, self.compiled)
+
+    def summary_function(self, lanes: int, band: float, groups: int = 1, threads: int = 1,
+                         vector_math: Optional[str] = None) -> ca.Function:
+        """The compiled lock-step summary run, mapped over ``groups`` groups.
+
+        Parameters
+        ----------
+        lanes : int
+            Runs per lock-step group (`build_lockstep`).
+        band : float
+            Settling band.
+        groups : int
+            Groups per call (CasADi ``map``; input ``(nz, lanes * groups)``).
+        threads : int
+            Threads of the map (``"thread"`` parallelization when > 1).
+        vector_math : {None, "exact", "libmvec"}
+            None: CasADi's scalar C for the ``lanes`` runs (time-only signals shared
+            by CSE). Otherwise the SIMD rewrite of `ftcontrol.simulation.simd` (one vector
+            instruction per ``lanes`` = 4 (AVX2) or 8 (AVX-512) runs): ``"exact"``
+            keeps scalar libm per lane (bit-identical to None), ``"libmvec"`` uses
+            glibc's vector sin/cos/pow (within 4 ulp per call, about 3x faster on
+            the manipulator; event-triggered runs then differ from `run` wherever
+            an ulp tips a trigger decision). Falls back to None, with a
+            `RuntimeWarning`, where the CPU or compiler cannot take it.
+
+        The compiled group function is cached per ``(lanes, band, vector_math)`` (and
+        its C on disk by content hash); the maps around it cost nothing to build.
+        """
+        if vector_math not in (None, "exact", "libmvec"):
+            raise ValueError(f"vector_math must be None, 'exact' or 'libmvec', not {vector_math!r}")
+        key = (int(lanes), float(band)) + ((vector_math,) if vector_math else ())
+        base = self._summary.get(key)
+        if base is None and vector_math and self.compiled:
+            from .simd import Unsupported, compile_simd
+
+            try:
+                base = self._summary[key] = compile_simd(self.step, self.model, int(lanes), float(band), self.samples, vector_math)
+            except Unsupported as exc:
+                import warnings
+
+                warnings.warn(f"SIMD lanes unavailable ({exc}); using scalar compiled lanes", RuntimeWarning, stacklevel=2)
+        if base is None:
+            run = build_summary_run(build_lockstep(self.step, self.model, int(lanes), float(band)), self.samples)
+            base = self._summary[key] = compile_loop(run, self.compiled)
+        if groups == 1:
+            return base
+        mkey = key + (int(groups), int(threads))
+        mapped = self._summary.get(mkey)
+        if mapped is None:
+            mapped = base.map(int(groups), "thread", int(threads)) if threads > 1 else base.map(int(groups))
+            if len(self._summary) > 64:  # chunk sizes vary at most at the tail; keep the cache small anyway
+                self._summary = {k: v for k, v in self._summary.items() if len(k) <= 3}
+            self._summary[mkey] = mapped
+        return mapped
+
+    def summaries(self, x0s: np.ndarray, ps: Optional[np.ndarray] = None, *, band: float, metrics_from: float,
+                  lanes: int = 4, threads: int = 1, vector_math: Optional[str] = None) -> dict:
+        """Simulate a batch and return per-run summaries only (no trajectories).
+
+        Parameters
+        ----------
+        x0s : array_like, shape (B, nx)
+            One initial state per row.
+        ps : array_like, shape (B, np), optional
+            One parameter vector per row (default ``model.p0``).
+        band : float
+            Settling band (``simulation.settle_band``).
+        metrics_from : float
+            Start of the RMS window, in seconds.
+        lanes : int
+            Runs advanced in lock-step by one compiled group function (time-only
+            signals shared across the lanes; `build_lockstep`).
+        threads : int
+            CasADi ``map`` threads over the groups.
+        vector_math : {None, "exact", "libmvec"}
+            Scalar or SIMD lanes (`summary_function`).
+
+        Returns
+        -------
+        dict
+            As `summarise`, each array over the ``B`` runs in input order.
+
+        Notes
+        -----
+        The initial states go in and the summary signals come out through
+        `casadi.Function.buffer` (NumPy memory handed to the compiled code: no
+        copies); both arrays are locals that outlive the single ``evaluate`` call.
+        The last group is padded with copies of the last run, whose rows are dropped.
+        """
+        x0s = np.atleast_2d(np.asarray(x0s, dtype=float))
+        B = x0s.shape[0]
+        if B == 0:
+            raise ValueError("summaries() needs at least one run")
+        if ps is None:
+            ps = np.tile(np.asarray(self.model.p0, dtype=float), (B, 1))
+        ps = np.atleast_2d(np.asarray(ps, dtype=float))
+        # SIMD lanes keep their width (the vector ISA fixes it); scalar lanes shrink to B.
+        L = max(1, int(lanes)) if vector_math else max(1, min(int(lanes), B))
+        G = -(-B // L)
+        Z0 = np.empty((G * L, self.layout.size))  # row-major (runs, nz) == column-major (nz, runs)
+        for b in range(B):
+            Z0[b] = initial_state(self.model, x0s[b], ps[b] if ps.shape[1] else None)
+        Z0[B:] = Z0[B - 1]
+        fn = self.summary_function(L, band, G, max(1, min(int(threads), G)), vector_math)
+        k = self.model.m + 3
+        out = np.empty((G, self.samples, L, k))
+        buf, evaluate = fn.buffer()
+        buf.set_arg(0, memoryview(Z0))
+        buf.set_res(0, memoryview(out))
+        evaluate()
+        del buf, evaluate
+        parts = [summarise(out[g], self.model.sample_time, metrics_from, self.model.m) for g in range(G)]
+        merged = {name: np.concatenate([p[name] for p in parts])[:B] for name in parts[0] if name != "ticks_after"}
+        merged["ticks_after"] = parts[0]["ticks_after"]
+        return merged
+
+    def _unpack(self, y: np.ndarray) -> dict:
+        out, k = {}, 0
+        for name, n in record_sizes(self.model).items():
+            out[name] = y[k : k + n, :]
+            k += n
+        return out
+
+    def run(self, x0: Optional[Sequence[float]] = None, p: Optional[Sequence[float]] = None) -> dict:
+        """Simulate once.
+
+        Parameters
+        ----------
+        x0 : sequence of float, optional
+            Physical initial state (default ``model.x0``).
+        p : sequence of float, optional
+            True plant parameters (default ``model.p0``).
+
+        Returns
+        -------
+        dict
+            The per-sample record, arrays shaped ``(rows, N)`` (see `RECORD`).
+        """
+        z0 = np.ascontiguousarray(initial_state(self.model, x0, p), dtype=float)
+        # CasADi's buffer interface writes the result straight into a NumPy array
+        # (column-major (ny, N) = row-major (N, ny)); converting the returned DM would
+        # cost about half as much again as the simulation itself.
+        buf, evaluate = self.run_function.buffer()
+        out = np.empty((self.samples, self.run_function.size1_out(0)))
+        buf.set_arg(0, memoryview(z0))
+        buf.set_res(0, memoryview(out))
+        evaluate()
+        return self._unpack(out.T)
+
+    def run_batch(self, x0s: np.ndarray, ps: Optional[np.ndarray] = None) -> list:
+        """Simulate a batch of initial states and parameters with CasADi ``map``.
+
+        Parameters
+        ----------
+        x0s : array_like, shape (B, nx)
+            One initial state per row.
+        ps : array_like, shape (B, np), optional
+            One parameter vector per row (default ``model.p0`` for all).
+
+        Returns
+        -------
+        list of dict
+            One record per row, as `run` returns.
+        """
+        x0s = np.atleast_2d(np.asarray(x0s, dtype=float))
+        B = x0s.shape[0]
+        if ps is None:
+            ps = np.tile(np.asarray(self.model.p0, dtype=float), (B, 1))
+        Z0 = np.column_stack([initial_state(self.model, x0s[b], ps[b]) for b in range(B)])
+        batched = self.run_function.map(B)
+        Y = np.asarray(batched(Z0))
+        N = self.samples
+        return [self._unpack(Y[:, b * N : (b + 1) * N]) for b in range(B)]
+
+
+
+def first_fault(record: dict) -> tuple:
+    """``(index, code)`` of the first faulty tick, or ``(None, 0)``.
+
+    Parameters
+    ----------
+    record : dict
+        A record from `Engine.run` (uses ``record["fault"]``).
+    """
+    codes = record["fault"][0]
+    bad = np.flatnonzero(codes != 0)
+    if bad.size == 0:
+        return None, 0
+    return int(bad[0]), int(codes[bad[0]])
+
+
+
+__all__ = ["Engine", "build_run", "initial_state", "first_fault"]

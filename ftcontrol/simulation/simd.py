@@ -1,0 +1,375 @@
+"""SIMD lock-step lanes: the scalar C of one lane, rewritten to act on W lanes at once.
+
+CasADi generates straight-line scalar C for a Function (one ``aNNN = op(...)`` per
+SX instruction). `vector_summary_source` takes that C for the one-lane lock-step
+tick (`ftcontrol.simulation.lockstep.build_lockstep` with ``lanes=1``) and rewrites every
+instruction to GCC vector extensions (``double __attribute__((vector_size))``), so
+one instruction advances ``W`` runs; the tick loop over ``N`` samples is plain C
+around it, and the file exports the CasADi external API of a ``summary_run`` with
+the same signature and output layout as `ftcontrol.simulation.lockstep.build_summary_run`, so
+`casadi.external` loads it and ``map``/threads work unchanged.
+
+Semantics are kept instruction by instruction: ``+ - * /`` round per lane as the
+scalar code does; comparisons and logic give exactly ``1.0``/``0.0``; a condition
+is true when it is non-zero (NaN included, as in C); ``casadi_sign``, ``fabs`` and
+``sq`` are exact bit operations. ``fmin``, ``fmax`` and every other call run the
+scalar libm function per lane. ``sin``, ``cos`` and ``pow`` go either per lane
+through scalar libm (``math="exact"``: results identical to the scalar engine) or
+through glibc's vector maths library libmvec (``math="libmvec"``, at most 4 ulp
+from the scalar result). No fast-math flag is used, so NaN and inf propagate and
+the engine's fault detection still sees them.
+
+An instruction outside the known set raises `Unsupported`; the caller then keeps
+the scalar compiled path. `compile_simd` builds and caches the library
+(`ftcontrol.simulation.cache`).
+"""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+from typing import Literal
+
+import casadi as ca
+
+__all__ = ["Unsupported", "vector_summary_source", "LIBMVEC", "cpu_flags", "compile_simd"]
+
+
+class Unsupported(ValueError):
+    """The scalar C holds an instruction this translator does not know."""
+
+
+#: libmvec symbol of each vectorised function, per lane count (x86-64 vector ABI:
+#: ``b`` = SSE4 2 lanes, ``d`` = AVX2 4 lanes, ``e`` = AVX-512 8 lanes).
+LIBMVEC = {
+    2: {"sin": "_ZGVbN2v_sin", "cos": "_ZGVbN2v_cos", "pow": "_ZGVbN2vv_pow"},
+    4: {"sin": "_ZGVdN4v_sin", "cos": "_ZGVdN4v_cos", "pow": "_ZGVdN4vv_pow"},
+    8: {"sin": "_ZGVeN8v_sin", "cos": "_ZGVeN8v_cos", "pow": "_ZGVeN8vv_pow"},
+}
+
+_A = r"a\d+"
+_NUM = r"-?(?:\d+\.?\d*(?:e[-+]?\d+)?|casadi_inf)"
+_RULES = [
+    (re.compile(rf"^({_A})=arg\[0\]\? arg\[0\]\[(\d+)\] : 0;$"), "load"),
+    (re.compile(rf"^({_A})=arg\[1\]\? arg\[1\]\[0\] : 0;$"), "tick"),
+    (re.compile(rf"^if \(res\[(0|1)\]!=0\) res\[\1\]\[(\d+)\]=({_A});$"), "store"),
+    (re.compile(rf"^({_A})=({_NUM});$"), "const"),
+    (re.compile(rf"^({_A})=\(({_A}|{_NUM})([-+*/])({_A}|{_NUM})\);$"), "arith"),
+    (re.compile(rf"^({_A})=\(({_A}|{_NUM})(<|<=|==|!=|&&|\|\|)({_A}|{_NUM})\);$"), "logic"),
+    (re.compile(rf"^({_A})=\(({_A})\?({_A}|{_NUM}):({_A}|{_NUM})\);$"), "select"),
+    (re.compile(rf"^({_A})=\(!({_A})\);$"), "not"),
+    (re.compile(rf"^({_A})=\(-({_A})\);$"), "neg"),
+    (re.compile(rf"^({_A})=([a-z_0-9]+)\(({_A})\);$"), "call1"),
+    (re.compile(rf"^({_A})=([a-z_0-9]+)\(({_A}),({_A})\);$"), "call2"),
+]
+
+
+def _operand(tok: str) -> str:
+    return tok if tok.startswith("a") else f"bc({tok})"
+
+
+def _translate(line: str, mvec: dict) -> str:
+    for rx, kind in _RULES:
+        m = rx.match(line)
+        if m is None:
+            continue
+        g = m.groups()
+        if kind == "load":
+            return f"{g[0]}=zin[{g[1]}];"
+        if kind == "tick":
+            return f"{g[0]}=bc(jt);"
+        if kind == "store":
+            return f"{'zout' if g[0] == '0' else 'sout'}[{g[1]}]={g[2]};"
+        if kind == "const":
+            return f"{g[0]}=bc({g[1]});"
+        if kind == "arith":
+            # vector (op) scalar is valid GCC C: the scalar is broadcast.
+            return f"{g[0]}=({g[1]}{g[2]}{g[3]});"
+        if kind == "logic":
+            a, op, b = _operand(g[1]), g[2], _operand(g[3])
+            if op in ("&&", "||"):
+                return f"{g[0]}=b2d(truth({a}){'&' if op == '&&' else '|'}truth({b}));"
+            return f"{g[0]}=b2d({a}{op}{b});"
+        if kind == "select":
+            return f"{g[0]}=sel(truth({g[1]}),{_operand(g[2])},{_operand(g[3])});"
+        if kind == "not":
+            return f"{g[0]}=b2d({g[1]}==0.0);"
+        if kind == "neg":
+            return f"{g[0]}=(-{g[1]});"
+        if kind == "call1":
+            fn = g[1]
+            if fn == "casadi_sq":
+                return f"{g[0]}=({g[2]}*{g[2]});"
+            if fn in ("casadi_fabs", "fabs"):
+                return f"{g[0]}=vfabs({g[2]});"
+            if fn == "casadi_sign":
+                return f"{g[0]}=vsign({g[2]});"
+            if fn in mvec:
+                return f"{g[0]}={mvec[fn]}({g[2]});"
+            return f"LANES1({g[0]},{fn},{g[2]});"
+        if kind == "call2":
+            fn = g[1]
+            if fn in mvec:
+                return f"{g[0]}={mvec[fn]}({g[2]},{g[3]});"
+            return f"LANES2({g[0]},{fn},{g[2]},{g[3]});"
+    raise Unsupported(f"no vector form for the generated C statement {line!r}")
+
+
+_VAR = re.compile(_A)
+
+
+def _hoist(stmts: list, mvec: dict) -> list:
+    """Translate ``stmts``, keeping time-only instructions scalar (computed once per tick).
+
+    An instruction is time-only when every operand is a constant, the tick index or
+    another time-only value: the references, their derivatives and time-only
+    disturbances. Those run as CasADi's own scalar C (bit for bit the scalar engine's
+    values) in ``tNNN`` variables, once for all lanes; a lane instruction that reads
+    one gets it broadcast. CasADi reuses its ``aNNN`` names, so which kind a name holds
+    is tracked statement by statement.
+    """
+    scalar: set = set()
+    out = []
+    for line in stmts:
+        if line.startswith("if (res["):
+            target, reads = None, _VAR.findall(line.split("=", 1)[1])
+        else:
+            target, rhs = line.split("=", 1)
+            reads = _VAR.findall(rhs)
+        vec = _translate(line, mvec)  # also refuses an unknown instruction, scalar or not
+        lane_load = "arg[0]" in line
+        if target is not None and not lane_load and all(r in scalar for r in reads):
+            if "arg[1]" in line:
+                out.append(f"{target.replace('a', 't')}=jt;")
+            else:
+                out.append(_VAR.sub(lambda m: m.group(0).replace("a", "t"), line))
+            scalar.add(target)
+            continue
+        # Scalar operands of a lane instruction are broadcast; the target stays a lane value.
+        broadcast = lambda m: f"bc({m.group(0).replace('a', 't')})" if m.group(0) in scalar else m.group(0)  # noqa: E731
+        if vec.startswith("LANES"):  # LANES1(target, f, x...)
+            head, args = vec.split(",", 1)
+            out.append(head + "," + _VAR.sub(broadcast, args))
+        else:
+            lhs, rhs = vec.split("=", 1)
+            out.append(f"{lhs}={_VAR.sub(broadcast, rhs)}")
+        if target is not None:
+            scalar.discard(target)
+    return out
+
+
+def _body(source: str) -> tuple:
+    """Preamble (helpers, defines) and the statements of ``casadi_f0`` of CasADi's C."""
+    if source.count("static int casadi_f") != 1:
+        raise Unsupported("the one-lane step calls other generated functions")
+    head, rest = source.split("static int casadi_f0(", 1)
+    block = rest[rest.index("{") + 1 : rest.index("\n}\n")]
+    decls, stmts = [], []
+    for raw in block.splitlines():
+        line = raw.strip()
+        if not line:
+            continue
+        if line.startswith("casadi_real "):
+            decls.append(line[len("casadi_real "):])
+        elif line == "return 0;":
+            continue
+        else:
+            stmts.append(line)
+    return head, decls, stmts
+
+
+def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: int,
+                          math: Literal["exact", "libmvec"] = "libmvec", name: str = "summary_run") -> str:
+    """C source of a ``name(Z0) -> S`` external advancing ``lanes`` runs per instruction.
+
+    Parameters
+    ----------
+    scalar_c : str
+        CasADi's C for the one-lane lock-step Function ``(Z (nz, 1), j) -> (Z_next, S (k, 1))``.
+    lanes : int
+        Vector width ``W`` (2, 4 or 8 with ``math="libmvec"``; any with ``"exact"``).
+    nz : int
+        Engine state length.
+    k : int
+        Summary signals per run and tick.
+    samples : int
+        Ticks ``N``.
+    math : {"exact", "libmvec"}
+        How ``sin``, ``cos`` and ``pow`` are evaluated (see the module docstring).
+    name : str
+        Exported Function name.
+
+    Returns
+    -------
+    str
+        The C file; input ``Z0`` dense ``(nz, W)``, output ``S`` dense ``(k, W * N)``
+        (column ``n * W + b`` is lane ``b`` at tick ``n``), as `build_summary_run`.
+
+    Raises
+    ------
+    Unsupported
+        If the scalar C holds an instruction without a vector form.
+    """
+    W = int(lanes)
+    if math == "libmvec":
+        if W not in LIBMVEC:
+            raise Unsupported(f"libmvec has no {W}-lane variant")
+        mvec = LIBMVEC[W]
+    elif math == "exact":
+        mvec = {}
+    else:
+        raise ValueError(f"math must be 'exact' or 'libmvec', not {math!r}")
+    head, decls, stmts = _body(scalar_c)
+    body = "\n".join("  " + line for line in _hoist(stmts, mvec))
+    declared = "\n".join(f"  vd {d}" for d in decls) + "\n" + "\n".join(f"  double {d.replace('a', 't')}" for d in decls)
+    protos = "\n".join(
+        f"extern vd {sym}(vd{', vd' if fn == 'pow' else ''});" for fn, sym in sorted(mvec.items())
+    )
+    api = _api(name, nz, k, W, samples)
+    return f"""{head}
+/* ---- lane-vector rewrite (ftcontrol.simd): {W} lanes, math = {math} ---- */
+#define W {W}
+{_helpers(W, protos)}
+static void lane_step(const vd* zin, double jt, vd* zout, vd* sout) {{
+{declared}
+{body}
+}}
+
+static int lane_run(const casadi_real* z0, casadi_real* s) {{
+  vd za[{nz}], zb[{nz}], so[{k}];
+  vd *zin = za, *zout = zb, *tmp;
+  for (int i = 0; i < {nz}; ++i) for (int b = 0; b < W; ++b) za[i][b] = z0 ? z0[b * {nz} + i] : 0.0;
+  for (long n = 0; n < {samples}; ++n) {{
+    lane_step(zin, (double)n, zout, so);
+    if (s) for (int b = 0; b < W; ++b) for (int r = 0; r < {k}; ++r) s[(n * W + b) * {k} + r] = so[r][b];
+    tmp = zin; zin = zout; zout = tmp;
+  }}
+  return 0;
+}}
+{api}
+"""
+
+
+def _helpers(W: int, protos: str) -> str:
+    """The vector type and the lane helpers of the rewritten C (``W`` lanes)."""
+    return f"""typedef double vd __attribute__((vector_size({8 * W})));
+typedef long long vl __attribute__((vector_size({8 * W})));
+{protos}
+static inline vd bc(double x) {{ vd r; for (int i = 0; i < W; ++i) r[i] = x; return r; }}
+static inline vl bcl(long long x) {{ vl r; for (int i = 0; i < W; ++i) r[i] = x; return r; }}
+/* a comparison mask (-1/0 per lane) as 1.0/0.0 */
+static inline vd b2d(vl m) {{ return (vd)(m & (vl)bc(1.0)); }}
+/* C truth of a double: non-zero, NaN included */
+static inline vl truth(vd x) {{ return x != 0.0; }}
+static inline vd sel(vl m, vd a, vd b) {{ return (vd)((m & (vl)a) | (~m & (vl)b)); }}
+static inline vd vfabs(vd x) {{ return (vd)((vl)x & bcl(0x7fffffffffffffffLL)); }}
+/* casadi_sign: -1, 1, or x itself (0, -0, NaN) */
+static inline vd vsign(vd x) {{ return sel(x < 0.0, bc(-1.0), sel(x > 0.0, bc(1.0), x)); }}
+#define LANES1(r, f, x) do {{ for (int i_ = 0; i_ < W; ++i_) r[i_] = f(x[i_]); }} while (0)
+#define LANES2(r, f, x, y) do {{ for (int i_ = 0; i_ < W; ++i_) r[i_] = f(x[i_], y[i_]); }} while (0)
+"""
+
+
+def _api(name: str, nz: int, k: int, W: int, samples: int) -> str:
+    return f"""
+static const casadi_int lane_s_in[3] = {{{nz}, {W}, 1}};
+static const casadi_int lane_s_out[3] = {{{k}, {W * samples}, 1}};
+CASADI_SYMBOL_EXPORT int {name}(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {{
+  return lane_run(arg[0], res[0]);
+}}
+CASADI_SYMBOL_EXPORT int {name}_checkout(void) {{ return 0; }}
+CASADI_SYMBOL_EXPORT void {name}_release(int mem) {{ }}
+CASADI_SYMBOL_EXPORT void {name}_incref(void) {{ }}
+CASADI_SYMBOL_EXPORT void {name}_decref(void) {{ }}
+CASADI_SYMBOL_EXPORT casadi_int {name}_n_in(void) {{ return 1; }}
+CASADI_SYMBOL_EXPORT casadi_int {name}_n_out(void) {{ return 1; }}
+CASADI_SYMBOL_EXPORT casadi_real {name}_default_in(casadi_int i) {{ return 0; }}
+CASADI_SYMBOL_EXPORT const char* {name}_name_in(casadi_int i) {{ return i == 0 ? "Z0" : 0; }}
+CASADI_SYMBOL_EXPORT const char* {name}_name_out(casadi_int i) {{ return i == 0 ? "S" : 0; }}
+CASADI_SYMBOL_EXPORT const casadi_int* {name}_sparsity_in(casadi_int i) {{ return i == 0 ? lane_s_in : 0; }}
+CASADI_SYMBOL_EXPORT const casadi_int* {name}_sparsity_out(casadi_int i) {{ return i == 0 ? lane_s_out : 0; }}
+CASADI_SYMBOL_EXPORT int {name}_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {{
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}}
+#ifdef __cplusplus
+}} /* extern "C" */
+#endif
+"""
+
+
+def cpu_flags() -> frozenset:
+    """The CPU's feature flags from ``/proc/cpuinfo`` (empty off Linux/x86-64)."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("flags"):
+                    return frozenset(line.split(":", 1)[1].split())
+    except OSError:
+        pass
+    return frozenset()
+
+
+#: Vector width -> (CPU flag it needs, gcc ISA flag); the x86-64 vector-ABI variants of libmvec.
+SIMD_ISA = {4: ("avx2", "-mavx2"), 8: ("avx512f", "-mavx512f")}
+
+
+def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int, math: str) -> ca.Function:
+    """The SIMD summary run for ``lanes`` lanes, compiled and cached on disk.
+
+    Parameters
+    ----------
+    step : casadi.Function
+        The engine's sample step.
+    model : LoopModel
+    lanes : int
+        Vector width (4 needs AVX2, 8 AVX-512).
+    band : float
+        Settling band.
+    samples : int
+        Ticks ``N``.
+    math : {"exact", "libmvec"}
+        See `vector_summary_source`.
+
+    Raises
+    ------
+    Unsupported
+        When the CPU, the compiler or the step cannot take the vector path (the
+        caller keeps the scalar one). The ISA flag is chosen from the running CPU,
+        and the cache key holds the source and every flag, so a library built for
+        one CPU is never loaded on another that lacks the instructions.
+    """
+    from symbolic import compiler as cc
+
+    from .cache import OPT, cache_directory, cached_library
+    from .lockstep import build_lockstep
+
+    isa = SIMD_ISA.get(int(lanes))
+    if isa is None or isa[0] not in cpu_flags():
+        raise Unsupported(f"{lanes} SIMD lanes need the CPU flag {isa[0] if isa else '(none)'}")
+    if cc.find_compiler() is None or cache_directory() is None:
+        raise Unsupported("the SIMD path needs gcc and a trusted cache directory")
+    one = build_lockstep(step, model, 1, band)
+    scratch = Path(tempfile.mkdtemp(dir=cc.private_directory()))
+    try:
+        scalar = cc.generate_c(one, scratch, "lane").read_text()
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    code = vector_summary_source(scalar, lanes, step.size1_in(0), model.m + 3, samples, math=math)
+    flags = [OPT, isa[1], *cc.MATH_FLAGS]
+
+    def build(target) -> None:
+        source = target.with_name("simd.c")
+        source.write_text(code)
+        cmd = [cc.find_compiler(), "-shared", "-fPIC", *flags, "-o", str(target), str(source), "-lmvec", "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        if proc.returncode != 0:
+            raise Unsupported(f"the SIMD build failed: {proc.stderr.strip()[:500]}")
+
+    library = cached_library("simd", code.encode(), " ".join(flags), build)
+    return ca.external("summary_run", str(library))
