@@ -215,7 +215,11 @@ class SimulationSettings:
     disturbance : tuple of str
         Expressions in ``t`` (and states) for each physical disturbance input; "0" if absent.
     substeps : int
-        RK4 steps per sample for the plant.
+        Integrator steps per sample for the plant.
+    integrator : {"rk4", "heun", "euler"}
+        The fixed-step method that integrates the plant over a sample:
+        classical fourth-order Runge-Kutta (default), Heun's second-order method
+        or explicit Euler (`ftcontrol.simulation.integrators`).
     delay : float
         One-way network delay in seconds; must be a whole number of samples.
     saturation : tuple of float or None
@@ -243,6 +247,7 @@ class SimulationSettings:
     x0: Optional[tuple[float, ...]] = setting(None, per="states")
     disturbance: tuple[str, ...] = setting((), per="disturbances")
     substeps: int = setting(4, range=AT_LEAST_ONE)
+    integrator: Literal["rk4", "heun", "euler"] = setting("rk4")
     delay: float = setting(0.0, unit="s", range=NONNEGATIVE, equation="Section 6.5.1")
     saturation: Optional[tuple[float, ...]] = setting(None, range=POSITIVE, per="inputs")
     saturation_kind: Literal["box", "norm", "thrust-tilt"] = setting("box")

@@ -195,7 +195,7 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
         name=problem.name, rhs=rhs, disturbance=dist, input_map=phi, inverse_input_map=phi_inv, law=parts.law,
         observer_terms=obs, lumped=lumped, observer=parts.observer,
         trigger=TriggerSpec.resolve(parts.trigger, dt, ctrl.gamma1, ctrl.gamma2), actuator=act, sample_time=dt,
-        substeps=int(s.substeps), divergence_bound=float(s.divergence_bound),
+        substeps=int(s.substeps), integrator=s.integrator, divergence_bound=float(s.divergence_bound),
         x0=tuple(s.x0) if s.x0 is not None else (0.0,) * len(xs), p0=tuple(float(plant.parameters[q]) for q in params),
         c_init=parts.c_init, identity_map=_is_identity(plant),
     )

@@ -96,3 +96,40 @@ def test_low_order_methods_approach_rk4_at_their_order_as_substeps_grow(name):
     rates = [math.log2(errs[k] / errs[k + 1]) for k in range(2)]
     for rate in rates:
         assert ORDERS[name] - 0.3 < rate < ORDERS[name] + 0.3, (errs, rates)
+
+
+def _problem_text(integrator_line):
+    return f"""
+[plant]
+model = "double-integrator"
+[reference]
+y = "sin(t)"
+[simulation]
+duration = 0.5
+x0 = [-1.5, 0.0]
+disturbance = "0.3*sin(2*t)"
+{integrator_line}
+"""
+
+def test_integrator_is_read_from_a_problem_file_and_used():
+    from ftcontrol.simulation import engine_for, simulate
+    from symbolic.problem_file import loads_problem
+
+    runs = {}
+    for name in ("rk4", "euler"):
+        problem = loads_problem(_problem_text(f'integrator = "{name}"'), "di.toml")
+        assert problem.simulation.integrator == name
+        assert engine_for(problem).model.integrator == name
+        runs[name] = simulate(problem, verify=False)
+        assert runs[name].status == "ok"
+    default = simulate(loads_problem(_problem_text(""), "di.toml"), verify=False)
+    np.testing.assert_array_equal(default.states, runs["rk4"].states)
+    assert not np.array_equal(runs["euler"].states, runs["rk4"].states)
+
+
+def test_an_unknown_integrator_in_a_file_names_the_field_and_the_choices():
+    from symbolic.errors import InputError
+    from symbolic.problem_file import loads_problem
+
+    with pytest.raises(InputError, match=r"simulation\.integrator.*rk4.*heun.*euler"):
+        loads_problem(_problem_text('integrator = "rk45"'), "di.toml")
