@@ -172,8 +172,32 @@ def observer(result, labels: Sequence[str], unit: str, title: str):
     return fig
 
 
-def triggering(results: dict, labels: Sequence[str], title: str):
-    """Triggering instants (raster) and the dynamic variable theta(t) for dynamic triggers.
+def event_rate(result, bin_width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Transmissions per second of each channel in bins of ``bin_width`` seconds.
+
+    With a 1 ms grid and thousands of events a raster of instants is a solid bar; the
+    rate shows where the trigger is busy and where it is silent.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    bin_width : float
+        Bin width in seconds (rounded to whole ticks).
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Bin start times ``(K,)`` and rates ``(m, K)`` in events per second.
+    """
+    k = max(1, int(round(bin_width / result.sample_time)))
+    ev = np.asarray(result.events, dtype=float)
+    K = ev.shape[1] // k
+    counts = ev[:, : K * k].reshape(ev.shape[0], K, k).sum(axis=2)
+    return result.time[: K * k : k], counts / (k * result.sample_time)
+
+
+def triggering(results: dict, labels: Sequence[str], title: str, bin_width: float = 0.05):
+    """Transmission rate per channel and the dynamic variable theta(t) for dynamic triggers.
 
     Parameters
     ----------
@@ -182,25 +206,25 @@ def triggering(results: dict, labels: Sequence[str], title: str):
     labels : sequence of str
         Channel names.
     title : str
+    bin_width : float
+        Width of the rate bins in seconds.
     """
     plt = _plt()
     fig, ax = plt.subplots(2, 1, figsize=(7.5, 5.0), sharex=True, constrained_layout=True)
     m = len(labels)
-    yt, yl = [], []
-    for i, (name, r) in enumerate(results.items()):
-        for j, times in enumerate(r.event_times):
-            y = i * (m + 1) + j
-            ax[0].plot(times, np.full(times.size, y), "|", color=COLORS.get(name), markersize=4, label=name if j == 0 else None)
-            yt.append(y)
-            yl.append(f"{name} {labels[j]}")
+    styles = ("-", "--", ":", "-.")
+    for name, r in results.items():
+        t, rate = event_rate(r, bin_width)
+        for j in range(m):
+            ax[0].step(t, rate[j], where="post", color=COLORS.get(name), lw=0.9, ls=styles[j % 4],
+                       label=f"{name}, {labels[j]} ({int(r.events[j].sum())} events)")
         if np.any(r.theta != 0):
             for j in range(m):
-                ax[1].plot(r.time, r.theta[j], color=COLORS.get(name), lw=0.9, ls=("-", "--", ":", "-.")[j % 4], label=f"{name}, {labels[j]}")
-    ax[0].set_yticks(yt, yl, fontsize="x-small")
-    ax[0].set_ylabel("events")
-    # Room above the top raster row for the legend, so it hides no event.
-    ax[0].set_ylim(-0.5, max(yt) + 1.5 if yt else 1.0)
-    ax[0].legend(loc="upper right", fontsize="small", ncol=len(results))
+                ax[1].plot(r.time, r.theta[j], color=COLORS.get(name), lw=0.9, ls=styles[j % 4], label=f"{name}, {labels[j]}")
+    ax[0].set_ylabel(f"transmissions [1/s] ({bin_width * 1e3:g} ms bins)")
+    ax[0].set_ylim(0.0, 1.25 / min(r.sample_time for r in results.values()))
+    ax[0].grid(True, alpha=0.3)
+    ax[0].legend(loc="upper right", fontsize="x-small", ncol=max(1, len(results)))
     ax[1].axhline(0, color="k", lw=0.8)
     ax[1].set_ylabel("theta [(input unit)^2]")
     ax[1].legend(loc="upper right", fontsize="small")
@@ -288,6 +312,8 @@ def sweep(x: Sequence[float], ys: dict, xlabel: str, ylabel: str, title: str, lo
         ax.plot(x, y, "o-", color=f"C{k}", label=lab)
     if logy:
         ax.set_yscale("log")
+    elif all(v >= 0 for y in ys.values() for v in y if v is not None):
+        ax.set_ylim(bottom=0.0)  # honest scale: a small change must look small
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
@@ -295,6 +321,7 @@ def sweep(x: Sequence[float], ys: dict, xlabel: str, ylabel: str, title: str, lo
     if right is not None:
         ax2 = ax.twinx()
         (h,) = ax2.plot(x, right[1], "s--", color="k", label=right[0])
+        ax2.set_ylim(0.0, 1.15 * max(right[1]))  # from zero: a 1 % change must not look like a jump
         ax2.set_ylabel(right[2])
         handles.append(h)
         names.append(right[0])
@@ -303,4 +330,67 @@ def sweep(x: Sequence[float], ys: dict, xlabel: str, ylabel: str, title: str, lo
     return fig
 
 
-__all__ = ["COLORS", "tracking", "errors", "inputs", "observer", "triggering", "cumulative_events", "inter_event_histogram", "sweep"]
+def _y_data(ax) -> np.ndarray:
+    """Finite y values of the data drawn in data coordinates on ``ax`` (lines, markers, bars)."""
+    vals = []
+    for line in ax.get_lines():
+        if line.get_transform().contains_branch_seperately(ax.transData)[1]:
+            vals.append(np.asarray(line.get_ydata(), dtype=float).ravel())
+    for coll in ax.collections:
+        off = np.asarray(coll.get_offsets(), dtype=float)
+        if off.size:
+            vals.append(off[:, 1])
+    for patch in ax.patches:
+        bb = patch.get_bbox()
+        vals.append(np.array([bb.y0, bb.y1], dtype=float))
+    v = np.concatenate(vals) if vals else np.array([])
+    return v[np.isfinite(v)]
+
+
+def figure_problems(fig, min_span: float = 0.05) -> list[str]:
+    """What makes a report figure mislead: missing labels or units, or a zoomed y axis.
+
+    Checked on every axes that shows data: a y label with a unit in brackets
+    (``[rad]``, ``[-]`` for a pure number); an x label with a unit on the axes, or on
+    another axes sharing its x axis; and, for a linear y axis, a range at least
+    ``min_span`` of the largest ``|y|`` drawn, unless the label says ``zoom``.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    min_span : float
+        Smallest allowed ``(y_max - y_min) / max |y|`` of a linear axis.
+
+    Returns
+    -------
+    list of str
+        One message per problem; empty when the figure is fine.
+    """
+    import re
+
+    unit = re.compile(r"\[[^\]]+\]")
+    out = []
+    axes = [a for a in fig.axes if a.get_visible() and (a.get_lines() or a.collections or a.patches)]
+    for a in axes:
+        name = a.get_title() or fig.get_suptitle() or "axes"
+        ylabel = a.get_ylabel()
+        if not unit.search(ylabel):
+            # A twin axis (same x) with no data of its own is not drawn here; a shared-y
+            # panel takes its label from the first panel of the row.
+            shared_y = [b for b in a.get_shared_y_axes().get_siblings(a) if b is not a and unit.search(b.get_ylabel())]
+            if not shared_y:
+                out.append(f"{name}: y label {ylabel!r} has no unit in brackets")
+        xlabels = [b.get_xlabel() for b in a.get_shared_x_axes().get_siblings(a)] + [a.get_xlabel()]
+        twins = [b.get_xlabel() for b in fig.axes if b is not a and b.bbox.bounds == a.bbox.bounds]
+        if not any(unit.search(x) for x in xlabels + twins):
+            out.append(f"{name}: no x label with a unit")
+        if a.get_yscale() == "linear" and "zoom" not in ylabel.lower():
+            y = _y_data(a)
+            lo, hi = a.get_ylim()
+            mag = float(np.max(np.abs(y))) if y.size else 0.0
+            if mag > 0 and abs(hi - lo) < min_span * mag:
+                out.append(f"{name}: y axis {ylabel!r} spans {abs(hi - lo):.3g}, less than {min_span:.0%} of the data's magnitude {mag:.3g}")
+    return out
+
+
+__all__ = ["COLORS", "event_rate", "figure_problems", "tracking", "errors", "inputs", "observer", "triggering", "cumulative_events", "inter_event_histogram", "sweep"]

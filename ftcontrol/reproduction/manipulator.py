@@ -26,7 +26,7 @@ FIGURES = {
     "errors": "tracking errors |e1| (log scale) with the settle band",
     "torques": "proposed: applied (held, saturated) vs commanded torques, first 2 s",
     "observer": "proposed: FTDO estimate vs the true lumped disturbance D = M(q)^-1 d",
-    "triggering": "triggering instants and theta(t): Girard sign vs the paper's sign",
+    "triggering": "transmission rate (50 ms bins) and theta(t): Girard sign vs the paper's sign",
     "cumulative_events": "cumulative transmissions of every controller",
     "inter_event_histogram": "inter-event times, DETM (proposed) vs static (set-ft)",
 }
@@ -198,7 +198,7 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
     art.figure(figures.inputs(p.time, p.inputs, cmd, ["tau1", "tau2"], "N m", "Manipulator (proposed): torques", lim, t_max=2.0), "torques")
     art.figure(figures.observer(p, labels, "rad/s^2", "Manipulator (proposed): FTDO estimate vs true D = M(q)^-1 d"), "observer")
     art.figure(figures.triggering({"proposed": p, PAPER_SIGN: results[PAPER_SIGN]}, labels,
-                                  "Manipulator: triggering instants and theta (Girard vs paper sign)"), "triggering")
+                                  "Manipulator: transmission rate and theta (Girard vs paper sign)"), "triggering")
     art.figure(figures.cumulative_events(results, "Manipulator: cumulative events"), "cumulative_events")
     art.figure(figures.inter_event_histogram({"proposed": p, "set-ft": results["set-ft"]}, p.sample_time,
                                              "Manipulator: inter-event times, DETM vs static trigger"), "inter_event_histogram")

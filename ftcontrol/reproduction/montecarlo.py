@@ -291,13 +291,22 @@ def _figure(summary: dict, fine: dict, radii, b: dict, dt: float, dt_fine: float
             a.plot(radii, [np.nan if v is None else v for v in mx], "v--", color=color, label=f"{law} max (settled runs)")
             bad = [R for R in radii if s[R]["t_e1"]["settled"] < s[R]["t_e1"]["n"]]
             if bad:
-                a.plot(bad, [0.05] * len(bad), "x", color=color, ms=9, mew=2, label=f"{law}: some runs faulted or never settled")
+                # Marked in a strip at the top of the panel (axes coordinates), never at
+                # t = 0 s, where a marker would read as "settled at once".
+                y = 0.96 if color == "C1" else 0.91
+                a.plot(bad, [y] * len(bad), "x", color=color, ms=9, mew=2, transform=a.get_xaxis_transform(), clip_on=False,
+                       label=f"{law}: some runs faulted or never settled (top strip: no settling time)")
+                for R in bad:
+                    n, ok = s[R]["t_e1"]["n"], s[R]["t_e1"]["settled"]
+                    a.annotate(f"{n - ok}/{n}", (R, y), xycoords=a.get_xaxis_transform(), xytext=(6, -3), textcoords="offset points",
+                               fontsize="x-small", color=color)
         if case == "nominal":
             fm = [fine[R]["t_e1"]["max_settled"] for R in radii]
             a.plot(radii, [np.nan if v is None else v for v in fm], "*", color="k", ms=9, label=f"ft-cont max at dt = {dt_fine * 1e3:g} ms")
         a.axhline(b["T_star"], color="k", lw=1, label=f"T* = {b['T_star']:.3g} s")
         a.axhline(b["T_phi"], color="k", lw=1, ls=":", label=f"T(phi) = {b['T_phi']:.3g} s")
         a.set_xscale("log")
+        a.set_ylim(bottom=0.0)
         a.set_xlabel("initial-condition radius R [state units]")
         a.set_title({"nominal": "nominal (oracle D, no saturation)", "ftdo": "FTDO, no saturation", "ftdo+sat": "FTDO + torque limit"}[case], fontsize="medium")
         a.grid(True, which="both", alpha=0.3)

@@ -22,7 +22,7 @@ FIGURES = {
     "tracking": "helix tracking, x, y, z of every controller",
     "tilt": "proposed: thrust and roll/pitch commands from the applied force (limits dotted)",
     "observer": "proposed: FTDO estimate vs true lumped disturbance per axis",
-    "triggering": "proposed: triggering instants and theta(t)",
+    "triggering": "proposed: transmission rate (50 ms bins) and theta(t)",
     "inter_event_histogram": "inter-event times, DETM (proposed) vs static (set-ft)",
 }
 
@@ -116,7 +116,7 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
     fig = _tilt_figure(p.time, thrust, phi, theta, float(sim.saturation[0]) if sim.saturation else None)
     art.figure(fig, "tilt")
     art.figure(figures.observer(p, labels, "m/s^2", "Quadrotor (proposed): FTDO estimate vs true D"), "observer")
-    art.figure(figures.triggering({"proposed": p}, labels, "Quadrotor (proposed): triggering instants and theta"), "triggering")
+    art.figure(figures.triggering({"proposed": p}, labels, "Quadrotor (proposed): transmission rate and theta"), "triggering")
     art.figure(figures.inter_event_histogram({"proposed": p, "set-ft": results["set-ft"]}, p.sample_time,
                                              "Quadrotor: inter-event times, DETM vs static trigger"), "inter_event_histogram")
     tilt_max = float(np.max(np.abs(np.concatenate([phi, theta]))))

@@ -7,6 +7,8 @@ Table 3's values.
 """
 from __future__ import annotations
 
+import numpy as np
+
 from symbolic.problem_file import load_problem
 
 from . import figures
@@ -82,7 +84,7 @@ def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
     idx_rows = index_rows(metrics, ["q1", "q2"], ["tau1", "tau2"])
     art.table("indices", idx_header, idx_rows)
     art.figure(figures.sweep(list(delays), {"RMS e1 q1": [r[1] for r in rows], "RMS e1 q2": [r[2] for r in rows]}, "one-way delay tau_d [ms]",
-                             "RMS tracking error after metrics_from [rad]", "Manipulator: delay sweep (Table 6)", logy=True,
+                             f"RMS tracking error e1, t >= {fmt(problem.simulation.metrics_from)} s [rad]", "Manipulator: delay sweep (Table 6)", logy=True,
                              right=("events", [r[3] for r in rows], "events [-]")), "delay_sweep")
     paper = [pv for pv in values_for("delay") if "@" not in pv.metric or int(pv.metric.split("@")[1][:-2]) in delays]
     cmp_rows = comparison_rows(paper, ours, delay_reason)
@@ -138,19 +140,7 @@ def detm_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
     art.json("metrics.json", metrics)
     header = ("parameter", "value", "events", "update reduction [%]", "RMS e1 q1 [rad]", "RMS e1 q2 [rad]", "settling [s]")
     art.table("detm_sweep", header, rows)
-    plt = figures._plt()
-    fig, ax = plt.subplots(figsize=(7.0, 4.0), constrained_layout=True)
-    for i, k in enumerate(grids):
-        pts = [r for r in rows if r[0] == k]
-        ax.plot([r[2] for r in pts], [max(r[4], r[5]) for r in pts], "o-", color=f"C{i}", label=f"{k} swept (others Table 3)")
-        for r in pts:
-            ax.annotate(f"{r[1]:g}", (r[2], max(r[4], r[5])), fontsize="x-small", xytext=(3, 3), textcoords="offset points")
-    ax.set_xlabel("events [-]")
-    ax.set_ylabel("worst-joint RMS e1 after metrics_from [rad]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
-    fig.suptitle("Manipulator: DETM parameters, events vs RMS (Figure 2)")
-    art.figure(fig, "detm_sweep")
+    art.figure(_sweep_figure(rows, grids, float(problem.simulation.metrics_from)), "detm_sweep")
     lines = [
         "# DETM parameter sweep (Figure 2)",
         "",
@@ -163,6 +153,33 @@ def detm_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "",
     ]
     return {"metrics": metrics, "rows": rows, "report": art.text("report.md", "\n".join(lines))}
+
+
+def _sweep_figure(rows: list, grids: dict, metrics_from: float):
+    """Events against worst-joint RMS, one panel per swept parameter, both axes from zero.
+
+    From zero, because the RMS changes by well under 1 % across the grids: a zoomed
+    axis would draw that as a large effect. Point labels alternate above and below
+    the curve so that neighbours do not overprint.
+    """
+    plt = figures._plt()
+    fig, ax = plt.subplots(1, len(grids), figsize=(11.0, 3.8), sharey=True, constrained_layout=True)
+    ax = np.atleast_1d(ax)
+    for i, k in enumerate(grids):
+        pts = [r for r in rows if r[0] == k]
+        x, y = [r[2] for r in pts], [max(r[4], r[5]) for r in pts]
+        ax[i].plot(x, y, "o-", color=f"C{i}", label=f"{k} swept (others Table 3)")
+        for n, r in enumerate(pts):
+            ax[i].annotate(f"{k} = {r[1]:g}", (x[n], y[n]), fontsize="x-small", xytext=(4, 8 if n % 2 == 0 else -14),
+                           textcoords="offset points")
+        ax[i].set_xlim(0.0, 1.15 * max(x))
+        ax[i].set_ylim(0.0, 1.3 * max(max(r[4], r[5]) for r in rows))
+        ax[i].set_xlabel("events [-]")
+        ax[i].set_title(f"{k} swept", fontsize="medium")
+        ax[i].grid(True, alpha=0.3)
+    ax[0].set_ylabel(f"worst-joint RMS e1, t >= {metrics_from:g} s [rad]")
+    fig.suptitle("Manipulator: DETM parameters, events vs RMS (Figure 2)")
+    return fig
 
 
 __all__ = ["GRIDS", "delay_sweep", "detm_sweep", "delay_reason"]

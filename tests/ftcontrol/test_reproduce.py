@@ -13,13 +13,30 @@ from ftcontrol.reproduction.paper_values import values_for
 
 
 @pytest.fixture(scope="module")
-def manip(tmp_path_factory):
+def figure_checks():
+    """Every figure an experiment saves, checked by `figures.figure_problems` before it is written."""
+    from ftcontrol.reproduction import artefacts, figures
+
+    found = {}
+    original = artefacts.Artefacts.figure
+
+    def checked(self, fig, stem):
+        found[f"{self.root.name}/{stem}"] = figures.figure_problems(fig)
+        return original(self, fig, stem)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(artefacts.Artefacts, "figure", checked)
+        yield found
+
+
+@pytest.fixture(scope="module")
+def manip(tmp_path_factory, figure_checks):
     out = tmp_path_factory.mktemp("manipulator")
     return out, manipulator(out, quick=True, progress_bar=False)
 
 
 @pytest.fixture(scope="module")
-def mc(tmp_path_factory):
+def mc(tmp_path_factory, figure_checks):
     out = tmp_path_factory.mktemp("montecarlo")
     return out, monte_carlo(out, quick=True, progress_bar=False, radii=(1.0, 10.0, 1000.0), samples=2)
 
@@ -123,3 +140,34 @@ def test_cli_rejects_unknown_experiment(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["reproduce", "pendulum"])
     assert exc.value.code == 2
+
+
+def test_every_report_figure_is_labelled_and_not_zoomed(manip, mc, figure_checks, tmp_path):
+    from ftcontrol.reproduction import run_experiment
+
+    for name in ("quadrotor", "delay", "detm-sweep"):
+        run_experiment(name, tmp_path / name, quick=True, progress_bar=False)
+    assert len(figure_checks) >= 15
+    bad = {stem: p for stem, p in figure_checks.items() if p}
+    assert not bad, bad
+
+
+def test_figure_check_can_fail():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ftcontrol.reproduction.figures import figure_problems
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1, 2], [4120, 4150, 4170])  # a 1.2 % change drawn as a jump
+    ax.set_ylabel("events")
+    problems = figure_problems(fig)
+    assert any("no unit" in p for p in problems) and any("x label" in p for p in problems)
+    assert any("spans" in p for p in problems)
+    ax.set_ylabel("events [-]")
+    ax.set_xlabel("delay [ms]")
+    ax.set_ylim(0, 4500)
+    assert figure_problems(fig) == []
+    plt.close(fig)
