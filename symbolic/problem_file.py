@@ -47,7 +47,7 @@ else:  # pragma: no cover - Python 3.10
 MAX_FILE_BYTES = 1_000_000
 
 SECTIONS = ("plant", "reference", *SETTINGS_SECTIONS)
-PLANT_KEYS = ("name", "description", "model", "states", "input", "f", "g", "parameters", "channel")
+PLANT_KEYS = ("name", "description", "model", "states", "input", "f", "g", "parameters", "channel", "domain")
 CHANNEL_KEYS = ("name", "states", "input", "f", "g")
 REFERENCE_KEYS = ("y",)
 
@@ -185,6 +185,7 @@ class _Reader:
         if "plant" not in raw:
             raise self.error("plant", "the [plant] table is required (states, input, f, or a built-in model)")
         plant, label = self.plant(self.table(raw["plant"], "plant"))
+        self.domain(raw["plant"].get("domain"), plant)
         params = {str(s): s for s in plant.parameters}
         references = self.references(raw.get("reference", {}), plant, params)
         settings = {}
@@ -242,6 +243,20 @@ class _Reader:
             label_j = self.label(spec.get("name"), f"{where}.name") if where != "plant" else None
             channels.append(self.channel(spec, where, states, inp, params, label_j or label or "plant"))
         return self.assemble(channels, params, label or "plant", description, taken), label or (channels[0].name if len(channels) == 1 else "plant")
+
+    def domain(self, value: Any, plant: MultiChannelPlant) -> None:
+        # [plant.domain]: x = [lo, hi] per state, the region the verdict's domain checks cover.
+        if value is None:
+            return
+        table = self.table(value, "plant.domain")
+        states = [str(s) for s in plant.states]
+        for name, interval in table.items():
+            field = f"plant.domain.{name}"
+            if name not in states:
+                raise self.error(field, f"is not a state{_hint(name, states)}; states: {', '.join(states)}")
+            lo_hi = self.numbers(interval, field)
+            if len(lo_hi) != 2 or not lo_hi[0] < lo_hi[1]:
+                raise self.error(field, f"expected [lo, hi] with lo < hi, got {interval!r}")
 
     def label(self, value: Any, field: str) -> Optional[str]:
         if value is None:

@@ -320,8 +320,9 @@ def smoothness_findings(inp: Inputs) -> list[Finding]:
             gamma2_patched = True
         if gamma2_patched:
             note = f"; for n = {n_max} sig(e, gamma2) is patched too in the steps i < n with gamma2 = {fmt(inp.gamma2)} < n - i + 1"
+        resid = f"; residual g(w) = {fmt(g)} per unit k_i1" if math.isfinite(g) else " (its residual is defined once 0 < gamma1 < 1, see C1)"
         out.append(Finding("C7", "pass" if ok else "fail", inp.patch_width, "patch_width > 0", inp.patch_width, "(21)-(25); audit 3", "necessary",
-                           (f"polynomial patch of half-width {fmt(inp.patch_width)} makes alpha_i smooth; residual g(w) = {fmt(g)} per unit k_i1{note}" if ok
+                           (f"polynomial patch of half-width {fmt(inp.patch_width)} makes alpha_i smooth{resid}{note}" if ok
                             else "patch_width must be > 0 for the patch to remove the singularity")))
     else:
         out.append(Finding("C7", "pass", None, "command filter (audit 3, remedy 2)", None, "(21)-(25); audit 3", "necessary",

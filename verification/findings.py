@@ -28,10 +28,10 @@ from symbolic import schema
 from symbolic.schema import Range
 from symbolic.settings import SECTIONS
 
-Status = Literal["pass", "fail", "unknown", "uncertified", "info"]
+Status = Literal["pass", "fail", "unknown", "uncertified", "info", "conditional", "warn"]
 Kind = Literal["necessary", "sufficient", "report-only", "estimate"]
 
-STATUSES = ("pass", "fail", "unknown", "uncertified", "info")
+STATUSES = ("pass", "fail", "unknown", "uncertified", "info", "conditional", "warn")
 KINDS = ("necessary", "sufficient", "report-only", "estimate")
 
 #: Relative tolerance of every comparison (documented in docs/verification.md).
@@ -47,9 +47,12 @@ class Finding:
     id : str
         Checklist id (``"C3"``); sub-conditions add a suffix (``"D3.38"``,
         ``"C3[q2].2"`` names channel ``q2``, step 2).
-    status : {"pass", "fail", "unknown", "uncertified", "info"}
+    status : {"pass", "fail", "unknown", "uncertified", "info", "conditional", "warn"}
         The verdict; ``"uncertified"`` marks a quantity no proof covers
-        (e.g. ``T_obs``, audit 2.2), ``"info"`` a value reported without a verdict.
+        (e.g. ``T_obs``, audit 2.2), ``"info"`` a value reported without a verdict,
+        ``"conditional"`` a condition that holds only under a named assumption (it
+        makes the report's verdict ``conditional``), ``"warn"`` a report-only or
+        estimate condition that is not met (it never blocks, so it never says "fail").
     value : float or None
         The quantity tested (the left-hand side).
     requirement : str

@@ -171,6 +171,7 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
         return out, bounds
     lo, hi = theorem1_window(inp.l, inp.alpha2, inp.beta2)
     dbar = inp.disturbance_bound
+    tag = " (D_bar estimated along the nominal run, see O8)" if inp.extra.get("disturbance_estimated") else ""
     o4_kind = "sufficient" if mode == "paper" else "report-only"
     req = f"{fmt(lo)} < D_bar < {fmt(hi)}"
     bounds["observer_window"] = [lo, hi]
@@ -181,7 +182,7 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
         iv = Interval(lo, hi, "neither")
         ok = iv.contains(dbar)
         out.append(Finding("O4", "pass" if ok else "fail", dbar, req, iv.margin(dbar), "Thm 1 (paper-literal); audit B6", o4_kind,
-                           f"D_bar = {fmt(dbar)} is {'inside' if ok else 'outside'} the paper's window" + ("" if mode == "paper" else "; this does not certify the observer (its proof fails)")))
+                           f"D_bar = {fmt(dbar)} is {'inside' if ok else 'outside'} the paper's window" + ("" if mode == "paper" else "; this does not certify the observer (its proof fails)") + tag))
     if mode == "paper":
         if dbar is not None:
             t = paper_observer_time(inp.l, inp.alpha1, inp.alpha2, inp.beta1, inp.beta2, dbar, literal=True)
@@ -189,7 +190,8 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
             bounds["T_obs"] = t if math.isfinite(t) else None
             bounds["T_obs_status"] = "paper-literal (not a bound)"
             out.append(Finding("O6", "pass" if ok else "fail", t, "T_obs of Eq. (12) with p1 = alpha1 + 1/2 > 0", t if math.isfinite(t) else None, "(12), (17)", "sufficient",
-                               f"Eq. (12) as printed gives T_obs = {fmt(t)} s" + ("" if ok else ": p1 = alpha1 + 1/2 > 1 makes the 'time' negative (audit B1)")))
+                               (f"Eq. (12) as printed gives T_obs = {fmt(t)} s" if math.isfinite(t) else f"Eq. (12) as printed is undefined at D_bar = {fmt(dbar)} (a constant c1, c2 is not positive)")
+                               + ("" if ok or not math.isfinite(t) else ": p1 = alpha1 + 1/2 > 1 makes the 'time' negative (audit B1)")))
         else:
             bounds["T_obs_status"] = "paper-literal: needs observer.disturbance_bound"
         return out, bounds
@@ -199,8 +201,12 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
     f = lambda d: paper_observer_time(inp.l, inp.alpha1, inp.alpha2, inp.beta1, inp.beta2, d)  # noqa: E731
     if dbar is not None:
         t = f(dbar)
-        out.append(Finding("O6", "info", t, f"T_obs^pap(D_bar = {fmt(dbar)})", None, "(12), (17) corrected exponents; audit 2.2", "estimate",
-                           f"the paper-intended formula gives {fmt(t)} s at D_bar = {fmt(dbar)}; NOT a bound (refuted by simulation)"))
+        if math.isfinite(t):
+            text = f"the paper-intended formula gives {fmt(t)} s at D_bar = {fmt(dbar)}; NOT a bound (refuted by simulation){tag}"
+        else:
+            text = (f"the paper-intended formula is undefined at D_bar = {fmt(dbar)}: its constants c1, c2 are positive only for "
+                    f"D_bar in ({fmt(plo)}, {fmt(phi_)}){tag}")
+        out.append(Finding("O6", "info", t if math.isfinite(t) else None, f"T_obs^pap(D_bar = {fmt(dbar)})", None, "(12), (17) corrected exponents; audit 2.2", "estimate", text))
     elif plo < phi_:
         dmin, tmin = _golden_min(lambda d: f(d) if math.isfinite(f(d)) else math.inf, plo * (1 + 1e-9), phi_ * (1 - 1e-9))
         out.append(Finding("O6", "info", tmin, f"min over D_bar in ({fmt(plo)}, {fmt(phi_)}) of T_obs^pap", None, "(12), (17) corrected exponents; audit 2.2", "estimate",
@@ -208,7 +214,7 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
     rate = inp.disturbance_rate_bound
     out.append(Finding("O7", "info", rate, "residual e_D_bar from sup|dD/dt| (simulation only)", None, "audit 2.2", "estimate",
                        "with |dD/dt| <= L the observer error is ultimately bounded, not convergent; |e_D| scales like L^(alpha1/alpha2) for small L"
-                       + ("" if rate is None else f" (L = {fmt(rate)})")))
+                       + ("" if rate is None else f" (L = {fmt(rate)}{', estimated' if tag else ''})")))
     return out, bounds
 
 
@@ -267,4 +273,50 @@ def empirical_observer_time(inp: Inputs, radii=(1.0, 1e2, 1e4), angles: int = 12
     return worst
 
 
-__all__ = ["theorem1_window", "positivity_window", "paper_observer_time", "observer_findings", "empirical_observer_time"]
+__all__ = ["theorem1_window", "positivity_window", "paper_observer_time", "observer_findings", "empirical_observer_time", "disturbance_rows"]
+
+
+def disturbance_rows(inp: Inputs, run: Optional[dict]):
+    """O8: ``sup|D|`` and ``sup|dD/dt|`` of the lumped disturbance along the nominal run.
+
+    When ``[simulation]`` gives a disturbance and the observer bounds are not
+    declared, the estimates replace them in O4, O6 and O7 (each says so) and the
+    row is ``conditional``: the bound is estimated on one run, not declared. A
+    declared bound that the nominal run exceeds fails (the assumption is false).
+
+    Parameters
+    ----------
+    inp : Inputs
+        The declared ``disturbance_bound`` and ``disturbance_rate_bound``.
+    run : dict or None
+        The ``run`` part of `ftcontrol.loop_evidence.loop_evidence`; uses
+        ``sup_D`` and ``sup_dD`` (per channel, None without a disturbance).
+
+    Returns
+    -------
+    inputs : Inputs
+        ``inp``, with the estimates filled in where nothing was declared.
+    findings : list of Finding
+        Zero or one O8 row.
+    """
+    import dataclasses
+
+    if not run or run.get("sup_D") is None or not inp.observer_enabled:
+        return inp, []
+    d_est, r_est = max(run["sup_D"]), max(run["sup_dD"])
+    eq = "Thm 1 (D bounded, dD/dt bounded); audit 2.2"
+    declared_d, declared_r = inp.disturbance_bound, inp.disturbance_rate_bound
+    bad = [f"{name} = {fmt(dec)} < {fmt(est)} on the nominal run" for name, dec, est in
+           (("observer.disturbance_bound", declared_d, d_est), ("observer.disturbance_rate_bound", declared_r, r_est)) if dec is not None and dec < est]
+    if bad:
+        return inp, [Finding("O8", "fail", d_est, "declared bounds cover the nominal run", None, eq, "necessary",
+                             "the declared disturbance bound is exceeded along the nominal run: " + "; ".join(bad))]
+    if declared_d is not None and declared_r is not None:
+        return inp, [Finding("O8", "pass", d_est, "declared bounds cover the nominal run", None, eq, "necessary",
+                             f"the declared bounds cover the nominal run (sup|D| = {fmt(d_est)}, sup|dD/dt| = {fmt(r_est)})")]
+    new = dataclasses.replace(inp, disturbance_bound=declared_d if declared_d is not None else d_est,
+                              disturbance_rate_bound=declared_r if declared_r is not None else r_est,
+                              extra={**inp.extra, "disturbance_estimated": True})
+    return new, [Finding("O8", "conditional", d_est, "sup|D|, sup|dD/dt| declared", None, eq, "estimate",
+                         f"sup|D| = {fmt(d_est)} and sup|dD/dt| = {fmt(r_est)} are ESTIMATED along the nominal run from simulation.disturbance, "
+                         "not declared; the observer rows use them (declare observer.disturbance_bound and disturbance_rate_bound to own them)")]

@@ -8,10 +8,13 @@ Modes
     The paper's literal conditions: Eqs. (38), (39), ``eta < k_n3``, Theorem 1's
     window and ranges, Eq. (12) as printed, Eq. (30) with the paper's constants.
 ``"compare"``
-    Both; the verdict (`GainReport.ok`) is the corrected one.
+    Both; the verdict (`GainReport.verdict`) is the corrected one.
 
-A report is ``ok`` when no necessary or sufficient finding fails or is
-``unknown``; ``report-only`` and ``estimate`` findings never block.
+The verdict has three levels: ``failed`` when a necessary or sufficient finding
+fails or is ``unknown``; ``conditional`` when nothing blocks but a finding holds
+only under a named assumption; ``certified`` otherwise. ``ok`` is
+``verdict != "failed"``. ``report-only`` and ``estimate`` findings never block;
+when they are not met they say ``warn``.
 """
 from __future__ import annotations
 
@@ -28,10 +31,11 @@ from symbolic.settings import lyapunov_exponents
 
 from . import controller as ctl
 from . import observer as obs
-from . import sampling, trigger
-from .findings import Finding, compare, finite_or_none, fmt
+from . import domain, sampling, trigger
+from .findings import Finding, compare, fmt
 from .inputs import Inputs, read_inputs
 from .lemmas import patch_residual, residual_level, t_l1, t_phi, t_star
+from .render import TABLE_WIDTH, VERDICT_COLOR, clean, compare_markdown, compare_rows, decisive, md, message_text, painter, wrapped_rows
 
 MODES = ("corrected", "paper", "compare")
 
@@ -47,6 +51,7 @@ DEFAULT_OPTIONS = {
     "theta_update": "euler",  # discretisation of theta for D5: "euler" or "exact"
     "C_H": None,  # Hoelder constant of eps for the MIET (D4)
     "L": None,  # Lipschitz constant of eps for the MIET (D4)
+    "sampled": None,  # numbers of the loop that runs (ftcontrol.loop_evidence); None: S2 is conditional
 }
 
 
@@ -83,9 +88,33 @@ class GainReport:
     source: Optional[str] = None
 
     @property
+    def verdict(self) -> str:
+        """``"failed"``, ``"conditional"`` or ``"certified"`` (docs/verification.md).
+
+        *failed*: a necessary or sufficient finding fails or cannot be decided
+        (this includes the sampled-data rows S2, which predict the sampled loop).
+        *conditional*: nothing blocks, but at least one finding holds only under a
+        named assumption (status ``"conditional"``, listed by `assumptions`).
+        *certified*: neither.
+        """
+        if any(f.blocking for f in self.findings):
+            return "failed"
+        if any(f.status == "conditional" for f in self.findings):
+            return "conditional"
+        return "certified"
+
+    @property
     def ok(self) -> bool:
-        """True when every necessary and sufficient finding passes (or is info/uncertified)."""
+        """``verdict != "failed"``: no necessary or sufficient finding fails or is unknown."""
         return not any(f.blocking for f in self.findings)
+
+    @property
+    def assumptions(self) -> tuple:
+        """The messages of the ``"conditional"`` findings: what a conditional verdict assumes."""
+        return tuple(f"{f.id}: {f.message}" for f in self.findings if f.status == "conditional")
+
+    def _shown(self, failures_only: bool) -> tuple:
+        return tuple(f for f in self.findings if decisive(f)) if failures_only else self.findings
 
     @property
     def failures(self) -> tuple:
@@ -136,7 +165,7 @@ class GainReport:
         dict
             Also ``ignored`` when ids were dropped; non-finite numbers become None.
         """
-        d = {"ok": self.ok, "mode": self.mode, "findings": [f.to_dict() for f in self.findings], "bounds": _clean(self.bounds)}
+        d = {"verdict": self.verdict, "ok": self.ok, "assumptions": list(self.assumptions), "mode": self.mode, "findings": [f.to_dict() for f in self.findings], "bounds": clean(self.bounds)}
         if self.ignored:
             d["ignored"] = list(self.ignored)
         if self.paper is not None:
@@ -174,8 +203,13 @@ class GainReport:
             out.append(f"residual set: V_e <= {fmt(b['residual_level'])} (|e_i| <= {fmt(b.get('residual_error'))}){' + unknown terms' if b.get('delta_unknown') else ''}")
         return out
 
-    def to_markdown(self) -> str:
+    def to_markdown(self, failures_only: bool = False) -> str:
         """A Markdown table of the findings followed by the bounds.
+
+        Parameters
+        ----------
+        failures_only : bool
+            Keep only the rows that decide the verdict (blocking or conditional).
 
         Returns
         -------
@@ -184,14 +218,14 @@ class GainReport:
             of the bounds; in compare mode one row per id with both verdicts.
         """
         if self.paper is not None:
-            return _compare_markdown(self)
-        lines = [f"**{'OK' if self.ok else 'FAILED'}** (mode: {self.mode})", "", "| id | status | kind | value | requirement | margin | equation | message |", "|---|---|---|---|---|---|---|---|"]
-        for f in self.findings:
-            lines.append(f"| {f.id} | {f.status} | {f.kind} | {fmt(f.value)} | {_md(f.requirement)} | {fmt(f.margin)} | {_md(f.equation)} | {_md(f.message)} |")
+            return compare_markdown(self, failures_only)
+        lines = [f"**{self.verdict.upper()}** (mode: {self.mode})", *[f"- {a}" for a in self.assumptions], "", "| id | status | kind | value | requirement | margin | equation | message |", "|---|---|---|---|---|---|---|---|"]
+        for f in self._shown(failures_only):
+            lines.append(f"| {f.id} | {f.status} | {f.kind} | {fmt(f.value)} | {md(f.requirement)} | {fmt(f.margin)} | {md(f.equation)} | {md(f.message)} |")
         lines += ["", *[f"- {s}" for s in self._bound_lines()]]
         return "\n".join(lines) + "\n"
 
-    def to_table(self, color: Optional[bool] = None) -> str:
+    def to_table(self, color: Optional[bool] = None, width: int = TABLE_WIDTH, failures_only: bool = False) -> str:
         """A plain-text table for the terminal; colour only on a TTY without ``NO_COLOR``.
 
         Parameters
@@ -199,6 +233,10 @@ class GainReport:
         color : bool, optional
             Force ANSI colours on or off; None decides from ``sys.stdout`` and
             the ``NO_COLOR`` environment variable.
+        width : int
+            Line width; messages are wrapped to fit (default 100 columns).
+        failures_only : bool
+            Keep only the rows that decide the verdict (`Finding.decisive`).
 
         Returns
         -------
@@ -207,83 +245,38 @@ class GainReport:
         """
         if color is None:
             color = sys.stdout.isatty() and "NO_COLOR" not in os.environ
-        paint = _painter(color)
+        paint = painter(color)
         if self.paper is not None:
-            rows = _compare_rows(self)
+            rows = compare_rows(self, failures_only)
             head = ("id", "corrected", "margin", "paper", "margin", "message")
-            body = [(r[0], r[1], r[2], r[3], r[4], r[5]) for r in rows]
             status_cols = (1, 3)
         else:
-            head = ("id", "status", "kind", "margin", "requirement", "message")
-            body = [(f.id, f.status, f.kind, fmt(f.margin), f.requirement, f.message) for f in self.findings]
+            head = ("id", "status", "kind", "margin", "message")
+            rows = [(f.id, f.status, f.kind, fmt(f.margin), message_text(f)) for f in self._shown(failures_only)]
             status_cols = (1,)
-        widths = [max(len(str(r[i])) for r in (head, *body)) for i in range(len(head) - 1)]
-        out = ["  ".join(h.ljust(w) for h, w in zip(head[:-1], widths)) + "  " + head[-1]]
-        for r in body:
-            cells = [paint(str(c).ljust(w), str(c)) if i in status_cols else str(c).ljust(w) for i, (c, w) in enumerate(zip(r[:-1], widths))]
-            out.append("  ".join(cells) + "  " + str(r[-1]))
-        verdict = "OK" if self.ok else "FAILED"
-        out += ["", *self._bound_lines(), "", paint(verdict, "pass" if self.ok else "fail") + f" (mode: {self.mode})"]
+        out = wrapped_rows(head, rows, status_cols, paint, width)
+        head_line = paint(self.verdict.upper(), VERDICT_COLOR[self.verdict]) + f" (mode: {self.mode})"
+        if self.paper is not None:
+            head_line = (paint(self.verdict.upper(), VERDICT_COLOR[self.verdict]) + " (corrected) / "
+                         + paint(self.paper.verdict.upper(), VERDICT_COLOR[self.paper.verdict]) + " (paper)")
+        out += ["", *self._bound_lines(), "", head_line]
+        import textwrap
+
+        for a in self.assumptions:
+            out += textwrap.wrap(a, width, initial_indent="  - ", subsequent_indent="    ")
         return "\n".join(out) + "\n"
-
-
-_COLORS = {"pass": "32", "fail": "31", "unknown": "33", "uncertified": "33", "info": "36"}
-
-
-def _painter(color: bool):
-    def paint(text: str, status: str) -> str:
-        code = _COLORS.get(status.strip().split()[0] if status.strip() else "", None)
-        return f"\033[{code}m{text}\033[0m" if color and code else text
-
-    return paint
-
-
-def _md(s: str) -> str:
-    return str(s).replace("|", "\\|")
-
-
-def _clean(x):
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    return finite_or_none(x)
-
-
-def _compare_rows(rep: GainReport) -> list[tuple]:
-    paper = {f.id: f for f in rep.paper.findings}
-    seen, rows = set(), []
-    for f in rep.findings:
-        p = paper.get(f.id)
-        rows.append((f.id, f.status, fmt(f.margin), p.status if p else "-", fmt(p.margin) if p else "", f.message))
-        seen.add(f.id)
-    for f in rep.paper.findings:
-        if f.id not in seen:
-            rows.append((f.id, "-", "", f.status, fmt(f.margin), f.message))
-    b, pb = rep.bounds, rep.paper.bounds
-    for key in ("T_L1", "T_star", "T_obs"):
-        rows.append((key, fmt(b.get(key)), "", fmt(pb.get(key)), "", f"{key} in seconds (corrected vs paper constants)"))
-    return rows
-
-
-def _compare_markdown(rep: GainReport) -> str:
-    lines = [f"**{'OK' if rep.ok else 'FAILED'}** (corrected) / **{'OK' if rep.paper.ok else 'FAILED'}** (paper)", "",
-             "| id | corrected | margin | paper | margin | message |", "|---|---|---|---|---|---|"]
-    for r in _compare_rows(rep):
-        lines.append("| " + " | ".join(_md(c) for c in r) + " |")
-    return "\n".join(lines) + "\n"
 
 
 #: What ``ignore`` may name: a checklist id (math-audit section 6), optionally with
 #: its channel/part suffix (``C3[q1]``, ``D3.39``). A typo must not ignore nothing silently.
-_IGNORABLE = re.compile(r"(O[1-7]|C[1-8]|D[1-6]|S1|T1)([.\[].*)?")
+_IGNORABLE = re.compile(r"(O[1-8]|C[1-8]|D[1-6]|S[1-3]|T1|G[01])([.\[].*)?")
 
 
 def _filter(findings: Iterable[Finding], ignore: Iterable[str]) -> tuple[tuple, tuple]:
     ign = tuple(ignore)
     bad = [i for i in ign if not (isinstance(i, str) and _IGNORABLE.fullmatch(i))]
     if bad:
-        raise InputError("ignore", f"unknown finding id(s) {', '.join(map(repr, bad))}; allowed: O1-O7, C1-C8, D1-D6, S1, T1 "
+        raise InputError("ignore", f"unknown finding id(s) {', '.join(map(repr, bad))}; allowed: O1-O8, C1-C8, D1-D6, S1-S3, T1, G0, G1 "
                          "(optionally with a suffix such as D3.39 or C3[q1])")
 
     def hit(fid: str) -> bool:
@@ -291,6 +284,17 @@ def _filter(findings: Iterable[Finding], ignore: Iterable[str]) -> tuple[tuple, 
 
     kept = tuple(f for f in findings if not hit(f.id))
     return kept, ign
+
+
+def _as_warnings(findings: Iterable[Finding]) -> list:
+    """A report-only or estimate row that is not met says ``warn``, never ``fail``.
+
+    Only necessary and sufficient rows decide the verdict; a "fail" under a
+    certified or conditional verdict would teach readers to ignore the word.
+    """
+    from dataclasses import replace
+
+    return [replace(f, status="warn") if f.status == "fail" and not f.blocking else f for f in findings]
 
 
 def _options(options: dict, source) -> dict:
@@ -351,14 +355,21 @@ def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), **option
         raise InputError("mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
     inp = read_inputs(problem)
     opts = _options(options, inp.source)
+    ev = opts["sampled"]
+    # The paper mode stays literal: estimates of D replace nothing there.
+    cinp, o8 = obs.disturbance_rows(inp, ev.get("run") if ev else None)
+    loop_rows = domain.gain_findings(problem) + sampling.sampled_findings(cinp, ev) + o8
     if mode == "compare":
-        corr = _corrected(inp, opts)
+        corr = _corrected(cinp, opts)
+        corr[0].extend(loop_rows)
         pap = _paper(inp, opts)
-        kept, ign = _filter(corr[0], ignore)
-        pkept, _ = _filter(pap[0], ignore)
+        kept, ign = _filter(_as_warnings(corr[0]), ignore)
+        pkept, _ = _filter(_as_warnings(pap[0]), ignore)
         return GainReport("compare", kept, corr[1], GainReport("paper", pkept, pap[1], ignored=ign, source=inp.source), ign, inp.source)
-    findings, bounds = _corrected(inp, opts) if mode == "corrected" else _paper(inp, opts)
-    kept, ign = _filter(findings, ignore)
+    findings, bounds = _corrected(cinp, opts) if mode == "corrected" else _paper(inp, opts)
+    if mode == "corrected":
+        findings.extend(loop_rows)
+    kept, ign = _filter(_as_warnings(findings), ignore)
     return GainReport(mode, kept, bounds, None, ign, inp.source)
 
 

@@ -152,4 +152,186 @@ def theta_findings(inp: Inputs, update: str = "euler") -> list[Finding]:
                     f"sample_time {fmt(inp.dt)} s {'keeps' if ok else 'may not keep'} theta >= 0 (Euler bound {fmt(euler)} s, exact {fmt(exact)} s)")]
 
 
-__all__ = ["euler_divergence_radius", "euler_chatter_band", "theta_step_bounds", "euler_findings", "theta_findings"]
+
+
+
+def step_rate(e: float, k1: float, k2: float, k3: float, g1: float, g2: float, dt: float) -> float:
+    """``h(e) = dt (k1 |e|^(g1-1) + k2 |e|^(g2-1) + k3)``: one Euler step multiplies ``e`` by ``1 - h``.
+
+    For the designed error dynamics ``e' = -k1 sig(e, g1) - k2 sig(e, g2) - k3 e``
+    held over one sample (ZOH, forward Euler) the next error is ``e (1 - h(|e|))``.
+
+    Parameters
+    ----------
+    e : float
+        Error magnitude, ``> 0``.
+    k1, k2, k3 : float
+        Gains of the step.
+    g1, g2 : float
+        Exponents ``gamma1 < 1 < gamma2``.
+    dt : float
+        Sample time in seconds.
+
+    Returns
+    -------
+    float
+        ``h(e)``; ``inf`` on overflow.
+    """
+    try:
+        return dt * (k1 * e ** (g1 - 1.0) + k2 * e ** (g2 - 1.0) + k3)
+    except OverflowError:
+        return math.inf
+
+
+def contraction_radius(k1: float, k2: float, k3: float, g1: float, g2: float, dt: float) -> float:
+    """The largest ``|e|`` at which one sampled step does not grow the error: upper root of ``h = 2``.
+
+    ``h`` is convex in ``log |e|`` (a sum of exponentials), large at both ends for
+    ``g1 < 1 < g2``. Beyond the upper root ``|1 - h| > 1`` and ``h`` increases, so
+    the sampled error grows every step: divergence. Returns 0 when ``h > 2``
+    everywhere (no amplitude contracts).
+
+    Parameters
+    ----------
+    k1, k2, k3 : float
+        Gains, ``k2 > 0``.
+    g1, g2 : float
+        Exponents ``0 < g1 < 1 < g2``.
+    dt : float
+        Sample time.
+
+    Returns
+    -------
+    float
+        The radius (``inf`` when ``k2 = 0``).
+    """
+    if k2 <= 0 or g2 <= 1:
+        return math.inf
+    h = lambda s: step_rate(math.exp(s), k1, k2, k3, g1, g2, dt)  # noqa: E731
+    # minimum of h over s = log|e| (convex): golden section on a wide bracket
+    a, b = -700.0, 700.0
+    r = (math.sqrt(5) - 1) / 2
+    for _ in range(200):
+        c, d = b - r * (b - a), a + r * (b - a)
+        if h(c) < h(d):
+            b = d
+        else:
+            a = c
+    smin = 0.5 * (a + b)
+    if h(smin) > 2:
+        return 0.0
+    lo, hi = smin, 700.0
+    if h(hi) <= 2:
+        return math.inf
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if h(mid) <= 2:
+            lo = mid
+        else:
+            hi = mid
+    return math.exp(lo)
+
+
+def sampled_findings(inp: Inputs, evidence) -> list[Finding]:
+    """S2 (sampled-data feasibility at ``sample_time``, necessary) and S3 (input limit).
+
+    The criterion (docs/verification.md):
+
+    * ``S2.step``: ``|e_1(0)|`` and ``|e_n(0)|`` of every channel lie inside the
+      contraction radius of the sampled error dynamics (`contraction_radius`);
+      outside it the first sample over-corrects and the error grows every step;
+    * ``S2.jump``: the first held command moves ``x_n`` by ``dt |g_n v*(0)|``, which
+      must stay below ``simulation.divergence_bound``;
+    * ``S2.run``: the compiled nominal loop at this sample time completes over
+      ``simulation.duration`` (no divergence, nothing non-finite);
+    * ``S3``: an input limit active at ``t = 0`` makes the verdict conditional (the
+      bound counts from the release); one still active at the end fails.
+
+    Parameters
+    ----------
+    inp : Inputs
+        Gains, exponents, ``dt`` and ``divergence_bound``.
+    evidence : dict or None
+        From `ftcontrol.loop_evidence.loop_evidence` (numbers only). None gives one
+        conditional S2 row: the sampled loop was not examined.
+
+    Returns
+    -------
+    list of Finding
+        The S2 and S3 rows.
+    """
+    dt = inp.dt
+    eq = "Alg. 1 (ZOH); audit 5"
+    if evidence is None:
+        return [Finding("S2", "conditional", None, "sampled loop examined at sample_time", None, eq, "necessary",
+                        f"the sampled loop at dt = {fmt(dt)} s was not examined (no nominal-run numbers); `ftcontrol check` examines it")]
+    out = []
+    chans = {ch.name: ch for ch in inp.channels}
+    for c in evidence.get("channels", []):
+        ch = chans.get(c["name"])
+        if ch is None:
+            continue
+        for label, key, i in (("e1", "e1", 0), ("en", "en", ch.n - 1)):
+            if label == "en" and ch.n == 1:
+                continue
+            e = c.get(key)
+            rad = contraction_radius(ch.k1[i], ch.k2[i], ch.k3[i], inp.gamma1, inp.gamma2, dt)
+            fid = f"S2.step[{ch.name}].{label}"
+            name = "e_1(0)" if label == "e1" else f"e_{ch.n}(0)"
+            if e is None:
+                out.append(Finding(fid, "fail", None, f"|{name}| finite", None, eq, "necessary", f"{name} is not finite at x0: the control law is undefined there"))
+                continue
+            ok = abs(e) <= rad
+            h = step_rate(abs(e), ch.k1[i], ch.k2[i], ch.k3[i], inp.gamma1, inp.gamma2, dt) if e else 0.0
+            where = (f"no error amplitude contracts at dt = {fmt(dt)} s (one sample over-corrects every |e|)" if rad == 0 else
+                     f"{name} = {fmt(e)} is beyond the contraction radius {fmt(rad)} at dt = {fmt(dt)} s")
+            msg = (f"{name} = {fmt(e)} lies inside the contraction radius {fmt(rad)} of the sampled error dynamics at dt = {fmt(dt)} s" if ok else
+                   f"{where}: the first sample multiplies {'it' if rad else name + ' = ' + fmt(e)} by {fmt(abs(1 - h))} and it grows every step "
+                   "(predicted divergence); reduce sample_time or the gains")
+            out.append(Finding(fid, "pass" if ok else "fail", abs(e), f"|{name}| <= r(dt) = {fmt(rad)}", rad - abs(e) if math.isfinite(rad) else None, eq, "necessary", msg))
+        v, g = c.get("v_star"), c.get("g_n")
+        if v is not None and g is not None:
+            jump = dt * abs(g * v)
+            ok = jump < inp.divergence_bound
+            out.append(Finding(f"S2.jump[{ch.name}]", "pass" if ok else "fail", jump, f"dt |g_n v*(0)| < divergence_bound = {fmt(inp.divergence_bound)}",
+                               inp.divergence_bound - jump, eq, "necessary",
+                               f"the first held command v*(0) = {fmt(v)} moves x_{ch.n} by about {fmt(jump)} in one sample"
+                               + ("" if ok else ", beyond simulation.divergence_bound")))
+    run = evidence.get("run")
+    if run is None:
+        out.append(Finding("S2.run", "conditional", None, "compiled nominal run completes", None, eq, "necessary",
+                           "the compiled nominal loop was not run (analytic rows only)"))
+        return out
+    ok = run.get("status") == "ok"
+    if ok:
+        st = run.get("settling_time")
+        msg = f"the compiled nominal loop at dt = {fmt(dt)} s completes {fmt(run.get('duration'))} s" + (
+            f" and settles at {fmt(st)} s" if st is not None else " but does not settle into the band (see S2.settle)")
+    else:
+        msg = f"the compiled nominal loop at dt = {fmt(dt)} s fails: {run.get('status')} at t = {fmt(run.get('fault_time'))} s"
+    out.append(Finding("S2.run", "pass" if ok else "fail", run.get("fault_time"), "nominal run status ok", None, eq, "necessary", msg))
+    if ok and run.get("settling_time") is None:
+        out.append(Finding("S2.settle", "conditional", None, "nominal run settles", None, eq, "necessary",
+                           f"the nominal run stays bounded but is outside the settle band {fmt(inp.settle_band)} at the end of the run"))
+    if ok:
+        out += _limit_findings(run)
+    return out
+
+
+def _limit_findings(run: dict) -> list[Finding]:
+    eq = "(21)-(25) unsaturated; audit 5"
+    kind = run.get("limit_kind")
+    if kind is None:
+        return []
+    if kind != "box":
+        return [Finding("S3", "conditional", None, "input limit inactive", None, eq, "necessary",
+                        f"a {kind} input limit is declared; whether it acts is not determined from the applied input, and the bound assumes it does not")]
+    if run.get("saturated_at_end"):
+        return [Finding("S3", "fail", None, "input limit releases", None, eq, "necessary",
+                        "the input limit is still active at the end of the nominal run: the unsaturated certificate never applies")]
+    if run.get("saturated_at_start"):
+        rel = run.get("saturation_release")
+        return [Finding("S3", "conditional", rel, "input limit inactive", None, eq, "necessary",
+                        f"the input limit is active at t = 0, so the bound holds from the time the saturation releases (t = {fmt(rel)} s on the nominal run)")]
+    return [Finding("S3", "pass", None, "input limit inactive", None, eq, "necessary", "the input limit is never active on the nominal run")]
+__all__ = ["euler_divergence_radius", "euler_chatter_band", "theta_step_bounds", "euler_findings", "theta_findings", "step_rate", "contraction_radius", "sampled_findings"]

@@ -1,15 +1,20 @@
 """``ftcontrol check``: verify gain conditions and settling-time bounds before simulating.
 
-Imports only the problem loader and `verification` (no CasADi, SciPy or
-Matplotlib), so that it answers in well under a second.
+The analytic conditions come from `verification` (numbers only). The loop that
+runs is examined by `ftcontrol.loop_evidence`: the control law at ``x0`` (no
+compilation) and, unless ``--no-run``, the compiled nominal loop at the
+problem's sample time (a few seconds cold, cached afterwards).
 """
 from __future__ import annotations
 
 import argparse
 
 EPILOG = """\
-exit codes: 0 every necessary and sufficient condition passes; 1 one fails or is
-unknown; 2 bad input or usage. With --compare the verdict is the corrected one.
+verdict: certified (every gating condition holds for this problem at its sample
+time), conditional (it holds under the assumptions listed below the table), or
+failed (a necessary condition fails, or the sampled loop is predicted to fail).
+exit codes: 0 certified or conditional; 1 failed; 2 bad input or usage. With
+--compare the verdict is the corrected one.
 """
 
 
@@ -42,6 +47,8 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     p.add_argument("--bound", choices=("star", "L1"), default="star", help="bound compared with --settling-time (default star)")
     p.add_argument("--theta-bar", type=float, default=None, help="sup of theta after T_obs, for the residual set")
     p.add_argument("--observer-estimate", action="store_true", help="also simulate the observer error system for an empirical T_obs (slow)")
+    p.add_argument("--failures-only", action="store_true", help="show only the rows that decide the verdict (failed, unknown, conditional)")
+    p.add_argument("--no-run", action="store_true", help="skip the compiled nominal run (the verdict is then at best conditional)")
     return p
 
 
@@ -56,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 when `GainReport.ok`, else 1.
+        0 when the verdict is certified or conditional, 1 when it is failed.
 
     Raises
     ------
@@ -64,17 +71,19 @@ def run(args: argparse.Namespace) -> int:
         For a bad problem file or option value (`ftcontrol.cli.main` maps it to
         exit code 2).
     """
+    from ftcontrol.loop_evidence import loop_evidence
     from symbolic.problem_file import load_problem
     from verification.report import check
 
     problem = load_problem(args.problem)
     mode = "compare" if args.compare else args.mode
+    evidence = loop_evidence(problem, run=not args.no_run)
     report = check(problem, mode=mode, ignore=tuple(args.ignore), phi=args.phi, rho_D=args.rho_D, settling_time=args.settling_time,
-                   bound=args.bound, theta_bar=args.theta_bar, observer_estimate=args.observer_estimate)
+                   bound=args.bound, theta_bar=args.theta_bar, observer_estimate=args.observer_estimate, sampled=evidence)
     if args.fmt == "json":
         print(report.to_json())
     elif args.fmt == "markdown":
-        print(report.to_markdown(), end="")
+        print(report.to_markdown(failures_only=args.failures_only), end="")
     else:
-        print(report.to_table(), end="")
+        print(report.to_table(failures_only=args.failures_only), end="")
     return 0 if report.ok else 1

@@ -12,7 +12,8 @@ import sys
 
 EPILOG = """\
 exit codes: 0 the run completed (status ok); 1 the run diverged or became
-non-finite, or --strict refused a problem that fails verification; 2 bad input.
+non-finite, or --strict refused a problem whose verdict is failed (nothing is
+written then); 2 bad input.
 """
 
 
@@ -35,7 +36,7 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR", help="write result.npz and result.json (and the plot) into DIR")
     p.add_argument("--format", choices=("table", "json"), default="table", dest="fmt", help="metrics output format (default: table)")
     p.add_argument("--plot", action="store_true", help="save a plot (DIR/result.png with --out, else ./<problem>-<controller>.png)")
-    p.add_argument("--strict", action="store_true", help="refuse to simulate when a necessary or sufficient condition fails")
+    p.add_argument("--strict", action="store_true", help="refuse to simulate (and write nothing) when the verdict of `ftcontrol check` is failed")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files (default: refuse them)")
     return p
 
@@ -95,17 +96,19 @@ def run(args: argparse.Namespace) -> int:
     from ftcontrol.result import _json_safe
     from ftcontrol.simulation import simulate
     from symbolic.problem_file import load_problem
+    from ftcontrol.loop_evidence import loop_evidence
     from verification.report import check
 
     check_controller_name(args.controller)
     problem = load_problem(args.problem)
-    out, plot = _outputs(args, problem.name)  # before simulating: a bad --out must cost nothing
-    report = check(problem)
-    verdict = "ok" if report.ok else "FAILED " + ", ".join(f.id for f in report.failures)
+    # The verdict on the loop that runs (sampled-data rows included), before any output exists.
+    report = check(problem, sampled=loop_evidence(problem))
+    verdict = report.verdict if report.ok else "FAILED " + ", ".join(f.id for f in report.failures)
     print(f"verification: {verdict}", file=sys.stderr)
     if args.strict and not report.ok:
-        print("ftcontrol simulate: --strict: not simulating a problem whose conditions fail (see `ftcontrol check`)", file=sys.stderr)
+        print("ftcontrol simulate: --strict: not simulating a problem whose verdict is failed (see `ftcontrol check`)", file=sys.stderr)
         return 1
+    out, plot = _outputs(args, problem.name)  # before simulating: a bad --out must cost nothing
     result = simulate(problem, args.controller, verify=False)
     result.info["verification"] = f"verification: {verdict}"
     metrics = result.metrics()

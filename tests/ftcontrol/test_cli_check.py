@@ -22,7 +22,7 @@ def test_check_example_ok_json_shape():
     r = run("check", str(EXAMPLE), "--format", "json")
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
-    assert d["ok"] is True and d["mode"] == "corrected"
+    assert d["ok"] is True and d["mode"] == "corrected" and d["verdict"] in ("certified", "conditional")
     assert all(set(f) == {"id", "status", "value", "requirement", "margin", "equation", "kind", "message"} for f in d["findings"])
     assert {"T_L1", "T_star", "T_phi", "phi", "T_obs", "T_obs_status"} <= set(d["bounds"])
     assert d["bounds"]["T_obs"] is None and d["bounds"]["T_obs_status"] == "uncertified"
@@ -32,7 +32,7 @@ def test_quadrotor_paper_mode_fails_with_exit_1_and_ignore():
     assert run("check", "quadrotor", "--mode", "paper").returncode == 1
     assert run("check", "quadrotor", "--mode", "paper", "--ignore", "D3").returncode == 0
     r = run("check", "quadrotor", "--compare", "--format", "markdown")
-    assert r.returncode == 0 and "| D3.39 | fail | -0.5 | fail | -0.5 |" in r.stdout
+    assert r.returncode == 0 and "| D3.39 | warn | -0.5 | fail | -0.5 |" in r.stdout
 
 
 def test_budget_exceeded_exit_1():
@@ -55,11 +55,16 @@ def test_no_colour_when_piped():
 
 def test_check_is_fast_and_imports_little():
     t0 = time.perf_counter()
-    r = run("check", str(EXAMPLE))
+    r = run("check", str(EXAMPLE), "--no-run")
     elapsed = time.perf_counter() - t0
     assert r.returncode == 0
-    assert elapsed < 3.0  # a regression guard: < 0.5 s measured on an idle machine; slack for a loaded CI core
-    code = "import sys; from ftcontrol.cli import main; main(['check', %r]); print(sorted(m for m in ('casadi','scipy','matplotlib') if m in sys.modules))" % str(EXAMPLE)
+    assert elapsed < 4.0  # a regression guard: < 1 s measured on an idle machine; slack for a loaded CI core
+    # The analytic checker itself is numbers-only; the CLI adds CasADi for the law at x0 (no SciPy, no Matplotlib).
+    code = ("import sys; from symbolic.problem_file import load_problem; from verification import check; check(load_problem(%r)); "
+            "print(sorted(m for m in ('casadi','scipy','matplotlib') if m in sys.modules))") % str(EXAMPLE)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT).stdout
+    assert out.strip().splitlines()[-1] == "[]"
+    code = "import sys; from ftcontrol.cli import main; main(['check', %r]); print(sorted(m for m in ('scipy','matplotlib') if m in sys.modules))" % str(EXAMPLE)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT).stdout
     assert out.strip().splitlines()[-1] == "[]"
 
