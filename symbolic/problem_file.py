@@ -254,8 +254,10 @@ class _Reader:
             field = f"plant.domain.{name}"
             if name not in states:
                 raise self.error(field, f"is not a state{_hint(name, states)}; states: {', '.join(states)}")
-            lo_hi = self.numbers(interval, field)
-            if len(lo_hi) != 2 or not lo_hi[0] < lo_hi[1]:
+            if not isinstance(interval, list) or len(interval) != 2:
+                raise self.error(field, f"expected [lo, hi] with lo < hi, got {interval!r}")
+            lo_hi = [self.number(v, f"{field}[{k}]") for k, v in enumerate(interval)]
+            if not lo_hi[0] < lo_hi[1]:
                 raise self.error(field, f"expected [lo, hi] with lo < hi, got {interval!r}")
 
     def label(self, value: Any, field: str) -> Optional[str]:
