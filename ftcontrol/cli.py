@@ -27,6 +27,7 @@ COMMANDS = {
     "montecarlo": ("ftcontrol.commands.montecarlo", "Monte Carlo over initial conditions"),
     "sweep": ("ftcontrol.commands.sweep", "sweep design parameters over a grid"),
     "demo": ("ftcontrol.commands.demo", "the main job of `make demo`"),
+    "export": ("ftcontrol.commands.export", "write the complete controller tick as embeddable C (NAME.h, NAME.c)"),
 }
 
 DESCRIPTION = """\

@@ -1,0 +1,113 @@
+"""``ftcontrol export``: write the complete controller tick as embeddable C (`ftcontrol.export`).
+
+Imports CasADi only when it runs (the CLI loads this module for ``--help``).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+DESCRIPTION = """\
+Write the complete controller of a problem as plain C99 for an embedded target:
+one call of NAME_step per sample runs the whole controller tick of ftcontrol
+simulate (observer output, u*, the event trigger with its state, hold,
+saturation, and the observer update with the applied command). The C is
+CasADi's code generation of the same Function the simulator runs; it needs
+only libm: no heap, no mutable globals, every symbol starts with NAME_, so
+several controllers link into one program. The network delay is the plant's
+business, not the controller's.
+
+files written into DIR:
+  NAME.h        the contract: NAME_real, NAME_NX, NAME_NU, NAME_NREF,
+                NAME_SAMPLE_TIME, NAME_state, NAME_init, NAME_step; units,
+                gains and the problem hash in its comments
+  NAME.c        finiteness checks and the state commit around the tick
+  NAME_tick.c   the CasADi-generated tick (NAME_tick.h: its declarations)
+"""
+
+EPILOG = """\
+build:  cc -std=c99 -O2 -c DIR/NAME.c DIR/NAME_tick.c  (link with -lm)
+Python: ftcontrol.export.load(DIR) compiles and drives it through ctypes.
+See docs/how-to/export-c.md for a complete firmware main loop.
+
+exit codes: 0 success; 2 bad input or usage (the message names the option
+or the file and field).
+"""
+
+
+def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
+    """Register ``export`` with its options.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The object returned by ``ArgumentParser.add_subparsers``.
+    name : str
+        The subcommand's name (``"export"`` in `ftcontrol.cli.COMMANDS`).
+    helptext : str
+        One-line help shown in ``ftcontrol --help``.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    p = subparsers.add_parser(name, help=helptext, description=DESCRIPTION, epilog=EPILOG,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
+    p.add_argument("--target", default="c", choices=("c",), help="what to write; only c (the default)")
+    p.add_argument("--prefix", required=True, metavar="NAME",
+                   help="C prefix of every symbol and file name: a letter, then letters, digits or '_' (e.g. arm_ctl)")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory to create (refused if it exists, unless --overwrite)")
+    p.add_argument("--precision", default="double", choices=("double", "float"),
+                   help="NAME_real: double (default) or float, for targets without a double FPU")
+    p.add_argument("--reference", default="compiled", choices=("compiled", "input"),
+                   help="compiled: y_r(t) and its derivatives are computed inside from t (default); "
+                        "input: NAME_step reads y_r and its first n derivatives per channel from ref")
+    p.add_argument("--overwrite", action="store_true", help="replace the controller's files in an existing DIR")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate the options, export, print the files written; return the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments of the parser made by `add_parser`.
+
+    Returns
+    -------
+    int
+        0 on success.
+
+    Raises
+    ------
+    symbolic.errors.InputError
+        A bad option (named) or problem file; `ftcontrol.cli.main` maps it to exit 2.
+    """
+    from symbolic.errors import InputError
+
+    from ftcontrol.export import check_prefix
+
+    # Every option is checked before the problem is loaded or anything is derived
+    # (argparse has checked --target, --precision and --reference against their choices).
+    check_prefix(args.prefix)
+    from pathlib import Path
+
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", f"{out} exists and is not a directory")
+    if out.exists() and not args.overwrite:
+        raise InputError("--out", f"{out} already exists; pass --overwrite to replace the controller's files in it")
+    from symbolic.problem_file import load_problem
+
+    from ftcontrol.export import export_c
+
+    problem = load_problem(args.problem)
+    written = export_c(problem, out, args.prefix, args.precision, args.reference, args.overwrite)
+    if problem.simulation.delay:
+        print(f"note: simulation.delay = {problem.simulation.delay:g} s is not part of the exported controller "
+              "(the network is the plant's business); see the header", file=sys.stderr)
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
