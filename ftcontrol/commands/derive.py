@@ -42,6 +42,7 @@ function u_star(t, x, dhat) -> u. For one channel x is the channel state (n x 1)
 and dhat a scalar; for several channels x is the physical state, dhat has one
 entry per channel and u is the physical input after the input map. Compile with
 `gcc -shared -fPIC -O2 u_star.c -o libu_star.so -lm` (see docs/codegen.md).
+The whole controller (observer, trigger, hold, saturation): `ftcontrol export`.
 
 exit codes: 0 success; 2 bad input or usage (the message names the file and field).
 """
