@@ -6,7 +6,7 @@
   ``NAME_step``), with the units, gains and problem hash in its comments;
 * ``DIR/NAME.c``: the finiteness checks and the state commit around the tick;
 * ``DIR/NAME_tick.c`` / ``NAME_tick.h``: CasADi's code generation of the
-  controller side of the engine's tick (`ftcontrol.engine.build_controller_tick`,
+  simulator's controller tick (`ftcontrol.simulation.controller_tick`,
   adapted by `ftcontrol.export.tick`), so the C runs exactly the computation
   ``ftcontrol simulate`` runs.
 

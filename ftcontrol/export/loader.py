@@ -65,6 +65,12 @@ class ExportedController:
         Block name of ``NAME_state.z`` -> `slice` (from the ``NAME_Z_*`` macros).
     library : pathlib.Path
         The shared library built from the directory's sources.
+    _lib : ctypes.CDLL
+        The loaded library (internal).
+    _real : type
+        ``ctypes.c_double`` or ``ctypes.c_float`` (internal).
+    _state : ctypes.Array
+        The ``NAME_state`` storage, ``sizeof(NAME_state)`` bytes (internal).
 
     Examples
     --------

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from ftcontrol.engine import LoopModel, build_controller_tick
+from ftcontrol.simulation import LoopModel, controller_tick
 
 #: What each block of the exported state holds: (name, meaning, unit hint).
 BLOCK_DOCS = {
@@ -112,16 +112,19 @@ def _reference_law(problem, model: LoopModel):
 
 
 def controller_tick_function(model: LoopModel) -> ca.Function:
-    """The engine's controller tick of ``model`` (the one Function both the simulator and the export run).
+    """The simulator's controller tick of ``model`` (`ftcontrol.simulation.controller_tick`).
+
+    It is the one Function both ``ftcontrol simulate`` (composed with the plant
+    step) and the export run.
 
     Parameters
     ----------
     model : LoopModel
     """
-    return build_controller_tick(model)
+    return controller_tick(model)
 
 
-#: Initial value of each state block (`ftcontrol.engine.initial_state`); ``xi`` and ``c`` depend on ``x0``.
+#: Initial value of each state block (`ftcontrol.simulation.runner.initial_state`); ``xi`` and ``c`` depend on ``x0``.
 _START = {"dhat": 0.0, "v_held": 0.0, "u_cmd": 0.0, "k_last": -1e9, "started": 0.0}
 
 
@@ -199,7 +202,7 @@ def _padded_c_init(model: LoopModel, nref: int) -> ca.Function:
 
 
 def _start_function(model: LoopModel, blocks: list, name: str, nref: int) -> ca.Function:
-    """``(x0) -> z0``, the controller part of `ftcontrol.engine.initial_state` at ``t = 0``."""
+    """``(x0) -> z0``, the controller part of `ftcontrol.simulation.runner.initial_state` at ``t = 0``."""
     x0 = ca.SX.sym("x0", model.nx)
     theta0 = model.trigger.settings.theta0 if model.trigger.kind == "dynamic" else 0.0
     parts = []
