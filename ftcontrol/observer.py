@@ -129,6 +129,9 @@ class ObserverGains:
         Exponents of ``sig(z, .)`` in Eq. (8) (``alpha1, beta1``) and Eq. (9).
     enabled : bool
         ``False`` keeps ``Dhat = 0`` (a controller without disturbance estimate).
+    input : {"applied", "commanded"}
+        What drives Eq. (8): the applied input (default) or the law's ``u*``
+        (`symbolic.settings.ObserverSettings.input`).
     """
 
     l1: float
@@ -140,6 +143,7 @@ class ObserverGains:
     alpha2: float
     beta2: float
     enabled: bool = True
+    input: str = "applied"
 
     @classmethod
     def from_settings(cls, s: ObserverSettings) -> "ObserverGains":
@@ -149,7 +153,7 @@ class ObserverGains:
         ----------
         s : ObserverSettings
         """
-        return cls(s.l1, s.l2, s.l3, s.l4, s.a1, s.b1, s.alpha2, s.beta2, s.enabled)
+        return cls(s.l1, s.l2, s.l3, s.l4, s.a1, s.b1, s.alpha2, s.beta2, s.enabled, s.input)
 
     @classmethod
     def linear(cls, bandwidth: float) -> "ObserverGains":

@@ -23,6 +23,7 @@ Singularity = Literal["patched", "raw", "filter"]
 TriggerKind = Literal["periodic", "static", "dynamic"]
 TriggerSign = Literal["girard", "paper", "ft"]
 TriggerScope = Literal["channel", "vector"]
+ObserverInput = Literal["applied", "commanded"]
 
 
 @dataclass(frozen=True)
@@ -124,6 +125,11 @@ class ObserverSettings:
     enabled : bool
         Whether the observer injects; ``False`` keeps the estimate ``Dhat`` at 0
         (no disturbance compensation) and the checker skips the observer conditions.
+    input : {"applied", "commanded"}
+        The input ``u`` of Eq. (8): ``"applied"`` (default, what the error system (10)
+        needs) is the held, delayed, saturated input; ``"commanded"`` is the law's
+        ``u*`` of the same tick, before hold, delay and saturation (an ablation: with
+        saturation the estimate then absorbs the clipped part, errata R2).
     """
 
     SECTION: ClassVar[str] = "observer"
@@ -141,6 +147,7 @@ class ObserverSettings:
     disturbance_bound: Optional[float] = setting(None, equation="Thm 1")
     disturbance_rate_bound: Optional[float] = setting(None, equation="Thm 1")
     enabled: bool = setting(True)
+    input: ObserverInput = setting("applied", equation="(8)")
 
     @property
     def a1(self) -> float:

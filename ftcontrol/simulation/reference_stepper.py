@@ -245,7 +245,8 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
         for s in range(loop.substeps):
             xk = method.numpy_step(f, t + s * h, xk, h)
         # observer (Euler, this tick's data)
-        xi, dhat = _observer_step(obs, dt, xi, dhat, x_n, loop.inverse_input_map(t, x, u_app), f_n, g_n)
+        v_obs = u_star if obs.input == "commanded" else loop.inverse_input_map(t, x, u_app)
+        xi, dhat = _observer_step(obs, dt, xi, dhat, x_n, v_obs, f_n, g_n)
         c = c + dt * c_dot
         if trg.kind == "dynamic":
             theta = np.array([_theta_next(loop, theta[i], e_n[i], eps_post[i]) for i in range(m)])

@@ -135,8 +135,10 @@ def build_controller_tick(model) -> ca.Function:
     # 6-7. the command the actuator applies now: sent d ticks ago (or now), saturated.
     received = a["arrived"] if model.actuator.delay_samples > 0 else sent
     u_app = applied_input(model, t, x, received)
-    # 8. observer: Euler step with this tick's measurement and applied input.
-    xi_new, dhat_new = ftdo_euler_step(model.observer, dt, xi, dhat, x_n, _inverse(model, t, x, u_app), f_n, g_n)
+    # 8. observer: Euler step with this tick's measurement and applied input (or, as an
+    # ablation, observer.input = "commanded": the law's u* before hold and saturation).
+    v_obs = u_star if model.observer.input == "commanded" else _inverse(model, t, x, u_app)
+    xi_new, dhat_new = ftdo_euler_step(model.observer, dt, xi, dhat, x_n, v_obs, f_n, g_n)
     c_new = c + dt * c_dot
     # 9. theta, with the post-reset eps.
     theta_new, clipped = theta_step(model.trigger, dt, theta, e_n, eps_post)
