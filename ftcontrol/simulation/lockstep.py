@@ -11,6 +11,7 @@ import casadi as ca
 import numpy as np
 
 from .layout import any_of, record_slices
+from ..metrics import settle_index as settle_index_of
 
 #: Per-tick, per-run signals of the summary path (`build_summary_run`), in order.
 SUMMARY_SIGNALS = ("outside", "e1", "event", "fault")
@@ -97,10 +98,7 @@ def summarise(S: np.ndarray, sample_time: float, metrics_from: float, m: int) ->
     any_fault = faulty.any(axis=0)
     fault_index = np.where(any_fault, faulty.argmax(axis=0), -1)
     fault_code = np.where(any_fault, fault[np.maximum(fault_index, 0), np.arange(B)], 0).astype(np.int64)
-    outside = S[:, :, 0] > 0.5
-    last_out = N - 1 - outside[::-1].argmax(axis=0)
-    settle_index = np.where(outside.any(axis=0), last_out + 1, 0)
-    settle_index = np.where(outside[-1], -1, settle_index)
+    settle_index = settle_index_of(S[:, :, 0] > 0.5)  # the one definition, as simulate()'s metric
     ticks = np.arange(N)
     live = ticks[:, None] < np.where(any_fault, fault_index, N)[None, :]
     events = np.count_nonzero((S[:, :, m + 1] > 0.5) & live, axis=0)
