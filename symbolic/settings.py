@@ -24,6 +24,7 @@ TriggerKind = Literal["periodic", "static", "dynamic"]
 TriggerSign = Literal["girard", "paper", "ft"]
 TriggerScope = Literal["channel", "vector"]
 ObserverInput = Literal["applied", "commanded"]
+ErrorUnits = Literal["channel", "physical"]
 
 
 @dataclass(frozen=True)
@@ -184,6 +185,12 @@ class TriggerSettings:
         Minimum time between two events, in seconds (0 = none).
     scope : {"channel", "vector"}
         Each channel transmits on its own events, or any event transmits all channels.
+    error_units : {"channel", "physical"}
+        Units of the hold error ``eps`` in the trigger test and the theta update:
+        ``"channel"`` (default, Eq. (26): ``u*(t_k) - u*(t)``, the units of the last
+        error equation the stability argument uses) or ``"physical"`` (the applied
+        input's units, ``Phi(t, x, v_held) - Phi(t, x, u*)``; needs one input per
+        channel; an ablation).
     rho : float or None
         Young weight for ``e_n * eps`` in the corrected conditions; ``None`` picks ``sqrt(eta)``.
     mu1, mu2 : float
@@ -202,6 +209,7 @@ class TriggerSettings:
     m: float = setting(0.0, equation="audit 2.4", condition=Condition("D1", NONNEGATIVE))
     dwell: float = setting(0.0, unit="s", range=NONNEGATIVE, equation="audit 2.4", condition=Condition("D1", NONNEGATIVE))
     scope: TriggerScope = setting("channel")
+    error_units: ErrorUnits = setting("channel", equation="(26)")
     rho: Optional[float] = setting(None, range=POSITIVE, equation="audit 2.3")
     mu1: float = setting(0.0, unit="1/s", equation="audit 2.4")
     mu2: float = setting(0.0, unit="1/s", equation="audit 2.4")

@@ -124,6 +124,13 @@ def _wants(trg: TriggerSettings, eps: float, e_n: float, theta: float) -> bool:
     return eps * eps > thr
 
 
+def _error(loop: NumericLoop, t: float, x, v, u_star) -> np.ndarray:
+    """Hold error in channel units, or in the input's units (``trigger.error_units``)."""
+    if loop.trigger.error_units == "physical":
+        return np.asarray(loop.input_map(t, x, v), dtype=float) - np.asarray(loop.input_map(t, x, u_star), dtype=float)
+    return v - u_star
+
+
 def _fire(loop: NumericLoop, j: int, eps, e_n, theta, last: list) -> np.ndarray:
     """Which channels transmit at tick ``j``: first tick, trigger, dwell, scope."""
     m = len(eps)
@@ -211,7 +218,7 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
         if u_cmd is None:
             u_cmd = np.zeros_like(loop.input_map(t, x, v_held))
         v_eff = loop.inverse_input_map(t, x, u_cmd) if act.hold == "u" else v_held
-        fire = _fire(loop, j, v_eff - u_star, e_n, theta, last)
+        fire = _fire(loop, j, _error(loop, t, x, v_eff, u_star), e_n, theta, last)
         for i in range(m):
             if fire[i]:
                 v_held[i] = u_star[i]
@@ -224,7 +231,7 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
         else:
             v_eff_new = v_held.copy()
             sent = v_held.copy()
-        eps_post = np.where(fire, 0.0, v_eff_new - u_star)
+        eps_post = np.where(fire, 0.0, _error(loop, t, x, v_eff_new, u_star))
         if zero_cmd is None:
             zero_cmd = np.zeros_like(sent)
             fifo.extend([zero_cmd.copy() for _ in range(act.delay_samples)])

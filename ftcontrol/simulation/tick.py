@@ -72,6 +72,29 @@ def applied_input(model, t, x, received):
     return model.actuator.apply(u)
 
 
+def trigger_error(model, t, x, v, u_star):
+    """The hold error the trigger sees: ``v - u*`` (channel units) or ``Phi(v) - Phi(u*)`` (physical).
+
+    Parameters
+    ----------
+    model : LoopModel
+    t, x : casadi.SX
+        Time and plant state.
+    v, u_star : casadi.SX
+        Held and ideal channel inputs (``m`` entries).
+
+    Raises
+    ------
+    ValueError
+        For ``trigger.error_units = "physical"`` when inputs and channels differ in number.
+    """
+    if model.trigger.settings.error_units != "physical":
+        return v - u_star
+    if model.nu != model.m:
+        raise ValueError(f"trigger.error_units = 'physical' needs one input per channel (nu = {model.nu}, m = {model.m})")
+    return model.input_map(t, x, v) - model.input_map(t, x, u_star)
+
+
 def _decide(model, j, eps, e_n, theta, k_last, started):
     """Which channels transmit at tick ``j`` (trigger, dwell, first tick, scope)."""
     trig = model.trigger
@@ -95,7 +118,7 @@ def _hold(model, t, x, fire, u_star, v_held, u_cmd):
         u_cmd_new = u_cmd
         v_eff_new = v_held_new
         sent = v_held_new
-    eps_post = ca.if_else(fire, 0, v_eff_new - u_star)  # Algorithm 1, line 9: eps = 0
+    eps_post = ca.if_else(fire, 0, trigger_error(model, t, x, v_eff_new, u_star))  # Algorithm 1, line 9: eps = 0
     return v_held_new, u_cmd_new, sent, eps_post
 
 
@@ -129,7 +152,7 @@ def build_controller_tick(model) -> ca.Function:
     u_star, e1, e_n, c_dot = model.law(t, x, dhat, c)
     # 4. trigger. eps is the channel input the held command produces now, minus u*, Eq. (26).
     v_eff = _inverse(model, t, x, a["u_cmd"]) if model.actuator.hold == "u" else a["v_held"]
-    fire = _decide(model, j, v_eff - u_star, e_n, theta, a["k_last"], started)
+    fire = _decide(model, j, trigger_error(model, t, x, v_eff, u_star), e_n, theta, a["k_last"], started)
     # 5. hold.
     v_held_new, u_cmd_new, sent, eps_post = _hold(model, t, x, fire, u_star, a["v_held"], a["u_cmd"])
     # 6-7. the command the actuator applies now: sent d ticks ago (or now), saturated.
