@@ -16,10 +16,10 @@ inter-event times are whole multiples of ``Delta t``). Per channel ``j``:
   - ``sign = "girard"`` (default): ``theta' = -mu theta + eta e_n^2 + m - eps^2``;
   - ``sign = "paper"``: Eq. (28) literally, ``theta' = -mu theta + eps^2 - eta e_n^2``,
     optionally projected onto ``theta >= 0``;
-  - ``sign = "ft"`` (FT-DETM): ``theta' = -mu theta - mu1 [theta]^p - mu2 [theta]^q
-    + eta e_n^2 + m - eps^2`` with the controller's ``p = (1+gamma1)/2``,
-    ``q = (1+gamma2)/2``; always projected onto ``theta >= 0`` (audit section 5:
-    the ``theta^p`` term can overshoot zero under Euler).
+* ``fixed_time`` (FT-DETM): the dynamic test, with ``theta' = -mu theta - mu1 [theta]^p
+  - mu2 [theta]^q + eta e_n^2 + m - eps^2`` and the controller's ``p = (1+gamma1)/2``,
+  ``q = (1+gamma2)/2``; always projected onto ``theta >= 0`` (audit section 5:
+  the ``theta^p`` term can overshoot zero under Euler).
 
 * dwell time: a channel may not transmit again before ``dwell`` seconds have
   passed since its last event (rounded up to whole samples);
@@ -60,7 +60,7 @@ class TriggerSpec:
     dwell_samples : int
         ``ceil(dwell / Delta t)``, at least 0.
     p, q : float
-        Exponents of the FT-DETM terms (``sign = "ft"``).
+        Exponents of the FT-DETM terms (``kind = "fixed_time"``).
     """
 
     settings: TriggerSettings
@@ -91,7 +91,7 @@ class TriggerSpec:
     def projects(self) -> bool:
         """Whether ``theta`` is clipped at 0 after each update."""
         s = self.settings
-        return s.sign == "ft" or bool(s.projection)
+        return s.kind == "fixed_time" or bool(s.projection)
 
 
 def wants_event(spec: TriggerSpec, eps, e_n, theta):
@@ -116,7 +116,7 @@ def wants_event(spec: TriggerSpec, eps, e_n, theta):
     if s.kind == "periodic":
         return ca.SX.ones(eps.shape) if isinstance(eps, ca.SX) else eps * 0 + 1
     threshold = s.eta * e_n**2 + s.m
-    if s.kind == "dynamic":
+    if s.rule.theta:
         threshold = threshold + s.sigma * theta
     return eps**2 > threshold
 
@@ -141,16 +141,14 @@ def theta_step(spec: TriggerSpec, dt: float, theta, e_n, eps_post):
         1 where the projection ``theta <- max(theta, 0)`` was active.
     """
     s = spec.settings
-    if s.kind != "dynamic":
+    if not s.rule.theta:
         return theta, theta * 0
-    if s.sign == "girard":
-        rate = -s.mu * theta + s.eta * e_n**2 + s.m - eps_post**2
-    elif s.sign == "paper":
-        rate = -s.mu * theta + eps_post**2 - s.eta * e_n**2
-    elif s.sign == "ft":
+    if s.kind == "fixed_time":
         rate = -s.mu * theta - s.mu1 * sig(theta, spec.p) - s.mu2 * sig(theta, spec.q) + s.eta * e_n**2 + s.m - eps_post**2
-    else:  # pragma: no cover - TriggerSettings is validated by the loader
-        raise ValueError(f"trigger.sign: unknown sign {s.sign!r}; allowed: girard, paper, ft")
+    elif s.sign == "girard":
+        rate = -s.mu * theta + s.eta * e_n**2 + s.m - eps_post**2
+    else:  # "paper"
+        rate = -s.mu * theta + eps_post**2 - s.eta * e_n**2
     nxt = theta + dt * rate
     if spec.projects:
         return ca.fmax(nxt, 0), nxt < 0

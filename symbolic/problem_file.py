@@ -385,6 +385,7 @@ class _Reader:
         table = self.table(value, section)
         declared = {s.name: s for s in schema.specs(cls)}
         self.keys(table, list(declared), section)
+        table = schema.upgrade(cls, table, self.source)  # old spellings, with a FutureWarning
         values = {}
         for key, val in table.items():
             spec = declared[key]

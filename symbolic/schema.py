@@ -28,6 +28,7 @@ import difflib
 import functools
 import math
 import typing
+import warnings
 from dataclasses import dataclass
 from typing import Any, Literal, Optional, Union
 
@@ -150,8 +151,41 @@ class Condition:
     paper_equation: str = ""
 
 
+@dataclass(frozen=True)
+class Variant:
+    """One value of a choice field that selects a rule (a trigger kind): what it reads, what is proven.
+
+    Parameters
+    ----------
+    name : str
+        The value, e.g. ``"dynamic"``.
+    summary : str
+        One line for messages and docs.
+    uses : tuple of str
+        The fields of the section the rule reads (the others are ignored for it).
+    findings : tuple of str
+        Checklist ids `verification` evaluates for it (``"D1"``: the declared
+        conditions of the fields in ``uses``; the others are rule-specific).
+    equation : str
+        Where the rule comes from.
+    theta : bool
+        Whether the rule carries a dynamic variable ``theta``.
+    unproven : tuple of str
+        Statements no proof covers for this rule; `verification` reports each as
+        ``uncertified``.
+    """
+
+    name: str
+    summary: str
+    uses: tuple = ()
+    findings: tuple = ()
+    equation: str = ""
+    theta: bool = False
+    unproven: tuple = ()
+
+
 def setting(default: Any = None, *, unit: str = "", range: Optional[Range] = None, condition: Optional[Condition] = None,
-            equation: str = "", per: Optional[str] = None):
+            equation: str = "", per: Optional[str] = None, choices: tuple = ()):
     """Declare a settings field: its default and its rules (see the module docstring).
 
     Parameters
@@ -169,6 +203,9 @@ def setting(default: Any = None, *, unit: str = "", range: Optional[Range] = Non
     per : {"steps", "states", "inputs", "disturbances"}, optional
         The field has one entry per backstepping step / physical state / input /
         disturbance input; its length is checked against the plant.
+    choices : tuple of str, optional
+        Allowed values of a ``str`` field when they are not spelled as a ``Literal``
+        (e.g. the names of a table of `Variant`).
 
     Returns
     -------
@@ -176,6 +213,8 @@ def setting(default: Any = None, *, unit: str = "", range: Optional[Range] = Non
         A field whose ``metadata["schema"]`` holds the rules.
     """
     meta = {"unit": unit, "range": range, "condition": condition, "equation": equation, "per": per}
+    if choices:
+        meta["choices"] = tuple(choices)
     return dataclasses.field(default=default, metadata={"schema": meta})
 
 
@@ -260,6 +299,7 @@ def specs(cls: type) -> tuple:
     for f in dataclasses.fields(cls):
         base, sequence, optional, choices = _resolve(hints[f.name])
         meta = dict(f.metadata.get("schema", {}))
+        choices = meta.pop("choices", choices)
         out.append(Spec(cls.SECTION, f.name, base, sequence, optional, choices, f.default, **meta))
     return tuple(out)
 
@@ -526,7 +566,8 @@ def validate(settings: Any, cls: type, source: Optional[str] = None):
     For settings built in Python (``simulate(**overrides)``, `verification.check`
     on a hand-made `Problem`): every declared field is read by attribute (duck-typed
     stand-ins work; a missing attribute counts as ``None``) and passed to `convert`,
-    then the class's cross-field rule ``cls.cross_check`` (if any) runs.
+    after old spellings are rewritten (`upgrade`); then the class's cross-field rule
+    ``cls.cross_check`` (if any) runs.
 
     Parameters
     ----------
@@ -547,12 +588,40 @@ def validate(settings: Any, cls: type, source: Optional[str] = None):
     InputError
         As `convert`, or the cross-field rule.
     """
-    values = {s.name: convert(s, getattr(settings, s.name, None), source) for s in specs(cls)}
+    raw = {s.name: getattr(settings, s.name, None) for s in specs(cls)}
+    raw = upgrade(cls, raw, source)
+    values = {s.name: convert(s, raw.get(s.name), source) for s in specs(cls)}
     check = getattr(cls, "cross_check", None)
     problem = check(values) if check is not None else None
     if problem is not None:
         raise InputError(problem[0], problem[1], source)
     return cls(**values)
+
+
+def upgrade(cls: type, values: dict, source: Optional[str] = None) -> dict:
+    """Rewrite old spellings (``cls.upgrade``) with a `FutureWarning` naming the file, field and new spelling.
+
+    Parameters
+    ----------
+    cls : type
+        The settings dataclass.
+    values : dict
+        Field name -> value, as read (a TOML table or attributes).
+    source : str, optional
+        The file, for the warning.
+
+    Returns
+    -------
+    dict
+        A new dict in the current spelling (``values`` itself when nothing changed).
+    """
+    hook = getattr(cls, "upgrade", None)
+    if hook is None:
+        return values
+    new, notes = hook(dict(values))
+    for field, message in notes:
+        warnings.warn(f"{source + ': ' if source else ''}{field}: {message}", FutureWarning, stacklevel=3)
+    return new if notes else values
 
 
 def conditions(classes, paper: bool = False) -> dict:
@@ -588,6 +657,8 @@ __all__ = [
     "Range",
     "Condition",
     "Spec",
+    "Variant",
+    "upgrade",
     "POSITIVE",
     "NONNEGATIVE",
     "AT_LEAST_ONE",

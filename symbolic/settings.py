@@ -12,16 +12,16 @@ overrides and `verification` all read them from there.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, fields, replace
 from typing import ClassVar, Literal, Optional
 
 from .errors import DerivationError, InputError
-from .schema import AT_LEAST_ONE, NONNEGATIVE, POSITIVE, Condition, Range, setting
+from .schema import AT_LEAST_ONE, NONNEGATIVE, POSITIVE, Condition, Range, Variant, setting
 
 Coupling = Literal["standard", "paper"]
 Singularity = Literal["patched", "raw", "filter"]
-TriggerKind = Literal["periodic", "static", "dynamic"]
-TriggerSign = Literal["girard", "paper", "ft"]
+TriggerSign = Literal["girard", "paper"]
 TriggerScope = Literal["channel", "vector"]
 ObserverInput = Literal["applied", "commanded"]
 ErrorUnits = Literal["channel", "physical"]
@@ -161,22 +161,46 @@ class ObserverSettings:
         return self.beta1 if self.beta1 is not None else (1.0 + self.beta2) / 2.0
 
 
+_THETA_FIELDS = ("eta", "sigma", "mu", "theta0", "m", "dwell", "scope", "rho")
+
+#: The trigger kinds: ``trigger.kind`` -> what the rule reads and which conditions
+#: `verification` evaluates for it. The engine's rule objects (`ftcontrol.triggers`)
+#: are registered under the same names.
+TRIGGER_KINDS = {
+    v.name: v
+    for v in (
+        Variant("periodic", "transmit at every sample", equation="Alg. 1"),
+        Variant("static", "transmit when eps^2 > eta e_n^2 + m", uses=("eta", "m", "dwell", "scope", "rho"),
+                findings=("D1", "D3", "D4"), equation="(27) with sigma = 0"),
+        Variant("dynamic", "transmit when eps^2 > sigma theta + eta e_n^2 + m, theta by Eq. (28)",
+                uses=(*_THETA_FIELDS, "sign", "projection"), findings=("D1", "D2", "D3", "D4"), equation="(26)-(28)", theta=True),
+        Variant("fixed_time", "the dynamic trigger with -mu1 theta^p - mu2 theta^q in theta' (FT-DETM), Girard's sign, projected",
+                uses=(*_THETA_FIELDS, "mu1", "mu2"), findings=("D1", "D2", "D3", "D4", "D6"), equation="audit 2.4", theta=True),
+    )
+}
+
+
 @dataclass(frozen=True)
 class TriggerSettings:
     """Event-triggering mechanism, Eqs. (26)-(28) and math-audit section 2.4.
 
     Trigger when ``eps^2 > sigma*theta + eta*e_n^2 + m`` (``kind = "dynamic"``) or
-    ``eps^2 > eta*e_n^2 + m`` (``"static"``); ``"periodic"`` transmits every sample.
+    ``eps^2 > eta*e_n^2 + m`` (``"static"``); ``"periodic"`` transmits every sample;
+    ``"fixed_time"`` is the dynamic trigger whose ``theta`` decays in fixed time. The
+    kinds are listed in `TRIGGER_KINDS`, with the fields each one reads.
+
+    The old spelling ``sign = "ft"`` still reads as ``kind = "fixed_time"``, with a
+    `FutureWarning` naming the file.
 
     Attributes
     ----------
-    kind : {"periodic", "static", "dynamic"}
+    kind : {"periodic", "static", "dynamic", "fixed_time"}
     eta, sigma, mu, theta0 : float
         Static gain, dynamic gain, decay rate and initial value of ``theta``.
-    sign : {"girard", "paper", "ft"}
-        ``"girard"``: ``theta' = -mu theta + eta e_n^2 + m - eps^2`` (default);
-        ``"paper"``: Eq. (28) literally, ``theta' = -mu theta + eps^2 - eta e_n^2``;
-        ``"ft"``: the certified FT-DETM of audit section 2.4 (adds ``-mu1 theta^p - mu2 theta^q``).
+    sign : {"girard", "paper"}
+        Sign convention of ``theta`` for ``kind = "dynamic"``. ``"girard"``:
+        ``theta' = -mu theta + eta e_n^2 + m - eps^2`` (default); ``"paper"``:
+        Eq. (28) literally, ``theta' = -mu theta + eps^2 - eta e_n^2``.
     projection : bool
         Clip ``theta`` at 0 after each update (audit D2, "P+proj").
     m : float
@@ -194,12 +218,12 @@ class TriggerSettings:
     rho : float or None
         Young weight for ``e_n * eps`` in the corrected conditions; ``None`` picks ``sqrt(eta)``.
     mu1, mu2 : float
-        FT-DETM gains (``sign = "ft"``).
+        Gains of the ``theta^p``, ``theta^q`` terms (``kind = "fixed_time"``).
     """
 
     SECTION: ClassVar[str] = "trigger"
 
-    kind: TriggerKind = setting("dynamic", equation="(26)-(28)")
+    kind: str = setting("dynamic", equation="(26)-(28)", choices=tuple(TRIGGER_KINDS))
     eta: float = setting(0.3, equation="(27)", condition=Condition("D1", POSITIVE))
     sigma: float = setting(0.1, equation="(27)", condition=Condition("D1", POSITIVE))
     mu: float = setting(2.0, unit="1/s", equation="(28)", condition=Condition("D1", POSITIVE))
@@ -213,6 +237,62 @@ class TriggerSettings:
     rho: Optional[float] = setting(None, range=POSITIVE, equation="audit 2.3")
     mu1: float = setting(0.0, unit="1/s", equation="audit 2.4")
     mu2: float = setting(0.0, unit="1/s", equation="audit 2.4")
+
+    def __post_init__(self) -> None:
+        # TriggerSettings(sign="ft") built in Python: the same rewrite as in a file.
+        if self.sign == "ft":
+            new = TriggerSettings.upgrade({"kind": self.kind, "sign": self.sign})[0]
+            warnings.warn(f"TriggerSettings(sign='ft') is deprecated; use TriggerSettings(kind={new['kind']!r})", FutureWarning, stacklevel=3)
+            object.__setattr__(self, "kind", new["kind"])
+            object.__setattr__(self, "sign", new["sign"])
+
+    @property
+    def rule(self) -> Variant:
+        """The `TRIGGER_KINDS` entry of ``kind``."""
+        return TRIGGER_KINDS[self.kind]
+
+    @staticmethod
+    def upgrade(values: dict) -> tuple[dict, list]:
+        """Old spellings to new: ``sign = "ft"`` is ``kind = "fixed_time"`` (read by `symbolic.schema.upgrade`).
+
+        Parameters
+        ----------
+        values : dict
+            Field name -> value as read; changed in place.
+
+        Returns
+        -------
+        (dict, list of (str, str))
+            The values and one ``(dotted field, message)`` per rewrite.
+        """
+        notes = []
+        if values.get("sign") == "ft":
+            values["sign"] = "girard"  # the fixed-time trigger uses Girard's sign
+            if values.get("kind", "dynamic") == "dynamic":
+                values["kind"] = "fixed_time"
+                notes.append(("trigger.sign", "'ft' is deprecated; write trigger.kind = \"fixed_time\" (and no sign)"))
+            else:  # the sign was ignored by a static or periodic trigger, and still is
+                notes.append(("trigger.sign", f"'ft' is deprecated and ignored by kind = {values['kind']!r}; remove it"))
+        return values, notes
+
+    @staticmethod
+    def cross_check(values: dict) -> Optional[tuple[str, str]]:
+        """``sign = "paper"`` belongs to the dynamic trigger only.
+
+        Parameters
+        ----------
+        values : dict
+            Field name -> value (fields not given take their defaults).
+
+        Returns
+        -------
+        (str, str) or None
+            ``(dotted field, message)`` of the broken rule, or None.
+        """
+        kind = values.get("kind", TriggerSettings.kind)
+        if kind == "fixed_time" and values.get("sign", "girard") != "girard":
+            return "trigger.sign", f"{values['sign']!r} is not allowed with kind = 'fixed_time' (it uses Girard's sign); allowed: 'girard'"
+        return None
 
 
 @dataclass(frozen=True)
@@ -430,6 +510,7 @@ __all__ = [
     "TriggerSettings",
     "SimulationSettings",
     "SECTIONS",
+    "TRIGGER_KINDS",
     "default_patch_smoothness",
     "lyapunov_exponents",
     "patch_plan",

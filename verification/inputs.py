@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 from symbolic import schema
-from symbolic.settings import SECTIONS
+from symbolic.settings import SECTIONS, TRIGGER_KINDS
 
 
 @dataclass(frozen=True)
@@ -73,10 +73,10 @@ class Inputs:
         User-supplied ``sup |D|`` and ``sup |dD/dt|``.
     observer_enabled : bool
         Whether the FTDO is used.
-    kind : {"periodic", "static", "dynamic"}
-        Trigger kind.
-    sign : {"girard", "paper", "ft"}
-        Sign convention of the ``theta`` dynamics.
+    kind : str
+        Trigger kind, a key of `symbolic.settings.TRIGGER_KINDS`.
+    sign : {"girard", "paper"}
+        Sign convention of the ``theta`` dynamics (``kind = "dynamic"``).
     eta, sigma, mu, theta0 : float
         Trigger gains and initial ``theta``.
     m : float
@@ -136,6 +136,11 @@ class Inputs:
     settle_band: float
     divergence_bound: float
     extra: dict = field(default_factory=dict)
+
+    @property
+    def rule(self):
+        """The trigger kind's declaration (`symbolic.schema.Variant`): fields read, conditions that apply."""
+        return TRIGGER_KINDS[self.kind]
 
     @property
     def orders(self) -> tuple:

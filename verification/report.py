@@ -383,7 +383,7 @@ def _delta_terms(inp: Inputs, opts: dict, ch) -> tuple[dict, list]:
         unknown.append("command-filter residual O(tau sup|d alpha_1/dt|)")
     if inp.kind != "periodic":
         theta_term = 0.0
-        if inp.kind == "dynamic" and inp.sign != "ft":
+        if inp.kind == "dynamic":
             if inp.sign == "paper" and inp.projection:
                 theta_term = inp.sigma * inp.theta0  # theta <= theta(0) exp(-(mu - sigma) t)
             elif opts["theta_bar"] is not None:
@@ -446,7 +446,7 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
     p, q = lyapunov_exponents(inp.gamma1, inp.gamma2)
     bounds.update(p=p, q=q, channels=[cb.to_dict() for cb in channel_bounds])
     if precond and absorbed_ok and channel_bounds:
-        use_ft = inp.kind == "dynamic" and inp.sign == "ft" and inp.mu1 > 0 and inp.mu2 > 0
+        use_ft = inp.kind == "fixed_time" and inp.mu1 > 0 and inp.mu2 > 0
         rows = []
         for cb in channel_bounds:
             a1, a2 = (trigger.ft_detm(cb.a1, cb.a2, p, q, inp.rho, inp.mu1, inp.mu2) if use_ft else (cb.a1, cb.a2))

@@ -143,7 +143,7 @@ def theta_findings(inp: Inputs, update: str = "euler") -> list[Finding]:
         One sufficient ``D5`` finding; empty unless the trigger is dynamic, the
         sign is not ``"paper"`` and ``mu, sigma > 0``.
     """
-    if inp.kind != "dynamic" or inp.sign == "paper" or not (inp.mu > 0 and inp.sigma > 0):
+    if not inp.rule.theta or inp.sign == "paper" or not (inp.mu > 0 and inp.sigma > 0):
         return []
     euler, exact = theta_step_bounds(inp.mu, inp.sigma)
     bound = euler if update == "euler" else exact

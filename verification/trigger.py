@@ -1,4 +1,9 @@
-"""DETM conditions D1-D4 and D6 (Eqs. 26-28, 38-39, 43; math-audit section 2.4)."""
+"""DETM conditions D1-D4 and D6 (Eqs. 26-28, 38-39, 43; math-audit section 2.4).
+
+Which conditions apply to a trigger kind, and which fields ``D1`` checks, is read off
+the kind's declaration (`symbolic.settings.TRIGGER_KINDS`, ``inp.rule``), so a new
+kind declares its conditions there rather than here.
+"""
 from __future__ import annotations
 
 import math
@@ -10,9 +15,10 @@ from .lemmas import solve_increasing
 
 
 def parameter_findings(inp: Inputs) -> list[Finding]:
-    """D1: ``sigma, eta, mu > 0``, ``theta(0), m, dwell >= 0`` (Eqs. 27-28).
+    """D1: the declared ranges of the fields the trigger kind reads (Eqs. 27-28).
 
-    A static trigger checks only ``eta``, ``m`` and ``dwell``.
+    For the dynamic kinds ``sigma, eta, mu > 0``, ``theta(0), m, dwell >= 0``; a
+    static trigger checks only ``eta``, ``m`` and ``dwell``.
 
     Parameters
     ----------
@@ -25,18 +31,18 @@ def parameter_findings(inp: Inputs) -> list[Finding]:
         One necessary finding per parameter, or one ``info`` finding for a
         periodic trigger.
     """
-    if inp.kind == "periodic":
+    if "D1" not in inp.rule.findings:
         return [Finding("D1", "info", None, "periodic transmission", None, "(27)-(28)", "report-only", "the trigger is periodic: every sample is transmitted, no DETM conditions apply")]
-    names = ("eta", "m", "dwell") if inp.kind == "static" else ("eta", "sigma", "mu", "theta0", "m", "dwell")
     out = []
-    for name in names:
-        fid, iv, eq = PARAMETER_CONSTRAINTS[f"trigger.{name}"]
-        out.append(interval_finding(f"{fid}.{name}", name, getattr(inp, name), iv, eq))
+    for name in inp.rule.uses:
+        if f"trigger.{name}" in PARAMETER_CONSTRAINTS:
+            fid, iv, eq = PARAMETER_CONSTRAINTS[f"trigger.{name}"]
+            out.append(interval_finding(f"{fid}.{name}", name, getattr(inp, name), iv, eq))
     return out
 
 
 def sign_finding(inp: Inputs) -> list[Finding]:
-    """D2: theta stays >= 0 (Girard or FT sign; or the paper's sign with projection and mu > sigma).
+    """D2: theta stays >= 0 (Girard's sign, fixed-time kind included; or the paper's sign with projection and mu > sigma).
 
     The paper's sign without projection fails (audit D1, D2).
 
@@ -48,19 +54,19 @@ def sign_finding(inp: Inputs) -> list[Finding]:
     Returns
     -------
     list of Finding
-        One necessary ``D2`` finding; empty unless the trigger is dynamic.
+        One necessary ``D2`` finding; empty unless the kind carries ``theta``.
     """
-    if inp.kind != "dynamic":
+    if "D2" not in inp.rule.findings:
         return []
     eq = "(28), Thm 2 Part 2 corrected; audit D1, D2"
-    if inp.sign in ("girard", "ft"):
+    if inp.sign == "girard":
         return [Finding("D2", "pass", inp.mu, "theta' = -mu theta + eta e_n^2 + m - eps^2 (mu > 0)", inp.mu, eq, "necessary",
                         "with Girard's sign theta' >= 0 at theta = 0 between events, so theta stays non-negative")]
     if inp.projection:
         ok = compare(inp.mu, inp.sigma, ">")
         return [Finding("D2", "pass" if ok else "fail", inp.mu, f"mu > sigma = {fmt(inp.sigma)} (paper sign with projection)", inp.mu - inp.sigma, eq, "necessary",
                         "with projection theta <= theta(0) exp(-(mu - sigma) t): a decaying budget" if ok else "the paper's sign with projection needs mu > sigma")]
-    return [Finding("D2", "fail", None, "sign = \"girard\" or \"ft\", or projection = true", None, eq, "necessary",
+    return [Finding("D2", "fail", None, "sign = \"girard\", kind = \"fixed_time\", or projection = true", None, eq, "necessary",
                     "the paper's sign of Eq. (28) drives theta negative right after every event (audit D1); use sign = \"girard\" or projection = true")]
 
 
@@ -80,9 +86,9 @@ def paper_findings(inp: Inputs, mode: str) -> list[Finding]:
     Returns
     -------
     list of Finding
-        Empty for a periodic trigger.
+        Empty unless ``D3`` applies to the trigger kind.
     """
-    if inp.kind == "periodic":
+    if "D3" not in inp.rule.findings:
         return []
     kind = "sufficient" if mode == "paper" else "report-only"
     s, e, mu = inp.sigma, inp.eta, inp.mu
@@ -96,7 +102,7 @@ def paper_findings(inp: Inputs, mode: str) -> list[Finding]:
         ok = compare(e, kn3, "<")
         out.append(Finding(f"D3[{ch.name}].eta", "pass" if ok else "fail", e, f"eta < k_n3 = {fmt(kn3)}", kn3 - e, "(27), Table 1", kind,
                            f"paper's stated condition eta < k_n3 (not derived anywhere, audit D5): eta = {fmt(e)}"))
-    if inp.kind == "dynamic":
+    if inp.rule.theta:
         thr39 = 1 + s
         ok = compare(mu, thr39, ">")
         out.append(Finding("D3.39", "pass" if ok else "fail", mu, f"mu > 1 + sigma = {fmt(thr39)}", mu - thr39, "(39)", kind,
@@ -141,9 +147,9 @@ def zeno_finding(inp: Inputs, C_H: Optional[float] = None, L: Optional[float] = 
     Returns
     -------
     list of Finding
-        One report-only ``D4`` finding; empty for a periodic trigger.
+        One report-only ``D4`` finding; empty unless ``D4`` applies to the kind.
     """
-    if inp.kind == "periodic":
+    if "D4" not in inp.rule.findings:
         return []
     eq = "(43) corrected; audit D3, 2.4"
     if inp.dwell > 0:
@@ -186,7 +192,7 @@ def ft_detm(a1: float, a2: float, p: float, q: float, rho: float, mu1: float, mu
 
 
 def ft_findings(inp: Inputs) -> list[Finding]:
-    """D6: FT-DETM gains ``mu1, mu2 > 0`` when ``sign = "ft"``.
+    """D6: FT-DETM gains ``mu1, mu2 > 0`` for ``kind = "fixed_time"``.
 
     Parameters
     ----------
@@ -196,9 +202,9 @@ def ft_findings(inp: Inputs) -> list[Finding]:
     Returns
     -------
     list of Finding
-        Two necessary findings; empty unless the trigger is dynamic with ``sign = "ft"``.
+        Two necessary findings; empty unless ``D6`` applies to the kind.
     """
-    if inp.kind != "dynamic" or inp.sign != "ft":
+    if "D6" not in inp.rule.findings:
         return []
     out = []
     for name in ("mu1", "mu2"):

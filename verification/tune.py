@@ -12,7 +12,7 @@ Closed form, no optimiser needed. With uniform gains ``k_i1 = K1``, ``k_i2 = K2`
   equals ``C(r)/K1``, so ``K1 = C(r)/T`` and the effort ``(1 + r) C(r)/T`` is least
   at ``r = m/(1-m)``, ``m = (1-p)/(q-p)``.
 
-With ``sign = "ft"`` the FT-DETM constants ``A1 = a1``, ``A2 = 2^(1-q) a2`` are reached
+With ``kind = "fixed_time"`` the FT-DETM constants ``A1 = a1``, ``A2 = 2^(1-q) a2`` are reached
 by ``mu1 = a1 w^(p-1)``, ``mu2 = a2 w^(q-1)`` (audit 2.4), so ``B`` gains ``2^(q-1)``.
 """
 from __future__ import annotations
@@ -42,7 +42,7 @@ class TuneResult:
     k1, k2, k3 : tuple of float
         Proposed gains per step of the longest channel (``k1``, ``k2`` uniform).
     mu1, mu2 : float
-        FT-DETM gains: proposed for ``sign = "ft"``, else the problem's own.
+        FT-DETM gains: proposed for ``kind = "fixed_time"``, else the problem's own.
     bound : float
         The chosen bound of the tuned problem, in seconds (the stacked one with
         ``stacked=True``).
@@ -107,7 +107,7 @@ def tune(problem, settling_time: float, bound: str = "star", stacked: bool = Fal
     """Propose the smallest gains whose corrected bound is at most ``settling_time``.
 
     ``k_i3`` is set to the largest cost ``c_i`` over the channels (audit 2.3),
-    ``k_i1, k_i2`` by `optimal_gains` (raised by `SAFETY`); for ``sign = "ft"``
+    ``k_i1, k_i2`` by `optimal_gains` (raised by `SAFETY`); for ``kind = "fixed_time"``
     also ``mu1, mu2``. Other settings are kept.
 
     Parameters
@@ -153,7 +153,7 @@ def tune(problem, settling_time: float, bound: str = "star", stacked: bool = Fal
             k3[i] = max(k3[i], c)
     p, q = lyapunov_exponents(inp.gamma1, inp.gamma2)
     N = sum(inp.orders) if stacked else n_max
-    ft = inp.kind == "dynamic" and inp.sign == "ft"
+    ft = inp.kind == "fixed_time"
     K1, K2 = optimal_gains(p, q, N, settling_time, bound, 2 ** (1 - q) if ft else 1.0)
     K1, K2 = K1 * (1 + SAFETY), K2 * (1 + SAFETY)
     k1, k2 = (K1,) * n_max, (K2,) * n_max

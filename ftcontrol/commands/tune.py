@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     for name in ("k1", "k2", "k3"):
         vals = getattr(res, name)
         print(f"{name} = [{', '.join(repr(float(v)) for v in vals)}]")
-    if problem.trigger.sign == "ft":
+    if problem.trigger.kind == "fixed_time":
         print("[trigger]")
         print(f"mu1 = {res.mu1!r}")
         print(f"mu2 = {res.mu2!r}")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import warnings
 import weakref
 from typing import Optional
 
@@ -37,6 +38,41 @@ _ENGINE_OPTIONS = ("hold", "compiled", "parameters", "seed", "verify")
 _ENGINES: dict = {}
 _ARG = "simulate() argument"
 
+#: ``simulate(hold=...)``: what the actuator holds between events -> the actuator's
+#: code (`ftcontrol.actuator`). The old spellings ``"u"``/``"v"`` still work, with a
+#: `FutureWarning`.
+HOLD_MODES = {"physical": "u", "channel": "v"}
+_OLD_HOLD = {code: name for name, code in HOLD_MODES.items()}
+
+
+def hold_mode(name: str, source: str = _ARG) -> tuple[str, str]:
+    """``(public name, actuator code)`` of a hold mode; old spellings warn.
+
+    Parameters
+    ----------
+    name : str
+        ``"physical"`` (hold the physical command ``u``, the default) or
+        ``"channel"`` (hold the channel commands ``v``); ``"u"``/``"v"`` are the old names.
+    source : str
+        Named in messages.
+
+    Returns
+    -------
+    (str, str)
+
+    Raises
+    ------
+    InputError
+        For any other value, naming ``hold`` and what is allowed.
+    """
+    if name in _OLD_HOLD:
+        warnings.warn(f"{source}: hold: {name!r} is deprecated; write hold={_OLD_HOLD[name]!r}", FutureWarning, stacklevel=3)
+        return _OLD_HOLD[name], name
+    if name not in HOLD_MODES:
+        raise InputError("hold", f"must be 'physical' (hold the physical command u, default) or 'channel' (hold the channel "
+                         f"commands v), got {name!r}", source)
+    return name, HOLD_MODES[name]
+
 #: Largest number of samples one `simulate` run records (10^7: 10^4 s at 1 kHz).
 MAX_SAMPLES = 10_000_000
 
@@ -58,7 +94,7 @@ def apply_overrides(problem: Problem, overrides: dict) -> tuple[Problem, dict]:
     whole sections ``trigger=TriggerSettings(...)``, ``observer=...``,
     ``simulation=...``, ``controller_settings=ControllerSettings(...)``; dotted
     fields such as ``"trigger.eta"`` (pass them as ``**{"trigger.eta": 0.1}``); and
-    the engine options ``hold`` (``"u"``/``"v"``), ``compiled``, ``parameters``,
+    the engine options ``hold`` (``"physical"``/``"channel"``, see `hold_mode`), ``compiled``, ``parameters``,
     ``seed``, ``verify``.
 
     Parameters
@@ -307,7 +343,7 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
     **overrides
         See `apply_overrides`: ``duration=``, ``sample_time=``, ``x0=``,
         ``delay=``, ``trigger=TriggerSettings(...)``, ``**{"trigger.eta": 0.1}``,
-        ``hold="v"``, ``compiled=False``, ``parameters=[...]`` (true plant
+        ``hold="channel"``, ``compiled=False``, ``parameters=[...]`` (true plant
         parameters, in the order of `parameter_symbols`), ``seed=``.
 
     Returns
@@ -324,9 +360,7 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
     check_controller_name(controller)
     problem, opts = apply_overrides(problem, overrides)
     validate_simulation(problem)
-    hold = opts.get("hold", "u")
-    if hold not in ("u", "v"):
-        raise InputError("hold", f"must be 'u' (hold the physical command) or 'v' (hold the channel commands), got {hold!r}", _ARG)
+    hold_name, hold = hold_mode(opts.get("hold", "physical"))
     digest = problem_hash(problem)
     eng = engine_for(problem, controller, hold, bool(opts.get("compiled", True)), digest)
     model = eng.model
@@ -337,7 +371,7 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
             names = ", ".join(map(str, parameter_symbols(problem)))
             raise InputError("parameters", f"needs {len(model.p0)} finite numbers ({names})", _ARG)
     rec = eng.run(problem.simulation.x0, p)
-    return make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, info={"hold": hold, "compiled": eng.compiled,
+    return make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, info={"hold": hold_name, "compiled": eng.compiled,
                        "verification": _verdict(problem) if opts.get("verify", True) else None,
                        "trigger": dataclasses.asdict(eng.model.trigger.settings)})
 
@@ -380,5 +414,5 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
     )
 
 
-__all__ = ["simulate", "apply_overrides", "validate_simulation", "build_loop", "engine_for", "make_result", "problem_hash", "parameter_symbols"]
+__all__ = ["simulate", "hold_mode", "HOLD_MODES", "apply_overrides", "validate_simulation", "build_loop", "engine_for", "make_result", "problem_hash", "parameter_symbols"]
 

@@ -120,7 +120,7 @@ def _wants(trg: TriggerSettings, eps: float, e_n: float, theta: float) -> bool:
     """One channel's triggering condition (no dwell, no scope, no first tick)."""
     if trg.kind == "periodic":
         return True
-    thr = trg.eta * e_n ** 2 + trg.m + (trg.sigma * theta if trg.kind == "dynamic" else 0.0)
+    thr = trg.eta * e_n ** 2 + trg.m + (trg.sigma * theta if trg.rule.theta else 0.0)
     return eps * eps > thr
 
 
@@ -151,16 +151,16 @@ def _fire(loop: NumericLoop, j: int, eps, e_n, theta, last: list) -> np.ndarray:
 def _theta_next(loop: NumericLoop, th: float, en: float, ep: float) -> float:
     """One channel's Euler step of the dynamic-trigger state, with the post-reset ``ep``."""
     trg = loop.trigger
-    if trg.sign == "girard":
-        rate = -trg.mu * th + trg.eta * en**2 + trg.m - ep**2
-    elif trg.sign == "paper":
-        rate = -trg.mu * th + ep**2 - trg.eta * en**2
-    else:
+    if trg.kind == "fixed_time":
         sp_ = math.copysign(abs(th) ** loop.p_exp, th)
         sq_ = math.copysign(abs(th) ** loop.q_exp, th)
         rate = -trg.mu * th - trg.mu1 * sp_ - trg.mu2 * sq_ + trg.eta * en**2 + trg.m - ep**2
+    elif trg.sign == "girard":
+        rate = -trg.mu * th + trg.eta * en**2 + trg.m - ep**2
+    else:
+        rate = -trg.mu * th + ep**2 - trg.eta * en**2
     th = th + loop.sample_time * rate
-    if trg.sign == "ft" or trg.projection:
+    if trg.kind == "fixed_time" or trg.projection:
         th = max(th, 0.0)
     return th
 
@@ -204,7 +204,7 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
     m = x_n0.size
     xi = x_n0.copy()
     dhat = np.zeros(m)
-    theta = np.full(m, (trg.theta0 if theta0 is None else theta0) if trg.kind == "dynamic" else 0.0)
+    theta = np.full(m, (trg.theta0 if theta0 is None else theta0) if trg.rule.theta else 0.0)
     v_held = np.zeros(m)
     u_cmd = None
     last = [None] * m
@@ -255,7 +255,7 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
         v_obs = u_star if obs.input == "commanded" else loop.inverse_input_map(t, x, u_app)
         xi, dhat = _observer_step(obs, dt, xi, dhat, x_n, v_obs, f_n, g_n)
         c = c + dt * c_dot
-        if trg.kind == "dynamic":
+        if trg.rule.theta:
             theta = np.array([_theta_next(loop, theta[i], e_n[i], eps_post[i]) for i in range(m)])
         x = xk
     return {k: np.array(v, dtype=float).T for k, v in rec.items()}

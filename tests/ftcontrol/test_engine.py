@@ -110,7 +110,7 @@ CASES = {
     "girard": TriggerSettings(),
     "paper": TriggerSettings(sign="paper"),
     "paper-proj": TriggerSettings(sign="paper", projection=True),
-    "ft-detm": TriggerSettings(sign="ft", mu1=2.0, mu2=2.0, m=1e-4),
+    "ft-detm": TriggerSettings(kind="fixed_time", mu1=2.0, mu2=2.0, m=1e-4),
     "static-dwell": TriggerSettings(kind="static", dwell=0.004, m=1e-5),
     "periodic": TriggerSettings(kind="periodic"),
 }

@@ -104,3 +104,34 @@ def test_units_are_declared_for_times():
     for name in ("duration", "sample_time", "delay", "metrics_from"):
         assert schema.spec_of(SimulationSettings, name).unit == "s"
     assert schema.spec_of(TriggerSettings, "dwell").unit == "s"
+
+
+# ---------------------------------------------------------------------- old spellings
+def test_sign_ft_reads_as_the_fixed_time_kind_with_a_warning_naming_the_file():
+    with pytest.warns(FutureWarning, match=r"^old\.toml: trigger\.sign: 'ft' is deprecated; write trigger\.kind = \"fixed_time\""):
+        problem = loads_problem(BASE + '[trigger]\nsign = "ft"\nmu1 = 1.0\nmu2 = 1.0\n', source="old.toml")
+    assert (problem.trigger.kind, problem.trigger.sign, problem.trigger.mu1) == ("fixed_time", "girard", 1.0)
+    with pytest.warns(FutureWarning, match=r"ignored by kind = 'static'"):
+        static = loads_problem(BASE + '[trigger]\nkind = "static"\nsign = "ft"\n', source="old.toml")
+    assert static.trigger.kind == "static"  # a static trigger never read the sign
+
+
+def test_sign_ft_in_python_is_rewritten_too():
+    with pytest.warns(FutureWarning, match=r"TriggerSettings\(sign='ft'\) is deprecated; use TriggerSettings\(kind='fixed_time'\)"):
+        trig = TriggerSettings(sign="ft", mu1=2.0)
+    assert trig == TriggerSettings(kind="fixed_time", mu1=2.0)
+    with pytest.warns(FutureWarning):
+        assert dataclasses.replace(TriggerSettings(), sign="ft").kind == "fixed_time"
+
+
+def test_the_fixed_time_kind_keeps_girards_sign():
+    with pytest.raises(InputError, match=r"^f\.toml: trigger\.sign: 'paper' is not allowed with kind = 'fixed_time'"):
+        loads_problem(BASE + '[trigger]\nkind = "fixed_time"\nsign = "paper"\n', source="f.toml")
+
+
+def test_every_trigger_kind_declares_fields_that_exist():
+    from symbolic.settings import TRIGGER_KINDS
+    names = {s.name for s in schema.specs(TriggerSettings)}
+    assert schema.spec_of(TriggerSettings, "kind").choices == tuple(TRIGGER_KINDS)
+    for kind in TRIGGER_KINDS.values():
+        assert set(kind.uses) <= names, kind.name

@@ -97,7 +97,7 @@ def test_closed_form_gains_are_minimal(bound):
         assert scale * (1 + r) >= (K1 + K2) * (1 - 1e-9)
 
 
-@pytest.mark.parametrize("prob,bound,budget", [(table3(), "star", 0.5), (quadrotor(), "L1", 1.0), (make_problem(1, 3), "star", 2.0), (table3(sign="ft", mu1=1.0, mu2=1.0), "star", 0.8)])
+@pytest.mark.parametrize("prob,bound,budget", [(table3(), "star", 0.5), (quadrotor(), "L1", 1.0), (make_problem(1, 3), "star", 2.0), (table3(kind="fixed_time", mu1=1.0, mu2=1.0), "star", 0.8)])
 def test_tune_output_passes_check(prob, bound, budget):
     res = tune(prob, budget, bound=bound)
     rep = check(res.problem, settling_time=budget, bound=bound)

@@ -126,7 +126,7 @@ def test_unabsorbable_deficit_fails():
 def test_ft_detm_constants(mu12, A1, A2, TL1, Ts):
     a1, a2 = 8.705505632961241, 6.0
     assert ft_detm(a1, a2, 0.8, 1.2, 1.0, mu12, mu12) == pytest.approx((A1, A2), abs=1e-4)
-    rep = check(table3(sign="ft", mu1=mu12, mu2=mu12, rho=1.0))
+    rep = check(table3(kind="fixed_time", mu1=mu12, mu2=mu12, rho=1.0))
     assert rep.bounds["T_L1"] == pytest.approx(TL1, abs=1e-4)
     if Ts is not None:
         assert rep.bounds["T_star"] == pytest.approx(Ts, abs=1e-4)
