@@ -3,7 +3,7 @@
 `ftcontrol.simulation.tick.build_step` composes the controller tick and the plant
 step; `tests/ftcontrol/test_tick_split.py` requires its records to equal this
 function's bit for bit (classical RK4 only: this is the tick before the integrator
-registry).
+registry). The only edit: v0.1.0's ``sign = "ft"`` is spelled ``kind = "fixed_time"`` now.
 """
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def wants_event(spec: TriggerSpec, eps, e_n, theta):
     if s.kind == "periodic":
         return ca.SX.ones(eps.shape) if isinstance(eps, ca.SX) else eps * 0 + 1
     threshold = s.eta * e_n**2 + s.m
-    if s.kind == "dynamic":
+    if s.kind in ("dynamic", "fixed_time"):
         threshold = threshold + s.sigma * theta
     return eps**2 > threshold
 
@@ -61,14 +61,14 @@ def theta_step(spec: TriggerSpec, dt: float, theta, e_n, eps_post):
         1 where the projection ``theta <- max(theta, 0)`` was active.
     """
     s = spec.settings
-    if s.kind != "dynamic":
+    if s.kind not in ("dynamic", "fixed_time"):
         return theta, theta * 0
-    if s.sign == "girard":
+    if s.kind == "fixed_time":
+        rate = -s.mu * theta - s.mu1 * sig(theta, spec.p) - s.mu2 * sig(theta, spec.q) + s.eta * e_n**2 + s.m - eps_post**2
+    elif s.sign == "girard":
         rate = -s.mu * theta + s.eta * e_n**2 + s.m - eps_post**2
     elif s.sign == "paper":
         rate = -s.mu * theta + eps_post**2 - s.eta * e_n**2
-    elif s.sign == "ft":
-        rate = -s.mu * theta - s.mu1 * sig(theta, spec.p) - s.mu2 * sig(theta, spec.q) + s.eta * e_n**2 + s.m - eps_post**2
     else:  # pragma: no cover - TriggerSettings is validated by the loader
         raise ValueError(f"trigger.sign: unknown sign {s.sign!r}; allowed: girard, paper, ft")
     nxt = theta + dt * rate

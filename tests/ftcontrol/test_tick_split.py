@@ -34,7 +34,7 @@ def _records(model, samples):
 DI_CASES = {
     "dynamic": dict(trigger=TriggerSettings(), dist_freq=3.0),
     "paper-delay-sat": dict(trigger=TriggerSettings(sign="paper", projection=True), delay=2, saturation=(8.0,), dist_freq=3.0),
-    "ft-detm": dict(trigger=TriggerSettings(sign="ft", mu1=2.0, mu2=2.0, m=1e-4)),
+    "ft-detm": dict(trigger=TriggerSettings(kind="fixed_time", mu1=2.0, mu2=2.0, m=1e-4)),
     "static-dwell-delay1": dict(trigger=TriggerSettings(kind="static", dwell=0.004, m=1e-5), delay=1),
     "periodic": dict(trigger=TriggerSettings(kind="periodic"), saturation=(2.0,)),
 }
