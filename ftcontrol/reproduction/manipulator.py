@@ -8,12 +8,13 @@ column) and ``report.md``.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
 from symbolic.problem_file import load_problem
 
-from . import figures
+from . import ablations, figures
 from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
 from .paper_values import PaperValue, values_for
 from .runs import CONTROLLERS, PAPER_SIGN, commanded_inputs, observer_error, run, steady_state_error
@@ -71,13 +72,41 @@ def ours_values(results: dict, duration: float) -> dict:
     return out
 
 
-def reason(pv: PaperValue) -> str:
+def _measured(abl: dict, pv: PaperValue) -> str:
+    """The ablation result that names the measured cause of one gap (empty without ablations)."""
+    c, k = pv.controller, pv.metric
+    if not abl:
+        return ""
+    a = lambda ctrl, key, unit, **ov: ablations.cause(abl, ctrl, key, unit, **ov)  # noqa: E731
+    if k == "settling_time" and c in ("proposed", "ft-cont"):
+        return (f"; ablation: with the FTDO fed the unsaturated command (observer.input = commanded) {c} settles at "
+                f"{a(c, 'settling_time', ' s', **{'observer.input': 'commanded'})} instead of {a(c, 'settling_time', ' s')}: "
+                "our choice of the applied input, which the theory requires, causes this gap")
+    if k.startswith("rms_error") and c == "proposed":
+        return (f"; ablation: worst-joint RMS {a(c, 'rms_after', ' rad')} with the 0.02 patch, "
+                f"{a(c, 'rms_after', ' rad', **{'controller.patch_width': 0.005})} with 0.005, "
+                f"{a(c, 'rms_after', ' rad', **{'controller.singularity': 'raw'})} raw: the patch width sets the residual error")
+    if k in ("events", "update_reduction") and c == "proposed":
+        return (f"; ablation: {a(c, 'events', '')} events in channel units, {a(c, 'events', '', **{'trigger.error_units': 'physical'})} "
+                f"with the hold error in torque units, {a(c, 'events', '', **{'controller.singularity': 'raw'})} with the raw sig, "
+                f"{a(c, 'events', '', **{'trigger.sign': 'paper'})} with the paper's theta sign")
+    return ""
+
+
+def reason(pv: PaperValue, abl: Optional[dict] = None) -> str:
     """Why our value differs from the paper's, for one manipulator number.
 
     Parameters
     ----------
     pv : PaperValue
+    abl : dict, optional
+        `ablations.ablate` results; when given, the reason quotes the run that
+        isolates the cause.
     """
+    return _reason(pv) + _measured(abl or {}, pv)
+
+
+def _reason(pv: PaperValue) -> str:
     c, k = pv.controller, pv.metric
     if k == "settling_time":
         return ("first time after which |e1| stays inside the settle band on both joints (the paper does not define its criterion); "
@@ -187,6 +216,12 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
     obs_rows, obs_data = _observer_study(problem, quick, progress_bar)
     art.table("observer", obs_header, obs_rows)
 
+    abl = ablations.ablate(problem, ablations.MANIPULATOR, duration, compiled=False if quick else None, show=progress_bar)
+    art.json("ablations.json", abl)
+    abl_header = ablations.header("rad", "N m")
+    abl_rows = ablations.rows(ablations.MANIPULATOR, abl)
+    art.table("ablations", abl_header, abl_rows)
+
     # Figures.
     p = results["proposed"]
     idx = [ix[0] for ix in problem.plant.channel_state_index]
@@ -208,7 +243,7 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
     rep = check(problem)
     b = rep.bounds
     paper = values_for("manipulator")
-    cmp_rows = comparison_rows(paper, ours, reason)
+    cmp_rows = comparison_rows(paper, ours, lambda pv: reason(pv, abl))
     theta_min = float(results[PAPER_SIGN].theta.min())
     lines = [
         "# Manipulator (Sections 6.1-6.3): paper vs ftcontrol",
@@ -225,6 +260,13 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "## Table 5 for all runs (ours)",
         "",
         markdown_table(t5_header, t5_rows),
+        "",
+        "## Ablations: the measured cause of each difference",
+        "",
+        "Each row changes one modelling choice of the shipped problem, everything else equal (same duration, gains, "
+        "disturbance). The reason column above quotes these runs.",
+        "",
+        markdown_table(abl_header, abl_rows),
         "",
         "## Performance indices (ours)",
         "",

@@ -8,12 +8,14 @@ that the Section 6.4 gains violate the paper's own conditions (audit F7).
 """
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 
 from symbolic.models import thrust_and_tilt
 from symbolic.problem_file import load_problem
 
-from . import figures
+from . import ablations, figures
 from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
 from .paper_values import PaperValue, values_for
 from .runs import CONTROLLERS, run
@@ -27,13 +29,30 @@ FIGURES = {
 }
 
 
-def reason(pv: PaperValue) -> str:
+def reason(pv: PaperValue, abl: Optional[dict] = None) -> str:
     """Why our quadrotor number differs from the paper's.
 
     Parameters
     ----------
     pv : PaperValue
+    abl : dict, optional
+        `ablations.ablate` results; when given, the reason quotes the run that
+        isolates the cause.
     """
+    text = _reason(pv)
+    if abl and pv.controller == "proposed" and pv.audit != "F3":
+        a = lambda key, unit, **ov: ablations.cause(abl, "proposed", key, unit, **ov)  # noqa: E731
+        if pv.metric == "settling_time":
+            text += (f"; ablation: {a('settling_time', ' s')} with the +-0.4 rad tilt limit, "
+                     f"{a('settling_time', ' s', saturation_kind='norm')} with the thrust-norm limit only: our tilt limit "
+                     "causes most of this gap")
+        elif pv.metric in ("events", "update_reduction"):
+            text += (f"; ablation: {a('events', '')} events, {a('events', '', **{'trigger.error_units': 'physical'})} with the "
+                     f"hold error in force units, {a('events', '', **{'controller.singularity': 'raw'})} with the raw sig")
+    return text
+
+
+def _reason(pv: PaperValue) -> str:
     k = pv.metric
     if pv.audit == "F3":
         return "one of Table 4's duplicated rows; they look like misplaced manipulator rows (F3)"
@@ -108,6 +127,13 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
     fail_rows = [(f.id, f.status, f.requirement, f.message) for f in paper_rep.failures]
     art.table("paper_conditions", fail_header, fail_rows)
 
+    abl = ablations.ablate(problem, ablations.QUADROTOR, duration, compiled=False if quick else None, show=progress_bar,
+                           metrics_from=3.0)
+    art.json("ablations.json", abl)
+    abl_header = ablations.header("m", "N")
+    abl_rows = ablations.rows(ablations.QUADROTOR, abl)
+    art.table("ablations", abl_header, abl_rows)
+
     p = results["proposed"]
     idx = [ix[0] for ix in problem.plant.channel_state_index]
     labels = ["x", "y", "z"]
@@ -123,7 +149,7 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
     ours["proposed|max_tilt"] = tilt_max
     art.json("ours.json", ours)
 
-    cmp_rows = comparison_rows(values_for("quadrotor"), ours, reason)
+    cmp_rows = comparison_rows(values_for("quadrotor"), ours, lambda pv: reason(pv, abl))
     lines = [
         "# Quadrotor (Section 6.4): paper vs ftcontrol",
         "",
@@ -145,6 +171,12 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "## Table 4 for all controllers (ours)",
         "",
         markdown_table(header, rows),
+        "",
+        "## Ablations: the measured cause of each difference",
+        "",
+        "Each row changes one modelling choice of the shipped problem, everything else equal.",
+        "",
+        markdown_table(abl_header, abl_rows),
         "",
         "## Performance indices (ours)",
         "",

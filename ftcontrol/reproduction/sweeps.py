@@ -11,7 +11,7 @@ import numpy as np
 
 from symbolic.problem_file import load_problem
 
-from . import figures
+from . import ablations, figures
 from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
 from .paper_values import DELAYS_MS, PaperValue, values_for
 from .runs import run
@@ -76,6 +76,18 @@ def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
         ours[f"proposed|rms_{q}_increase_0_to_5ms"] = 100.0 * (last / first - 1.0) if first and last is not None and delays[-1] == 5 else None
     art.json("metrics.json", metrics)
     art.json("ours.json", ours)
+    # Ablation: is the event budget stable under delay because of our patch of sig?
+    abl = {d: ablations.ablate(problem, ablations.DELAY_LAWS, duration, compiled=False if quick else None,
+                               delay=round(d * 1e-3 / dt) * dt) for d in (delays[0], delays[-1])}
+    art.json("ablations.json", {f"{d}ms": v for d, v in abl.items()})
+    abl_header = ("law", "settings", f"events at {delays[0]} ms", f"events at {delays[-1]} ms", "change [%]",
+                  f"worst RMS e1 at {delays[0]} ms [rad]", f"worst RMS e1 at {delays[-1]} ms [rad]")
+    abl_rows = []
+    for v in ablations.DELAY_LAWS:
+        a, b = abl[delays[0]][v.key], abl[delays[-1]][v.key]
+        abl_rows.append((v.label, ", ".join(f"{k} = {x}" for k, x in v.overrides.items()) or "-", a["events"], b["events"],
+                         100.0 * (b["events"] / a["events"] - 1.0), a["rms_after"], b["rms_after"]))
+    art.table("ablations", abl_header, abl_rows)
     header = ("delay [ms]", "RMS e1 q1 [rad]", "RMS e1 q2 [rad]", "events", "update reduction [%]", "min inter-event [s]", "status")
     rows = [(d, ours[f"proposed|rms_error_q1@{d}ms"], ours[f"proposed|rms_error_q2@{d}ms"], ours[f"proposed|events@{d}ms"],
              ours[f"proposed|update_reduction@{d}ms"], ours[f"proposed|min_inter_event@{d}ms"], metrics[f"proposed@{d}ms"]["status"]) for d in delays]
@@ -98,6 +110,12 @@ def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "## Ours",
         "",
         markdown_table(header, rows),
+        "",
+        "## Ablation: the event budget under delay, patched vs raw sig",
+        "",
+        "The paper's claim of a stable event budget under delay, tested with and without our patch of sig (errata R5).",
+        "",
+        markdown_table(abl_header, abl_rows),
         "",
         "## Performance indices (ours)",
         "",

@@ -171,3 +171,20 @@ def test_figure_check_can_fail():
     ax.set_ylim(0, 4500)
     assert figure_problems(fig) == []
     plt.close(fig)
+
+
+def test_ablation_table_isolates_each_difference(manip):
+    from ftcontrol.reproduction import ablations
+
+    out, res = manip
+    data = json.loads((out / "ablations.json").read_text())
+    assert set(data) == {v.key for v in ablations.MANIPULATOR}
+    rows = (out / "ablations.csv").read_text().splitlines()[1:]
+    assert len(rows) == len(ablations.MANIPULATOR)
+    # The baseline ablation run is the shipped proposed run (the report's own numbers).
+    assert data["proposed"]["events"] == pytest.approx(res["metrics"]["proposed"]["events"], abs=2)
+    # Feeding the FTDO the unsaturated command delays settling (the paper's 1.82 s); the raw sig chatters more.
+    assert data["proposed[observer.input=commanded]"]["settling_time"] > data["proposed"]["settling_time"] + 0.5
+    assert data["proposed[controller.singularity=raw]"]["control_tv"] > 2 * data["proposed"]["control_tv"]
+    report = (out / "report.md").read_text()
+    assert "## Ablations" in report and "observer.input = commanded" in report
