@@ -28,6 +28,7 @@ COMMANDS = {
     "sweep": ("ftcontrol.commands.sweep", "sweep design parameters over a grid"),
     "demo": ("ftcontrol.commands.demo", "the main job of `make demo`"),
     "export": ("ftcontrol.commands.export", "write the complete controller tick as embeddable C (NAME.h, NAME.c)"),
+    "falsify": ("ftcontrol.commands.falsify", "search initial states for a run that breaks the certified settling time"),
 }
 
 DESCRIPTION = """\

@@ -1,0 +1,331 @@
+"""`falsify(problem, radius=R, runs=N, seed=S)`: search the initial states for the slowest settling.
+
+Monte Carlo samples initial states; falsification *searches* them. The search is
+SciPy's differential evolution (Storn & Price 1997), chosen because it is
+derivative-free and robust on the piecewise-constant, discontinuous objective a
+sampled settling time is (it moves in multiples of the sample time, and a
+divergence is a jump), because its population is evaluated in batches on the
+compiled lock-step engine (``vectorized=True`` with deferred updating: one
+batch per generation), because it is deterministic for a seed, and because SciPy
+is already a dependency (CMA-ES would add the ``cma`` package for no measured gain
+on 4-12 dimensional boxes).
+
+Search space: the unit cube ``v in [-1, 1]^n`` mapped onto the ball of radius R
+around ``x0`` by ``x = x0 + R v |v|_inf / |v|_2`` (the cube's surface onto the
+sphere, continuous and onto). The initial population is the first P Monte Carlo
+states of the same seed, so the search starts where random sampling starts.
+
+Objective (maximised): the settling time of ``e_1`` into ``settle_band``; a run
+that never settles scores ``duration``; a diverged or non-finite run scores
+``2 duration + (duration - fault time)`` (worst, earlier faults worse).
+
+Exactly ``runs`` simulations are spent: the last generation is cut to the budget
+(its unsimulated members are not accepted), and no local polish is run.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from symbolic.errors import InputError
+
+_ARG = "falsify() argument"
+
+
+@dataclass(frozen=True)
+class FalsifyResult:
+    """Worst case found by `falsify` and how the search got there.
+
+    Attributes
+    ----------
+    x0 : ndarray
+        The worst initial state.
+    settling_time : float or None
+        Its settling time in seconds (None if it never settled or faulted).
+    status : str
+        ``"ok"``, ``"diverged"`` or ``"non-finite"``.
+    score : float
+        The objective value (see the module docstring).
+    evaluations : int
+        Simulations spent (equal to ``runs``).
+    history : list of dict
+        Per generation: ``evaluations`` so far, best ``score`` and its ``settling_time``.
+    scores : ndarray
+        Score of every simulation, in evaluation order (for plots).
+    bound : dict
+        ``name``, ``value`` (seconds) and ``verdict`` of the certified bound compared with.
+    problem : Problem
+        The problem with ``simulation.x0`` set to the worst state (the replay).
+    """
+
+    x0: np.ndarray
+    settling_time: Optional[float]
+    status: str
+    score: float
+    evaluations: int
+    history: list
+    scores: np.ndarray
+    bound: dict
+    problem: object = field(repr=False)
+
+    @property
+    def counterexample(self) -> bool:
+        """True when the worst run faulted, never settled, or settled after the bound."""
+        if self.status != "ok" or self.settling_time is None:
+            return True
+        value = self.bound.get("value")
+        return value is not None and self.settling_time > value
+
+    def to_dict(self, replay: Optional[str] = None) -> dict:
+        """The JSON shape of ``ftcontrol falsify --format json``.
+
+        Parameters
+        ----------
+        replay : str, optional
+            Path of the written problem file.
+
+        Returns
+        -------
+        dict
+            ``worst`` (``settling_time``, ``x0``, ``status``, ``replay``), ``bound``,
+            ``evaluations``, ``counterexample``, ``history``.
+        """
+        return {"worst": {"settling_time": self.settling_time, "x0": [float(v) for v in self.x0], "status": self.status, "replay": replay},
+                "bound": self.bound, "evaluations": self.evaluations, "counterexample": self.counterexample, "history": self.history}
+
+
+def cube_to_ball(v: np.ndarray) -> np.ndarray:
+    """Map points of ``[-1, 1]^n`` (rows) onto the unit ball: ``v |v|_inf / |v|_2``.
+
+    Parameters
+    ----------
+    v : ndarray, shape (B, n)
+        Points of the cube.
+
+    Returns
+    -------
+    ndarray, shape (B, n)
+        Points of the unit ball (the cube's surface goes to the sphere).
+    """
+    v = np.atleast_2d(v)
+    n2 = np.linalg.norm(v, axis=1, keepdims=True)
+    ninf = np.max(np.abs(v), axis=1, keepdims=True)
+    return np.where(n2 > 0, v * ninf / np.where(n2 > 0, n2, 1.0), 0.0)
+
+
+def ball_to_cube(y: np.ndarray) -> np.ndarray:
+    """Inverse of `cube_to_ball`: ``y |y|_2 / |y|_inf``.
+
+    Parameters
+    ----------
+    y : ndarray, shape (B, n)
+        Points of the unit ball.
+
+    Returns
+    -------
+    ndarray, shape (B, n)
+        Points of the cube.
+    """
+    y = np.atleast_2d(y)
+    n2 = np.linalg.norm(y, axis=1, keepdims=True)
+    ninf = np.max(np.abs(y), axis=1, keepdims=True)
+    return np.clip(np.where(ninf > 0, y * n2 / np.where(ninf > 0, ninf, 1.0), 0.0), -1.0, 1.0)
+
+
+def scores_of(summary: dict, sample_time: float, duration: float) -> tuple:
+    """Objective, settling time and status of each run of an engine summary.
+
+    Parameters
+    ----------
+    summary : dict
+        From `ftcontrol.engine.Engine.summaries`.
+    sample_time, duration : float
+        Of the problem's simulation.
+
+    Returns
+    -------
+    score : ndarray
+    settling : ndarray
+        Seconds; NaN where the run never settled or faulted.
+    status : list of str
+    """
+    from .execution import STATUS_OF_FAULT
+
+    code = np.asarray(summary["fault_code"])
+    ok = code == 0
+    idx = np.asarray(summary["settle_index"])
+    settling = np.where(ok & (idx >= 0), idx * sample_time, np.nan)
+    fault_t = (np.asarray(summary["fault_index"]) + 1) * sample_time
+    score = np.where(ok, np.where(idx >= 0, settling, duration), 2 * duration + (duration - fault_t))
+    status = [STATUS_OF_FAULT.get(int(c), "non-finite") for c in code]
+    return score, settling, status
+
+
+def _check_args(runs, radius, seed) -> tuple:
+    if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 8:
+        raise InputError("runs", f"must be a whole number >= 8 (the search needs a population), got {runs!r}", _ARG)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError("seed", f"must be a whole number >= 0, got {seed!r}", _ARG)
+    if isinstance(radius, bool) or not isinstance(radius, (int, float, np.floating)) or not math.isfinite(radius) or radius <= 0:
+        raise InputError("radius", f"must be a finite number > 0 (state units), got {radius!r}", _ARG)
+    return int(runs), float(radius), int(seed)
+
+
+def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, controller: str = "proposed", bound: str = "star",
+            progress: bool = False) -> FalsifyResult:
+    """Search the ball of radius ``radius`` around ``x0`` for the slowest-settling initial state.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem; its nominal parameters and disturbance are used.
+    radius : float
+        Ball radius around ``simulation.x0`` (state units), ``> 0``.
+    runs : int
+        Exact number of simulations, ``>= 8``.
+    seed : int
+        Seed of the search; the same seed gives the same result. The initial
+        population is the first Monte Carlo states of this seed.
+    controller : str
+        A name of `ftcontrol.controllers.CONTROLLERS`.
+    bound : {"star", "L1"}
+        The certified bound compared with (``T*`` or ``T_L1`` of `verification.check`).
+    progress : bool
+        Print one line per generation to stderr.
+
+    Returns
+    -------
+    FalsifyResult
+        The worst case and the search history.
+
+    Raises
+    ------
+    InputError
+        For bad arguments or settings.
+    """
+    from scipy.optimize import differential_evolution
+
+    from verification.report import check
+
+    from .controllers import check_controller_name
+    from .execution import DEFAULT_LANES, initial_states
+    from .simulation import engine_for, validate_simulation
+
+    check_controller_name(controller)
+    runs, radius, seed = _check_args(runs, radius, seed)
+    if bound not in ("star", "L1"):
+        raise InputError("bound", f"must be 'star' or 'L1', got {bound!r}", _ARG)
+    validate_simulation(problem)
+    sim = problem.simulation
+    eng = engine_for(problem, controller)
+    x0 = np.asarray(eng.model.x0, dtype=float)
+    n = x0.size
+    dt, duration = float(eng.model.sample_time), float(sim.duration)
+    # A small population (2n, at least 8) with many generations: measured on the manipulator
+    # (R = 0.5 and 2, seeds 0-4) it beat random sampling of equal cost every time; 32 did not.
+    P = int(min(max(8, 2 * n), runs))
+    init = ball_to_cube((initial_states(x0, radius, seed, 0, P) - x0) / radius)
+    state = {"used": 0, "scores": [], "settling": [], "status": [], "x": [], "history": []}
+
+    def objective(V: np.ndarray) -> np.ndarray:
+        V = np.atleast_2d(V.T) if V.ndim == 2 else np.atleast_2d(V)
+        left = runs - state["used"]
+        out = np.full(V.shape[0], np.inf)
+        k = min(left, V.shape[0])
+        if k <= 0:
+            return out
+        xs = x0 + radius * cube_to_ball(V[:k])
+        summ = eng.summaries(xs, band=float(sim.settle_band), metrics_from=float(sim.metrics_from), lanes=DEFAULT_LANES)
+        score, settling, status = scores_of(summ, dt, duration)
+        state["used"] += k
+        state["scores"] += list(score)
+        state["settling"] += list(settling)
+        state["status"] += status
+        state["x"] += list(xs)
+        best = int(np.argmax(state["scores"]))
+        state["history"].append({"evaluations": state["used"], "best_score": float(state["scores"][best]),
+                                 "settling_time": _opt(state["settling"][best])})
+        if progress:
+            import sys
+
+            print(f"falsify: {state['used']}/{runs} runs, worst settling {state['history'][-1]['settling_time']} s", file=sys.stderr)
+        out[:k] = -score
+        return out
+
+    generations = -(-(runs - P) // P)
+    differential_evolution(lambda V: objective(V), [(-1.0, 1.0)] * n, init=init, maxiter=max(generations, 1), popsize=P,
+                           tol=0.0, atol=0.0, polish=False, updating="deferred", vectorized=True, seed=np.random.default_rng(seed),
+                           callback=lambda *a, **k: state["used"] >= runs)
+    if state["used"] < runs:  # DE stopped early (all members equal): spend the rest on fresh random states
+        extra = initial_states(x0, radius, seed + 1, 0, runs - state["used"])
+        objective((ball_to_cube((extra - x0) / radius)).T)
+    best = int(np.argmax(state["scores"]))
+    worst_x0 = np.asarray(state["x"][best])
+    rep = check(problem, bound=bound)
+    key = "T_star" if bound == "star" else "T_L1"
+    bnd = {"name": key, "value": rep.bounds.get(key), "verdict": rep.verdict,
+           "note": "controller-phase bound of `ftcontrol check` (T_obs uncertified); a run settling later is a counterexample"}
+    replay = problem.replace(simulation=dataclasses.replace(sim, x0=tuple(float(v) for v in worst_x0)))
+    return FalsifyResult(worst_x0, _opt(state["settling"][best]), state["status"][best], float(state["scores"][best]), state["used"],
+                         state["history"], np.asarray(state["scores"]), bnd, replay)
+
+
+def _opt(x) -> Optional[float]:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def random_scores(problem, radius: float, runs: int, seed: int, controller: str = "proposed") -> dict:
+    """Monte Carlo at equal cost: the same ``runs``, ``radius`` and ``seed`` as `ftcontrol.monte_carlo`.
+
+    Parameters
+    ----------
+    problem : Problem
+    radius : float
+    runs : int
+    seed : int
+    controller : str
+
+    Returns
+    -------
+    dict
+        ``scores`` (ndarray, run order), ``worst`` (its settling time, None if a run
+        faulted or never settled), ``worst_status``, ``worst_run`` (1-based index of
+        the first run reaching the maximum), ``x0``.
+    """
+    from .execution import DEFAULT_LANES, initial_states
+    from .simulation import engine_for
+
+    eng = engine_for(problem, controller)
+    sim = problem.simulation
+    xs = initial_states(np.asarray(eng.model.x0, dtype=float), radius, seed, 0, runs)
+    summ = eng.summaries(xs, band=float(sim.settle_band), metrics_from=float(sim.metrics_from), lanes=DEFAULT_LANES)
+    score, settling, status = scores_of(summ, float(eng.model.sample_time), float(sim.duration))
+    best = int(np.argmax(score))
+    return {"scores": score, "worst": _opt(settling[best]), "worst_status": status[best], "worst_run": best + 1, "x0": xs[best]}
+
+
+def first_reaching(scores: np.ndarray, level: float) -> int:
+    """1-based index of the first evaluation whose score reaches ``level``.
+
+    Parameters
+    ----------
+    scores : ndarray
+        Scores in evaluation order.
+    level : float
+        Target.
+
+    Returns
+    -------
+    int
+        The index, or 0 if never reached.
+    """
+    hit = np.flatnonzero(np.asarray(scores) >= level)
+    return int(hit[0]) + 1 if hit.size else 0
+
+
+__all__ = ["falsify", "FalsifyResult", "random_scores", "cube_to_ball", "ball_to_cube", "scores_of", "first_reaching"]
