@@ -1,7 +1,21 @@
-"""``ftcontrol tune``: the smallest gains that meet a settling-time budget."""
+"""``ftcontrol tune``: the smallest gains that meet a settling-time budget on the loop that runs."""
 from __future__ import annotations
 
 import argparse
+
+EPILOG = """\
+The gains come from closed forms (the Lagrange optimum of the bound); they are
+accepted only if, at the problem's sample time and input limit, `ftcontrol check`
+is not failed, the compiled nominal run settles within the budget, and a small
+falsification (--falsify-runs simulations in the ball of radius --radius around
+x0) finds no slower run. Otherwise nothing is written and the smallest budget
+accepted at this sample time is named.
+
+--out writes a copy of the problem file with the new gains; the file's comments
+and layout are kept (tomlkit). An existing file is replaced only with --overwrite.
+
+exit codes: 0 accepted; 1 refused (nothing written); 2 bad input or usage.
+"""
 
 
 def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
@@ -21,17 +35,56 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     argparse.ArgumentParser
         The subcommand's parser.
     """
-    p = subparsers.add_parser(name, help=helptext, description=helptext)
+    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
     p.add_argument("--settling-time", type=float, required=True, metavar="T", help="budget in seconds for the controller phase")
     p.add_argument("--bound", choices=("star", "L1"), default="star", help="bound that must meet the budget (default star)")
     p.add_argument("--stacked", action="store_true", help="size the gains for one stacked Lyapunov function (N = sum of orders)")
+    p.add_argument("--radius", type=float, default=0.1, metavar="R", help="radius of the falsification ball around x0 (default 0.1)")
+    p.add_argument("--falsify-runs", type=int, default=32, metavar="N", help="simulations of the falsification, >= 8 (default 32)")
     p.add_argument("--out", metavar="NEW.toml", default=None, help="write the tuned problem here (default: print the gains)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file (default: refuse it)")
     return p
 
 
+def tuned_text(problem, res) -> str:
+    """The problem file with the tuned gains, comments and layout kept (tomlkit).
+
+    Parameters
+    ----------
+    problem : Problem
+        The original problem; its ``source`` file is edited when it is a file.
+    res : verification.tune.TuneResult
+        The proposal.
+
+    Returns
+    -------
+    str
+        TOML text; for a built-in problem (no file) the dumped problem.
+    """
+    from pathlib import Path
+
+    from symbolic.problem_file import dump_problem
+
+    src = Path(problem.source) if problem.source else None
+    if src is None or not src.is_file():
+        return dump_problem(res.problem)
+    import tomlkit
+
+    doc = tomlkit.parse(src.read_text(encoding="utf-8"))
+    if "controller" not in doc:
+        doc["controller"] = tomlkit.table()
+    for key in ("k1", "k2", "k3"):
+        doc["controller"][key] = [float(v) for v in getattr(res, key)]
+    if problem.trigger.sign == "ft":
+        if "trigger" not in doc:
+            doc["trigger"] = tomlkit.table()
+        doc["trigger"]["mu1"], doc["trigger"]["mu2"] = float(res.mu1), float(res.mu2)
+    return tomlkit.dumps(doc)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Tune, print the gains (and write the file); 0 when the tuned problem passes check.
+    """Tune, test on the loop that runs, print; write ``--out`` only when accepted.
 
     Parameters
     ----------
@@ -41,42 +94,57 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 when the tuned problem's report is ok, else 1 (the failing findings
-        are printed as comments). ``--out`` is written in either case.
+        0 when the proposal is accepted, 1 when it is refused (then nothing is
+        written and the smallest accepted budget is printed).
 
     Raises
     ------
     symbolic.errors.InputError
-        For a bad problem file or budget (`ftcontrol.cli.main` maps it to exit
-        code 2).
+        For a bad problem file, budget or ``--out`` (`ftcontrol.cli.main` maps it
+        to exit code 2).
     """
-    from symbolic.problem_file import load_problem
+    from ftcontrol.tuning import evaluate, smallest_budget
+    from symbolic.problem_file import load_problem, loads_problem
     from verification.findings import fmt
-    from verification.tune import tune
 
     problem = load_problem(args.problem)
+    out = None
     if args.out:
-        from ._paths import output_file
+        from ._paths import OutputPlan
 
-        output_file(args.out)  # before any work: a bad --out must cost nothing
-    res = tune(problem, args.settling_time, bound=args.bound, stacked=args.stacked)
+        out = OutputPlan(overwrite=args.overwrite, inputs=[args.problem]).file(args.out, "--out")  # before any work
+    lt = evaluate(problem, args.settling_time, bound=args.bound, stacked=args.stacked, radius=args.radius, runs=args.falsify_runs)
+    res = lt.result
     label = "T*" if args.bound == "star" else "T_L1"
     print(f"# tuned for {label} <= {fmt(args.settling_time)} s: {label} = {fmt(res.bound)} s, effort sum(k) = {fmt(res.effort)}")
     print("[controller]")
     for name in ("k1", "k2", "k3"):
-        vals = getattr(res, name)
-        print(f"{name} = [{', '.join(repr(float(v)) for v in vals)}]")
-    if problem.trigger.kind == "fixed_time":
+        print(f"{name} = [{', '.join(repr(float(v)) for v in getattr(res, name))}]")
+    if problem.trigger.sign == "ft":
         print("[trigger]")
         print(f"mu1 = {res.mu1!r}")
         print(f"mu2 = {res.mu2!r}")
-    if args.out:
-        from symbolic.problem_file import write_problem
-
-        write_problem(args.out, res.problem)
-        print(f"# wrote {args.out}")
-    if not res.report.ok:
-        for f in res.report.failures:
-            print(f"# still failing: {f.id}: {f.message}")
+    dt = problem.simulation.sample_time
+    if not lt.accepted:
+        for r in lt.reasons:
+            print(f"# refused: {r}")
+        T = smallest_budget(problem, args.settling_time, args.bound, args.stacked, args.radius, args.falsify_runs)
+        where = f"at sample_time {fmt(dt)} s" + (f" with the input limit {list(problem.simulation.saturation)}" if problem.simulation.saturation else "")
+        if T is None:
+            print(f"# no budget up to {fmt(1e3 * args.settling_time)} s is accepted {where}; nothing written")
+        else:
+            print(f"# the smallest budget accepted {where} is {fmt(T)} s: ftcontrol tune {args.problem} --settling-time {fmt(T)}; nothing written")
         return 1
+    print(f"# accepted at sample_time {fmt(dt)} s: check verdict {lt.report.verdict}, nominal run settles at {fmt(lt.nominal_settling)} s, "
+          f"falsify ({lt.falsify_runs} runs, radius {args.radius:g}) worst {fmt(lt.falsify_worst)} s")
+    for a in lt.report.assumptions:
+        print(f"# assumes {a}")
+    if out is not None:
+        from symbolic.files import atomic_write
+
+        text = tuned_text(problem, res)
+        loads_problem(text, str(out))  # the written file must load
+        data = text.encode("utf-8")
+        atomic_write(out, lambda fh: fh.write(data))
+        print(f"# wrote {out}")
     return 0
