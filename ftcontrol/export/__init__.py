@@ -32,9 +32,9 @@ def check_prefix(prefix: str) -> str:
     Parameters
     ----------
     prefix : str
-        A C identifier: a letter, then up to 23 letters, digits or ``_`` (no ``__``,
-        no C keyword), so that ``prefix_tick_sparsity_out`` stays within 31 characters
-        of the identifiers C99 guarantees to distinguish... for the short ones.
+        A C identifier: a letter, then up to 23 letters, digits or ``_``, not ending
+        in ``_``, no ``__``, not a C keyword. The length limit keeps the longest
+        generated name (``NAME_start_sparsity_out``) within 47 characters.
 
     Raises
     ------

@@ -26,8 +26,19 @@ from symbolic.compiler import find_compiler
 pytestmark = pytest.mark.skipif(find_compiler() is None or find_compiler().endswith("/cc"), reason="needs gcc")
 
 ROOT = Path(__file__).resolve().parents[2]
+#: The three problems of the float and reference checks: a chain with state-dependent gains, the
+#: manipulator (saturation active), the quadrotor (thrust-tilt saturation); all use the dynamic trigger.
 PROBLEMS = {"chain4": str(ROOT / "examples" / "chain4.toml"), "manipulator": "manipulator", "quadrotor": "quadrotor"}
-PREFIX = {"chain4": "chain", "manipulator": "arm", "quadrotor": "quad"}
+#: Further trigger rules and controller states, reproduced in double: dwell + vector scope; the static
+#: trigger with saturation and a non-unit input gain (delay removed: the network is not exported);
+#: command-filter states (singularity = "filter").
+VARIANTS = {
+    "arm_dwell_vector": ("manipulator", {"trigger.dwell": 0.005, "trigger.scope": "vector"}),
+    "pendulum_static": (str(ROOT / "examples" / "pendulum.toml"), {"delay": 0.0, "saturation": (8.0,)}),
+    "example_filter": (str(ROOT / "examples" / "example.toml"), {"controller.singularity": "filter"}),
+}
+PREFIX = {"chain4": "chain", "manipulator": "arm", "quadrotor": "quad", "arm_dwell_vector": "armdv",
+          "pendulum_static": "pend", "example_filter": "exf"}
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
 
@@ -36,14 +47,18 @@ def store(tmp_path_factory):
     from symbolic.problem_file import load_problem
 
     from ftcontrol.export import export_c
-    from ftcontrol.simulation import simulate
+    from ftcontrol.simulation import apply_overrides, simulate
 
     root = tmp_path_factory.mktemp("export")
     cache: dict = {}
 
     def problem(key):
         if ("problem", key) not in cache:
-            cache[("problem", key)] = load_problem(PROBLEMS[key])
+            if key in VARIANTS:
+                source, overrides = VARIANTS[key]
+                cache[("problem", key)] = apply_overrides(load_problem(source), overrides)[0]
+            else:
+                cache[("problem", key)] = load_problem(PROBLEMS[key])
         return cache[("problem", key)]
 
     def reference_run(key):
@@ -93,7 +108,7 @@ def agreement(problem, result, run) -> dict:
             "rms": (rms_c, rms_s), "faults": int(np.count_nonzero(run["code"] < 0))}
 
 
-@pytest.mark.parametrize("key", list(PROBLEMS))
+@pytest.mark.parametrize("key", [*PROBLEMS, *VARIANTS])
 def test_c_closed_loop_reproduces_simulate(store, key):
     problem, result, run = store["problem"](key), store["sim"](key), store["run"](key)
     assert result.status == "ok" and run["x"].shape[1] == problem.simulation.samples
@@ -121,6 +136,10 @@ def test_the_runs_exercise_saturation_and_the_dynamic_trigger(store):
         p, r = store["problem"](key), store["sim"](key)
         assert p.trigger.kind == "dynamic"
         assert 0 < r.events.any(axis=0).sum() < 0.5 * p.simulation.samples
+    pend = store["sim"]("pendulum_static")
+    assert np.any(np.isclose(np.abs(pend.inputs), 8.0, rtol=0, atol=1e-12))  # |tau| <= 8 (tightened) active
+    gaps = np.diff(np.flatnonzero(store["sim"]("arm_dwell_vector").events.any(axis=0)))
+    assert gaps.min() >= 5  # the dwell of 5 ticks acts
 
 
 @pytest.mark.parametrize("key", list(PROBLEMS))
