@@ -34,7 +34,8 @@ def check_prefix(prefix: str) -> str:
     prefix : str
         A C identifier: a letter, then up to 23 letters, digits or ``_``, not ending
         in ``_``, no ``__``, not a C keyword. The length limit keeps the longest
-        generated name (``NAME_start_sparsity_out``) within 47 characters.
+        generated name (``NAME_start_sparsity_out``) within 43 characters (C99 promises 31
+        significant characters for external names; current toolchains take far more).
 
     Raises
     ------
