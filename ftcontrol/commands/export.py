@@ -79,13 +79,23 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 on success.
+        0 on success; 2 when the derivation fails (`DerivationError`, printed to stderr).
 
     Raises
     ------
     symbolic.errors.InputError
         A bad option (named) or problem file; `ftcontrol.cli.main` maps it to exit 2.
     """
+    from symbolic.errors import DerivationError
+
+    try:
+        return _run(args)
+    except DerivationError as exc:
+        print(f"ftcontrol export: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
     from symbolic.errors import InputError
 
     from ftcontrol.export import check_prefix

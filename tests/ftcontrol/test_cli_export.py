@@ -77,3 +77,21 @@ def test_help_names_the_contract_and_derive_points_to_export(capsys):
     with pytest.raises(SystemExit):
         main(["derive", "--help"])
     assert "ftcontrol export" in capsys.readouterr().out
+
+
+def test_a_network_delay_is_left_to_the_plant_and_said_so(tmp_path, capsys):
+    """The pendulum has simulation.delay = 2 ms: the export runs, notes it, and the header explains it."""
+    out = tmp_path / "pend"
+    assert main(["export", str(ROOT / "examples" / "pendulum.toml"), "--prefix", "pend", "--out", str(out)]) == 0
+    assert "simulation.delay = 0.002 s is not part of the exported controller" in capsys.readouterr().err
+    header = (out / "pend.h").read_text()
+    assert "Network delay: not part of this controller; it is the plant's business." in header
+    assert "simulation.delay = 0.002 s" in header
+
+
+def test_a_failing_derivation_exits_2(tmp_path, capsys):
+    problem = tmp_path / "wide.toml"
+    problem.write_text(Path(EXAMPLE).read_text().replace("patch_width = 0.02", "patch_width = -1.0"))
+    code = main(["export", str(problem), "--prefix", "ex", "--out", str(tmp_path / "ctl")])
+    assert code == 2 and "patch_width" in capsys.readouterr().err
+    assert not (tmp_path / "ctl").exists()
