@@ -111,7 +111,7 @@ def main(argv=None) -> int:
     result = simulate(problem, verify=False)
     states = result.states
     dt = problem.simulation.sample_time
-    exported = build_exported_tick(problem, build_loop(problem, "proposed", "u"), "compiled", "arm")
+    exported = build_exported_tick(problem, build_loop(problem, "proposed"), "compiled", "arm")
     z0 = np.asarray(exported.start(states[:, 0])).reshape(-1)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

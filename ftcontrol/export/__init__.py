@@ -107,7 +107,7 @@ def export_c(problem, out: Union[str, Path], prefix: str, precision: str = "doub
         raise InputError("--reference", "'input' is not available with controller.singularity = 'filter' (its command filter "
                          "is driven by y_r(t) itself); use --reference compiled")
     validate_simulation(problem)
-    model = build_loop(problem, "proposed", "u")
+    model = build_loop(problem, "proposed")
     exported = build_exported_tick(problem, model, reference, prefix)
     with tempfile.TemporaryDirectory(prefix="ftcontrol-export-") as scratch:
         files = render_sources(problem, exported, prefix, precision, reference, problem_hash(problem), __version__, Path(scratch))

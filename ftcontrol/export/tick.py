@@ -124,10 +124,6 @@ def controller_tick_function(model: LoopModel) -> ca.Function:
     return controller_tick(model)
 
 
-#: Initial value of each state block (`ftcontrol.simulation.runner.initial_state`); ``xi`` and ``c`` depend on ``x0``.
-_START = {"dhat": 0.0, "v_held": 0.0, "u_cmd": 0.0, "k_last": -1e9, "started": 0.0}
-
-
 def build_exported_tick(problem, model: LoopModel, reference: str = "compiled", prefix: str = "ctl") -> ExportedTick:
     """Adapt the engine's controller tick to the exported calling convention.
 
@@ -202,19 +198,25 @@ def _padded_c_init(model: LoopModel, nref: int) -> ca.Function:
 
 
 def _start_function(model: LoopModel, blocks: list, name: str, nref: int) -> ca.Function:
-    """``(x0) -> z0``, the controller part of `ftcontrol.simulation.runner.initial_state` at ``t = 0``."""
+    """``(x0) -> z0``: the controller blocks of the simulator's `initial_state` at ``t = 0``.
+
+    Blocks that depend on the initial state (``xi = x_n(x0)``, the filter states
+    ``c = c_init(x0)``) are CasADi expressions in ``x0``; every other block takes the
+    constant the simulator starts from.
+    """
+    from ftcontrol.simulation.layout import StateLayout
+    from ftcontrol.simulation.runner import initial_state
+
     x0 = ca.SX.sym("x0", model.nx)
-    theta0 = model.trigger.settings.theta0 if model.trigger.kind == "dynamic" else 0.0
+    constants = StateLayout.of(model).split(initial_state(model, [0.0] * model.nx))
     parts = []
     for block, n in blocks:
         if block == "xi":
             parts.append(model.observer_terms(0.0, x0)[0])
         elif block == "c":
             parts.append(model.c_init(x0)[: model.nc - nref] if model.c_init is not None else ca.SX(0, 1))
-        elif block == "theta":
-            parts.append(ca.SX.ones(n) * theta0)
-        elif block in _START:
-            parts.append(ca.SX.ones(n) * _START[block])
+        elif block in constants and constants[block].size == n:
+            parts.append(ca.SX(ca.DM(constants[block])))
         else:
             raise ValueError(f"no initial value known for the controller state {block!r}")
     return ca.Function(name, [x0], [ca.vertcat(*parts)], ["x0"], ["z0"])

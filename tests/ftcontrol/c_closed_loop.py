@@ -92,7 +92,7 @@ def reference_function(problem) -> ca.Function:
 
 def build_harness(problem, export_dir: Path, prefix: str, build_dir: Path, reference_input: bool = False):
     """Compile the exported controller with the plant and the RK4 loop into one shared library."""
-    model = build_loop(problem, "proposed", "u")
+    model = build_loop(problem, "proposed")
     assert model.integrator == "rk4", "the C loop integrates by classical RK4 only"
     rhs = ca.Function("plant_rhs", model.rhs.sx_in(), model.rhs.call(model.rhs.sx_in()), model.rhs.name_in(), model.rhs.name_out())
     dist = ca.Function("plant_dist", model.disturbance.sx_in(), model.disturbance.call(model.disturbance.sx_in()))

@@ -281,3 +281,25 @@ def test_header_documents_the_contract_units_gains_and_hash(store):
         assert phrase in text, phrase
     float_text = (store["exported"]("manipulator", "float")[0] / "armf.h").read_text()
     assert "typedef float armf_real;" in float_text
+
+
+def test_start_state_is_the_simulators_initial_state():
+    """NAME_init's z0 equals the controller blocks of the engine's initial state, for a state-dependent xi."""
+    from symbolic.problem_file import load_problem
+
+    from ftcontrol.export.tick import build_exported_tick
+    from ftcontrol.simulation import build_loop
+    from ftcontrol.simulation.layout import StateLayout
+    from ftcontrol.simulation.runner import initial_state
+
+    problem = load_problem(PROBLEMS["chain4"])
+    model = build_loop(problem, "proposed")
+    exported = build_exported_tick(problem, model)
+    x0 = [0.3, -0.7, 0.2, 0.9]
+    engine = StateLayout.of(model).split(initial_state(model, x0))
+    z0 = np.asarray(exported.start(x0)).ravel()
+    k = 0
+    for name, n in exported.blocks:
+        np.testing.assert_array_equal(z0[k : k + n], engine[name], err_msg=name)
+        k += n
+    assert z0[0] == 0.9  # xi = x_n(0)
