@@ -176,6 +176,11 @@ TRIGGER_KINDS = {
                 uses=(*_THETA_FIELDS, "sign", "projection"), findings=("D1", "D2", "D3", "D4"), equation="(26)-(28)", theta=True),
         Variant("fixed_time", "the dynamic trigger with -mu1 theta^p - mu2 theta^q in theta' (FT-DETM), Girard's sign, projected",
                 uses=(*_THETA_FIELDS, "mu1", "mu2"), findings=("D1", "D2", "D3", "D4", "D6"), equation="audit 2.4", theta=True),
+        Variant("integral", "transmit when the integral of eps^2 - eta e_n^2 - m since the last event exceeds 0",
+                uses=("eta", "m", "dwell", "scope", "rho"), findings=("D1", "D4", "D7"),
+                equation="Mousavi, Ghodrat and Marquez, IET Control Theory Appl. 2015",
+                unproven=("the settling-time bounds use the static condition eps^2 <= eta e_n^2 + m at every instant; "
+                          "the integral trigger keeps it only on average since the last event",)),
     )
 }
 
@@ -186,15 +191,17 @@ class TriggerSettings:
 
     Trigger when ``eps^2 > sigma*theta + eta*e_n^2 + m`` (``kind = "dynamic"``) or
     ``eps^2 > eta*e_n^2 + m`` (``"static"``); ``"periodic"`` transmits every sample;
-    ``"fixed_time"`` is the dynamic trigger whose ``theta`` decays in fixed time. The
-    kinds are listed in `TRIGGER_KINDS`, with the fields each one reads.
+    ``"fixed_time"`` is the dynamic trigger whose ``theta`` decays in fixed time;
+    ``"integral"`` transmits when the integral of ``eps^2 - eta e_n^2 - m`` since the last
+    event turns positive. The kinds are listed in `TRIGGER_KINDS`, with the fields each
+    one reads.
 
     The old spelling ``sign = "ft"`` still reads as ``kind = "fixed_time"``, with a
     `FutureWarning` naming the file.
 
     Attributes
     ----------
-    kind : {"periodic", "static", "dynamic", "fixed_time"}
+    kind : {"periodic", "static", "dynamic", "fixed_time", "integral"}
     eta, sigma, mu, theta0 : float
         Static gain, dynamic gain, decay rate and initial value of ``theta``.
     sign : {"girard", "paper"}

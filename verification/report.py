@@ -483,6 +483,7 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
     findings += ctl.smoothness_findings(inp)
     findings += trigger.parameter_findings(inp) + trigger.sign_finding(inp) + trigger.paper_findings(inp, "corrected")
     findings += trigger.zeno_finding(inp, opts["C_H"], opts["L"]) + sampling.theta_findings(inp, opts["theta_update"]) + trigger.ft_findings(inp)
+    findings += trigger.rule_findings(inp)
     findings += sampling.euler_findings(inp)
     return findings, bounds
 

@@ -215,4 +215,29 @@ def ft_findings(inp: Inputs) -> list[Finding]:
     return out
 
 
-__all__ = ["parameter_findings", "sign_finding", "paper_findings", "miet", "zeno_finding", "ft_detm", "ft_findings"]
+def rule_findings(inp: Inputs) -> list[Finding]:
+    """D7: what no proof covers for this trigger kind, as a named assumption of the bounds.
+
+    Each statement the kind declares as ``unproven`` (`symbolic.settings.TRIGGER_KINDS`)
+    becomes one ``conditional`` finding: the settling-time bounds of the report hold
+    only if that assumption does, and the verdict says so.
+
+    Parameters
+    ----------
+    inp : Inputs
+        The validated numbers.
+
+    Returns
+    -------
+    list of Finding
+        One finding per declared statement; empty for the kinds with a full proof.
+    """
+    if "D7" not in inp.rule.findings:
+        return []
+    rule = inp.rule
+    return [Finding(f"D7.{k}" if len(rule.unproven) > 1 else "D7", "conditional", None, f"kind = {rule.name!r}: not proven", None,
+                    rule.equation, "report-only", f"{text} (an assumption of the bounds, not shown for this trigger)")
+            for k, text in enumerate(rule.unproven)]
+
+
+__all__ = ["parameter_findings", "rule_findings", "sign_finding", "paper_findings", "miet", "zeno_finding", "ft_detm", "ft_findings"]

@@ -7,7 +7,6 @@ is only for short runs; the default path never uses it.
 """
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 from typing import Callable, Optional
@@ -17,6 +16,7 @@ import numpy as np
 from symbolic.models import thrust_and_tilt
 from symbolic.settings import TriggerSettings
 
+from ..triggers import TriggerSpec
 from .actuator import ActuatorSettings
 from .integrators import get_integrator
 from ..observer import ObserverGains
@@ -116,14 +116,6 @@ def _saturate(u: np.ndarray, act: ActuatorSettings) -> np.ndarray:
     return np.minimum(np.maximum(u, -lim), lim)
 
 
-def _wants(trg: TriggerSettings, eps: float, e_n: float, theta: float) -> bool:
-    """One channel's triggering condition (no dwell, no scope, no first tick)."""
-    if trg.kind == "periodic":
-        return True
-    thr = trg.eta * e_n ** 2 + trg.m + (trg.sigma * theta if trg.rule.theta else 0.0)
-    return eps * eps > thr
-
-
 def _error(loop: NumericLoop, t: float, x, v, u_star) -> np.ndarray:
     """Hold error in channel units, or in the input's units (``trigger.error_units``)."""
     if loop.trigger.error_units == "physical":
@@ -139,7 +131,7 @@ def _fire(loop: NumericLoop, j: int, eps, e_n, theta, last: list) -> np.ndarray:
         if j == 0:
             fire[i] = True
             continue
-        want = _wants(loop.trigger, eps[i], e_n[i], theta[i])
+        want = _spec(loop).rule.event_np(_spec(loop), eps[i], e_n[i], theta[i])
         if want and loop.dwell_samples > 0 and last[i] is not None and j - last[i] < loop.dwell_samples:
             want = False
         fire[i] = want
@@ -148,21 +140,9 @@ def _fire(loop: NumericLoop, j: int, eps, e_n, theta, last: list) -> np.ndarray:
     return fire
 
 
-def _theta_next(loop: NumericLoop, th: float, en: float, ep: float) -> float:
-    """One channel's Euler step of the dynamic-trigger state, with the post-reset ``ep``."""
-    trg = loop.trigger
-    if trg.kind == "fixed_time":
-        sp_ = math.copysign(abs(th) ** loop.p_exp, th)
-        sq_ = math.copysign(abs(th) ** loop.q_exp, th)
-        rate = -trg.mu * th - trg.mu1 * sp_ - trg.mu2 * sq_ + trg.eta * en**2 + trg.m - ep**2
-    elif trg.sign == "girard":
-        rate = -trg.mu * th + trg.eta * en**2 + trg.m - ep**2
-    else:
-        rate = -trg.mu * th + ep**2 - trg.eta * en**2
-    th = th + loop.sample_time * rate
-    if trg.kind == "fixed_time" or trg.projection:
-        th = max(th, 0.0)
-    return th
+def _spec(loop: NumericLoop) -> TriggerSpec:
+    """The trigger settings as the rules take them (their NumPy twins run here)."""
+    return TriggerSpec(loop.trigger, loop.dwell_samples, loop.p_exp, loop.q_exp)
 
 
 def _observer_step(obs: ObserverGains, dt: float, xi, dhat, x_n, v_app, f_n, g_n) -> tuple:
@@ -204,7 +184,8 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
     m = x_n0.size
     xi = x_n0.copy()
     dhat = np.zeros(m)
-    theta = np.full(m, (trg.theta0 if theta0 is None else theta0) if trg.rule.theta else 0.0)
+    rule = _spec(loop).rule
+    theta = np.full(m, theta0 if theta0 is not None and rule.declaration.theta else rule.theta0(trg))
     v_held = np.zeros(m)
     u_cmd = None
     last = [None] * m
@@ -255,8 +236,7 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
         v_obs = u_star if obs.input == "commanded" else loop.inverse_input_map(t, x, u_app)
         xi, dhat = _observer_step(obs, dt, xi, dhat, x_n, v_obs, f_n, g_n)
         c = c + dt * c_dot
-        if trg.rule.theta:
-            theta = np.array([_theta_next(loop, theta[i], e_n[i], eps_post[i]) for i in range(m)])
+        theta = np.array([rule.update_np(_spec(loop), dt, theta[i], e_n[i], eps_post[i], bool(fire[i])) for i in range(m)])
         x = xk
     return {k: np.array(v, dtype=float).T for k, v in rec.items()}
 

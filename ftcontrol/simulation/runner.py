@@ -43,7 +43,7 @@ def initial_state(model: LoopModel, x0: Optional[Sequence[float]] = None, p: Opt
     z[sl["x"]] = x0
     x_n = np.asarray(model.observer_terms(0.0, x0)[0]).reshape(-1)
     z[sl["xi"]] = x_n
-    z[sl["theta"]] = model.trigger.settings.theta0 if model.trigger.settings.rule.theta else 0.0
+    z[sl["theta"]] = model.trigger.rule.theta0(model.trigger.settings)
     z[sl["k_last"]] = -1e9
     if model.c_init is not None:
         z[sl["c"]] = np.asarray(model.c_init(x0), dtype=float).reshape(-1)

@@ -164,7 +164,7 @@ def build_controller_tick(model) -> ca.Function:
     xi_new, dhat_new = ftdo_euler_step(model.observer, dt, xi, dhat, x_n, v_obs, f_n, g_n)
     c_new = c + dt * c_dot
     # 9. theta, with the post-reset eps.
-    theta_new, clipped = theta_step(model.trigger, dt, theta, e_n, eps_post)
+    theta_new, clipped = theta_step(model.trigger, dt, theta, e_n, eps_post, fire)
     k_last_new = ca.if_else(fire, j, a["k_last"])
     internal_ok = all_finite(ca.vertcat(xi_new, dhat_new, theta_new, c_new))
     fault = ca.if_else(all_finite(u_star) == 0, 2, ca.if_else(internal_ok == 0, 5, 0))

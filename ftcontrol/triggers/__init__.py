@@ -1,0 +1,86 @@
+"""Event-triggering rules on the sample grid, Eqs. (26)-(28): one registered object per rule.
+
+The trigger is tested at the controller ticks ``t_j = j Delta t`` only: the paper's
+continuous ``inf`` in Eq. (27) becomes a per-tick test, so inter-event times are
+whole multiples of ``Delta t``. Per channel, with the hold error ``eps = v_eff - u*``
+of Eq. (26) (`ftcontrol.simulation.tick`):
+
+* a rule's event test says whether the channel wants to transmit (`TriggerRule.event`);
+* a dwell time blocks a channel for ``ceil(dwell / Delta t)`` ticks after its last event;
+* ``scope = "vector"``: any channel's event transmits every channel;
+* the first tick (``t = 0``) always transmits: no command exists before it;
+* the rule's state ``theta`` then takes its step with the post-reset error
+  (``eps = 0`` on a channel that has just transmitted, Algorithm 1, line 9).
+
+The rules, one module each: `periodic`, `static`, `dynamic` (Girard's and the
+paper's sign), `fixed_time`, `integral`. Every module of this package is imported
+here, so a new rule is one new module that calls `register` (and its ``trigger.kind``
+entry in `symbolic.settings.TRIGGER_KINDS`); see CONTRIBUTING.md.
+"""
+from __future__ import annotations
+
+import importlib
+import pkgutil
+
+from symbolic.settings import TriggerSettings
+
+from .base import REGISTRY, TriggerRule, TriggerSpec, register, rule_for
+
+for _info in pkgutil.iter_modules(__path__):
+    if _info.name != "base" and not _info.name.startswith("_"):
+        importlib.import_module(f"{__name__}.{_info.name}")
+
+
+def wants_event(spec: TriggerSpec, eps, e_n, theta):
+    """The per-channel event test of the spec's rule (without dwell and scope).
+
+    Parameters
+    ----------
+    spec : TriggerSpec
+    eps, e_n, theta : casadi.SX
+        Pre-reset hold error, last backstepping error, rule state.
+
+    Returns
+    -------
+    casadi.SX
+        1 for "transmit", per channel.
+    """
+    return spec.rule.event(spec, eps, e_n, theta)
+
+
+def theta_step(spec: TriggerSpec, dt: float, theta, e_n, eps_post, fire=None):
+    """One step of the rule's state ``theta`` over a sample.
+
+    Parameters
+    ----------
+    spec : TriggerSpec
+    dt : float
+        Sample time.
+    theta, e_n, eps_post : casadi.SX
+        Current ``theta``, the last backstepping error, the post-reset hold error.
+    fire : casadi.SX, optional
+        1 where the channel transmitted at this tick (rules that reset at events need it).
+
+    Returns
+    -------
+    theta_next, clipped : casadi.SX
+        ``clipped`` is 1 where a projection ``theta <- max(theta, 0)`` was active.
+    """
+    return spec.rule.update(spec, dt, theta, e_n, eps_post, theta * 0 if fire is None else fire)
+
+
+def euler_positivity_limit(settings: TriggerSettings) -> float:
+    """Largest sample time for which Euler keeps a Girard ``theta`` nonnegative: ``1/(mu+sigma)``.
+
+    Parameters
+    ----------
+    settings : TriggerSettings
+
+    Returns
+    -------
+    float
+    """
+    return 1.0 / (settings.mu + settings.sigma)
+
+
+__all__ = ["REGISTRY", "TriggerRule", "TriggerSpec", "register", "rule_for", "wants_event", "theta_step", "euler_positivity_limit"]
