@@ -201,6 +201,9 @@ def point_problem(problem, overrides: Iterable, source: str = "grid"):
     if opts:
         raise InputError(next(iter(opts)), "engine options cannot be swept; allowed: dotted settings fields", source)
     validate_simulation(p, source)
+    from .budgets import check_steps
+
+    check_steps(p, source)
     return p
 
 

@@ -10,6 +10,7 @@ bounded by the per-run summaries whatever the run count.
 """
 from __future__ import annotations
 
+import math
 import shutil
 import tempfile
 from pathlib import Path
@@ -86,6 +87,9 @@ def make_config(problem, controller: str, runs: int, radius: float, seed: int, c
     vector_math = check_vector_math(vector_math, source)
     if isinstance(radius, bool) or not isinstance(radius, (int, float, np.floating)) or not np.isfinite(radius) or radius < 0:
         raise InputError("radius", f"must be a finite number >= 0 (state units), got {radius!r}", source)
+    from .budgets import check_batch
+
+    check_batch(problem, runs, math.prod(len(v) for _, v in grid) if grid else 1, chunk_size, source)
     return BatchConfig(kind=kind, problem_text=dump_problem(problem), problem_hash=problem_hash(problem), controller=controller,
                        runs=runs, radius=float(radius), seed=seed, chunk_size=chunk_size, grid=tuple(grid),
                        vector_math=vector_math)

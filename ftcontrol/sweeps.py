@@ -93,6 +93,13 @@ def sweep(problem, grid: Mapping, controller: str = "proposed", runs: int = 1, r
     from .montecarlo import check_executor
 
     check_executor(workers, scheduler, _ARG)
+    from .budgets import check_batch
+    from .montecarlo import _whole
+
+    points = 1
+    for _, vals in g:
+        points *= len(vals)
+    check_batch(problem, _whole(runs, "runs", 1, _ARG), points, _whole(chunk_size, "chunk_size", 1, _ARG), _ARG)
     keys = [key for key, _ in g]
     for values in itertools.product(*[vals for _, vals in g]):  # every point valid before anything runs
         point_problem(problem, zip(keys, values), _ARG)

@@ -41,6 +41,11 @@ MAX_LENGTH = 2000
 MAX_NODES = 500
 #: Deepest nesting of the syntax tree (a sum of 200 terms is 200 deep).
 MAX_DEPTH = 200
+#: Deepest nesting of the SymPy expression built from it (a flat sum is 2 deep, ``sin(sin(x))``
+#: 3). SymPy differentiates recursively, about seven Python frames per level, so past
+#: about 140 levels the derivation hits Python's recursion limit; at 100 derive, check and
+#: simulate of a second-order chain run in seconds (tests/symbolic/test_hardening.py).
+MAX_EXPRESSION_DEPTH = 100
 #: Largest exponent magnitude of one ``**``.
 MAX_EXPONENT = 64
 #: Largest product of nested exponents, e.g. ``(x**4)**8`` has 32.
@@ -138,7 +143,8 @@ def validate_identifier(name: object, field: str, source: Optional[str] = None, 
     source : str, optional
         The file the name comes from.
     taken : collection of str
-        Names already declared; a repeat is an error.
+        Names already declared; a repeat is an error. A mapping (name -> the field
+        that declared it) lets the message name both declarations.
 
     Raises
     ------
@@ -162,7 +168,9 @@ def validate_identifier(name: object, field: str, source: Optional[str] = None, 
     if name in RESERVED:
         raise InputError(field, f"{name!r} is reserved; reserved names: {', '.join(sorted(RESERVED))}", source)
     if name in taken:
-        raise InputError(field, f"{name!r} is declared twice; every state, input and parameter needs its own name", source)
+        first = taken[name] if isinstance(taken, Mapping) else None
+        where = f" (first at {first}, again at {field})" if first else ""
+        raise InputError(field, f"{name!r} is declared twice{where}; every state, input and parameter needs its own name", source)
     return name
 
 
@@ -215,6 +223,8 @@ def parse_expression(
         raise ExpressionError(field, f"expression is {len(text)} characters long; at most {MAX_LENGTH} are allowed", source)
     if not text.strip():
         raise ExpressionError(field, "expression is empty", source)
+    if not text.isascii():
+        raise ExpressionError(field, _non_ascii(text), source)
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
@@ -232,10 +242,41 @@ def parse_expression(
     expr, _ = _Builder(table, field, source).build(tree.body, 0)
     if expr.has(sp.zoo, sp.nan, sp.oo, -sp.oo):
         raise ExpressionError(field, "expression evaluates to an infinite or undefined value, e.g. a division by zero", source)
+    depth = expression_depth(expr)
+    if depth > MAX_EXPRESSION_DEPTH:
+        raise ExpressionError(field, f"expression is nested {depth} levels deep (functions of functions of ...); at most "
+                                     f"{MAX_EXPRESSION_DEPTH} are allowed, as the derivation differentiates it recursively", source)
     for number in expr.atoms(sp.Number):
         _check_magnitude(number, field, source)
     _check_constant_parts(expr, field, source)
     return expr
+
+
+def _non_ascii(text: str) -> str:
+    """Why a non-ASCII character is refused: Python's parser folds look-alikes (NFKC) into other names."""
+    import unicodedata
+
+    k, ch = next((k, c) for k, c in enumerate(text) if not c.isascii())
+    folded = unicodedata.normalize("NFKC", ch)
+    seen = f", which Python would silently read as {folded!r}" if folded != ch and folded.isascii() else ""
+    name = unicodedata.name(ch, "unnamed")
+    return (f"character {ch!r} (U+{ord(ch):04X} {name}) at position {k} is not allowed{seen}; "
+            "expressions are plain ASCII: write names and operators with ASCII letters")
+
+
+def expression_depth(expr: sp.Basic) -> int:
+    """Depth of a SymPy expression tree (a symbol is 1), computed without recursion.
+
+    Parameters
+    ----------
+    expr : sympy.Basic
+    """
+    deepest, stack = 0, [(expr, 1)]
+    while stack:
+        node, d = stack.pop()
+        deepest = max(deepest, d)
+        stack.extend((a, d + 1) for a in node.args)
+    return deepest
 
 
 def _check_constant_parts(expr: sp.Expr, field: str, source: Optional[str]) -> None:
@@ -460,4 +501,5 @@ def _op_text(op: ast.AST) -> str:
     }.get(type(op), type(op).__name__)
 
 
-__all__ = ["FUNCTIONS", "CONSTANTS", "RESERVED", "MAX_LENGTH", "parse_expression", "validate_identifier"]
+__all__ = ["FUNCTIONS", "CONSTANTS", "RESERVED", "MAX_LENGTH", "MAX_EXPRESSION_DEPTH", "expression_depth", "parse_expression",
+           "validate_identifier"]

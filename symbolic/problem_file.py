@@ -32,7 +32,7 @@ import sympy as sp
 
 from .errors import InputError
 from .expressions import parse_expression, validate_identifier
-from .files import atomic_write
+from .files import atomic_write, special_file
 from .plant import TIME, MultiChannelPlant, StrictFeedbackPlant
 from .problem import Problem
 from . import schema
@@ -45,6 +45,8 @@ else:  # pragma: no cover - Python 3.10
 
 #: Largest problem file read, in bytes (a problem file is a few hundred bytes).
 MAX_FILE_BYTES = 1_000_000
+#: Deepest nesting of arrays and inline tables (a problem file uses at most 2).
+MAX_TOML_NESTING = 16
 
 SECTIONS = ("plant", "reference", *SETTINGS_SECTIONS)
 PLANT_KEYS = ("name", "description", "model", "states", "input", "f", "g", "parameters", "channel", "domain")
@@ -94,18 +96,34 @@ def load_problem(path_or_name: Union[str, os.PathLike]) -> Problem:
             )
         path = Path(__file__).with_name("problems") / f"{text_name}.toml"
     source = str(path)
+    return loads_problem(_read_text(path, source), source=source)
+
+
+def _read_text(path: Path, source: str) -> str:
+    """The file's text: a regular file of at most `MAX_FILE_BYTES` bytes of UTF-8 (a BOM is dropped).
+
+    A FIFO would block and ``/dev/zero`` never ends, so only regular files are opened,
+    and never more than the limit is read (a file growing meanwhile cannot pass it).
+    """
+    kind = special_file(path)
+    if kind:
+        raise InputError("file", f"is {kind}; a problem file must be a regular file", source)
     try:
+        if path.is_dir():
+            raise InputError("file", "is a directory; give a .toml problem file", source)
         size = path.stat().st_size
         if size > MAX_FILE_BYTES:
             raise InputError("file", f"is {size} bytes; a problem file may have at most {MAX_FILE_BYTES}", source)
-        data = path.read_bytes()
+        with open(path, "rb") as fh:
+            data = fh.read(MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise InputError("file", f"cannot be read ({exc.strerror or exc})", source) from None
+    if len(data) > MAX_FILE_BYTES:
+        raise InputError("file", f"is more than {MAX_FILE_BYTES} bytes; a problem file may have at most {MAX_FILE_BYTES}", source)
     try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise InputError("file", "is not UTF-8 text", source) from None
-    return loads_problem(text, source=source)
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError("file", f"is not UTF-8 text (byte {exc.start} is {data[exc.start]:#04x}); save it as UTF-8", source) from None
 
 
 def loads_problem(text: str, source: str = "<string>") -> Problem:
@@ -130,11 +148,87 @@ def loads_problem(text: str, source: str = "<string>") -> Problem:
     """
     if len(text) > MAX_FILE_BYTES:
         raise InputError("file", f"is {len(text)} characters; a problem file may have at most {MAX_FILE_BYTES}", source)
+    text = text[1:] if text.startswith("\ufeff") else text  # a byte-order mark, as some editors write
+    depth = toml_nesting(text)
+    if depth > MAX_TOML_NESTING:
+        raise InputError("toml", f"arrays or inline tables are nested {depth} deep; a problem file needs at most 2 and "
+                                 f"{MAX_TOML_NESTING} are allowed", source)
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError("toml", f"not valid TOML ({exc})", source) from None
+        raise InputError("toml", f"not valid TOML ({_toml_message(exc, text)})", source) from None
     return _Reader(source).problem(raw)
+
+
+def _toml_message(exc: Exception, text: str) -> str:
+    """tomllib's message, plus the key it is about when it gives only a position ("Cannot overwrite a value").
+
+    tomllib reports the position where the repeated value *ends*; the key is on that line
+    or, for a value spanning lines, on the nearest line above that starts with ``key =``.
+    """
+    msg = str(exc)
+    if "overwrite a value" not in msg:
+        return msg
+    lines = text.splitlines()
+    m = re.search(r"\(at line (\d+), column \d+\)", msg)
+    k = int(m.group(1)) - 1 if m else len(lines) - 1
+    for j in range(min(k, len(lines) - 1), -1, -1):
+        key = re.match(r"\s*([A-Za-z0-9_\-]+(?:\s*\.\s*[A-Za-z0-9_\-]+)*)\s*=", lines[j])
+        if key:
+            table = next((h.group(1).strip() for h in (re.match(r"\s*\[+([^\]]+)\]", ln) for ln in reversed(lines[:j])) if h), "")
+            name = f"{table}.{key.group(1)}" if table else key.group(1)
+            return f"the key {name!r} is given twice (again at line {j + 1}); {msg}"
+    return msg
+
+
+def toml_nesting(text: str) -> int:
+    """Deepest nesting of arrays and inline tables in TOML text, by one pass over it.
+
+    Strings and comments are skipped; a ``[table]`` or ``[[array]]`` header is not
+    nesting. tomllib parses nesting recursively, so this is checked first.
+
+    Parameters
+    ----------
+    text : str
+        The TOML document.
+
+    Returns
+    -------
+    int
+        0 for a file of scalars, 1 for ``x = [1, 2]``, 2 for ``x = [[1], [2]]``.
+    """
+    depth = deepest = i = 0
+    n = len(text)
+    line_start = True
+    while i < n:
+        ch = text[i]
+        if ch in "\"'":
+            quote = text[i:i + 3] if text[i:i + 3] in ('"""', "'''") else ch
+            i += len(quote)
+            while i < n and text[i:i + len(quote)] != quote:
+                i += 2 if (quote[0] == '"' and text[i] == "\\") else 1
+            i += len(quote)
+            line_start = False
+            continue
+        if ch == "#":
+            while i < n and text[i] != "\n":
+                i += 1
+            continue
+        if ch == "\n":
+            line_start = True
+        elif ch == "[" and depth == 0 and line_start:  # a table header: skip to its end
+            while i < n and text[i] != "\n":
+                i += 1
+            continue
+        elif ch in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif ch in "]}":
+            depth = max(depth - 1, 0)
+        if not ch.isspace():
+            line_start = False
+        i += 1
+    return deepest
 
 
 class _Reader:
@@ -170,13 +264,13 @@ class _Reader:
             raise self.error(field, f"expected a list of expression strings, got {_kind(value)}")
         return value
 
-    def names(self, value: Any, field: str, taken: set) -> list[str]:
+    def names(self, value: Any, field: str, taken: dict) -> list[str]:
         if not isinstance(value, list) or not value:
             raise self.error(field, f"expected a non-empty list of names, got {_kind(value)}")
         out = []
         for k, name in enumerate(value):
             out.append(validate_identifier(name, f"{field}[{k}]", self.source, taken))
-            taken.add(name)
+            taken[name] = f"{field}[{k}]"
         return out
 
     # ----------------------------------------------------------- the problem
@@ -212,7 +306,7 @@ class _Reader:
                 if key in table:
                     raise self.error(f"plant.{key}", "is not allowed together with plant.model (a built-in model defines its own equations)")
             return self.model(table, label, description)
-        taken: set = set()
+        taken: dict = {}  # name -> the field that declared it
         has_chain = any(k in table for k in ("states", "input", "f", "g"))
         if "channel" in table and has_chain:
             key = next(k for k in ("states", "input", "f", "g") if k in table)
@@ -235,7 +329,7 @@ class _Reader:
                     raise self.error(f"{where}.{key}", "is required")
             states = self.names(spec["states"], f"{where}.states", taken)
             inp = validate_identifier(spec["input"], f"{where}.input", self.source, taken)
-            taken.add(inp)
+            taken[inp] = f"{where}.input"
             declared.append((states, inp))
         params = self.parameters(table.get("parameters", {}), taken)
         channels = []
@@ -268,13 +362,13 @@ class _Reader:
             raise self.error(field, f"{value[:40]!r} is not allowed; a label is 1-64 letters, digits, '_', '.' or '-', starting with a letter or digit")
         return value
 
-    def parameters(self, value: Any, taken: set) -> dict:
+    def parameters(self, value: Any, taken: dict) -> dict:
         table = self.table(value, "plant.parameters")
         out = {}
         for name, val in table.items():
             field = f"plant.parameters.{name}"
             validate_identifier(name, field, self.source, taken)
-            taken.add(name)
+            taken[name] = field
             out[sp.Symbol(name, real=True)] = self.number(val, field)
         return out
 
@@ -303,7 +397,7 @@ class _Reader:
                 raise self.error(f"{where}.g[{i}]", f"is identically zero with the nominal parameters ({gi} = 0), so the chain is not controllable through this step")
         return plant
 
-    def assemble(self, channels: list, params: dict, label: str, description: str, taken: set) -> MultiChannelPlant:
+    def assemble(self, channels: list, params: dict, label: str, description: str, taken: dict) -> MultiChannelPlant:
         m = len(channels)
         d = []
         for j in range(m):

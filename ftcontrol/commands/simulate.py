@@ -101,6 +101,12 @@ def run(args: argparse.Namespace) -> int:
 
     check_controller_name(args.controller)
     problem = load_problem(args.problem)
+    # Outputs and budgets first: a bad --out or an impossible request must cost nothing
+    # (the checks create nothing, so a --strict refusal leaves no empty --out either).
+    out, plot = _outputs(args, problem.name)
+    from ftcontrol.budgets import check_recorded_run
+
+    check_recorded_run(problem, problem.source)  # before allocating the record
     # The verdict on the loop that runs (sampled-data rows included), before any output exists.
     report = check(problem, sampled=loop_evidence(problem))
     verdict = report.verdict if report.ok else "FAILED " + ", ".join(f.id for f in report.failures)
@@ -108,7 +114,6 @@ def run(args: argparse.Namespace) -> int:
     if args.strict and not report.ok:
         print("ftcontrol simulate: --strict: not simulating a problem whose verdict is failed (see `ftcontrol check`)", file=sys.stderr)
         return 1
-    out, plot = _outputs(args, problem.name)  # before simulating: a bad --out must cost nothing
     result = simulate(problem, args.controller, verify=False)
     result.info["verification"] = f"verification: {verdict}"
     metrics = result.metrics()
