@@ -62,6 +62,10 @@ def positivity_window(l: tuple, alpha2: float, beta2: float) -> tuple[float, flo
     return (2 * l2 / l4) ** (-1 / (beta2 - 1)), (2 * l1 / l3) ** (1 / (1 - alpha2))
 
 
+def _power(base: float, exponent: float) -> float:
+    return math.inf if base == 0 and exponent < 0 else base ** exponent
+
+
 def paper_observer_time(l: tuple, alpha1: float, alpha2: float, beta1: float, beta2: float, dbar: float, literal: bool = False) -> float:
     """``T_obs^pap(D_bar)`` of Eq. (12) with the constants of Eq. (17): NOT a bound.
 
@@ -96,8 +100,9 @@ def paper_observer_time(l: tuple, alpha1: float, alpha2: float, beta1: float, be
     else:
         p1, q1 = (1 + alpha1) / 2, (1 + beta1) / 2
         f2 = 2.0
-    c1 = 2 ** ((alpha1 + 1) / 2) * min(l1 - l3 / 2 * dbar ** (1 - alpha2), l3 / 2)
-    c2 = f2 * min(l2 - l4 / 2 * dbar ** (1 - beta2), l4 / 2)
+    # D_bar = 0 (no disturbance) makes D_bar^(1 - beta2) infinite, not a ZeroDivisionError.
+    c1 = 2 ** ((alpha1 + 1) / 2) * min(l1 - l3 / 2 * _power(dbar, 1 - alpha2), l3 / 2)
+    c2 = f2 * min(l2 - l4 / 2 * _power(dbar, 1 - beta2), l4 / 2)
     if c1 <= 0 or c2 <= 0:
         return math.nan
     return 1 / (c1 * (1 - p1)) + 1 / (c2 * (q1 - 1))

@@ -74,7 +74,7 @@ def test_the_deepest_accepted_expression_derives_checks_and_simulates(tmp_path, 
     from ftcontrol.cli import main
 
     path = tmp_path / "deep.toml"
-    path.write_text(CHAIN.format(f=_nested(MAX_EXPRESSION_DEPTH)))
+    path.write_text(CHAIN.format(f=_nested(MAX_EXPRESSION_DEPTH)) + 'disturbance = "0.1*sin(t)"\n')
     for argv in (["derive", str(path)], ["check", str(path)], ["simulate", str(path)]):
         assert main(argv) in (0, 1), capsys.readouterr().err
         assert "RecursionError" not in capsys.readouterr().err
