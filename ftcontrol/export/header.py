@@ -38,6 +38,30 @@ def _c_number(value: float) -> str:
     return text if any(ch in text for ch in ".eEn") else text + ".0"
 
 
+def _fields(title: str, settings, width: int = 96) -> List[str]:
+    """``title: name = value, ...`` for every dataclass field, wrapped (so new fields appear by themselves)."""
+    import dataclasses
+
+    def text(v) -> str:
+        if isinstance(v, bool) or v is None or isinstance(v, str):
+            return str(v)
+        if isinstance(v, (int, float)):
+            return _g(v)
+        if isinstance(v, (tuple, list)):
+            return "(" + ", ".join(text(e) for e in v) + ")"
+        return str(v)
+
+    items = [f"{f.name} = {text(getattr(settings, f.name))}" for f in dataclasses.fields(settings)]
+    out, line = [], f"  {title}:"
+    for item in items:
+        if len(line) + len(item) + 2 > width:
+            out.append(line + ",")
+            line = "    " + item
+        else:
+            line = line + (" " if line.endswith(":") else ", ") + item
+    return out + [line]
+
+
 def _comment_block(lines: List[str]) -> str:
     body = "\n".join((" * " + line).rstrip() for line in lines)
     return "/*\n" + body + "\n */"
@@ -112,21 +136,14 @@ def describe(problem, exported: ExportedTick, prefix: str, precision: str, refer
             k_ref += w
         else:
             lines.append(f"    reference y_r(t) = {ref} (compiled in; derivatives exact)")
-    k1, k2, k3 = ctrl.k1, ctrl.k2, ctrl.k3
-    ts = trig.settings
+    lines += ["", "Gains and settings (every field, from the problem file; the observer as the controller runs it):"]
+    lines += _fields("controller", ctrl)
+    lines += _fields("observer (FTDO, Eqs. 7-9)", obs)
+    lines += _fields("trigger", trig.settings)
     lines += [
-        "",
-        "Gains (from the problem file):",
-        f"  controller: k1 = ({_fmt(k1)}), k2 = ({_fmt(k2)}), k3 = ({_fmt(k3)}),",
-        f"    gamma1 = {_g(ctrl.gamma1)}, gamma2 = {_g(ctrl.gamma2)}, coupling = {ctrl.coupling}, singularity = {ctrl.singularity},"
-        f" patch_width = {_g(ctrl.patch_width)}",
-        f"  observer (FTDO, Eqs. 7-9): l1..l4 = ({_fmt((obs.l1, obs.l2, obs.l3, obs.l4))}),",
-        f"    alpha1, beta1, alpha2, beta2 = ({_fmt((obs.alpha1, obs.beta1, obs.alpha2, obs.beta2))}), enabled = {int(obs.enabled)}",
-        f"  trigger: kind = {ts.kind}, eta = {_g(ts.eta)}, sigma = {_g(ts.sigma)}, mu = {_g(ts.mu)}, theta0 = {_g(ts.theta0)},",
-        f"    m = {_g(ts.m)}, sign = {ts.sign}, projection = {int(trig.projects)}, dwell = {trig.dwell_samples} ticks, scope = {ts.scope}",
-        "    periodic: transmit every tick; static: eps^2 > eta e_n^2 + m;",
-        "    dynamic: eps^2 > sigma theta + eta e_n^2 + m (Eq. 27).",
-        "  hold = u: the physical command is held (and recomputed only at events).",
+        f"    dwell = {getattr(trig, 'dwell_samples', 0)} ticks; the rule of trigger.kind is tested once per tick, e.g.",
+        "    static: eps^2 > eta e_n^2 + m; dynamic: eps^2 > sigma theta + eta e_n^2 + m (Eq. 27).",
+        f"  actuator: hold = {exported.model.actuator.hold} (the command that is held and recomputed only at events)",
         "",
         f"Return codes of {prefix}_step:",
     ]

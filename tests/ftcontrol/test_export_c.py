@@ -276,7 +276,7 @@ def test_header_documents_the_contract_units_gains_and_hash(store):
     for phrase in ("/* float with --precision float */", "/* measured states, in the problem's order */", "/* physical inputs */",
                    "/* reference values per call (0 with --reference compiled) */", f"/* seconds; call {P}_step once per sample */",
                    "/* complete, so callers can allocate it statically */", "leaving u at its last finite value",
-                   "Network delay", "x[0] = q1 [rad]", "u[1] = tau2 [N m]", problem_hash(problem), "k1 = (5.0)", "l1..l4 = (8.0, 5.0, 10.0, 6.0)",
+                   "Network delay", "x[0] = q1 [rad]", "u[1] = tau2 [N m]", problem_hash(problem), "k1 = (5.0)", "l1 = 8.0, l2 = 5.0, l3 = 10.0, l4 = 6.0",
                    "eta = 0.3", "limit = 30.0"):
         assert phrase in text, phrase
     float_text = (store["exported"]("manipulator", "float")[0] / "armf.h").read_text()
