@@ -81,7 +81,6 @@ def ft_cont_nlsys(problem, controller: str = "ft-cont"):
     import casadi as ca
     import control
 
-    from ..observer import ftdo_rates
     from .api import build_loop
 
     model = build_loop(problem, controller, hold="u")
@@ -95,7 +94,7 @@ def ft_cont_nlsys(problem, controller: str = "ft-cont"):
     x_dot = model.rhs(t, x, u, d, ca.DM(model.p0))
     x_n, f_n, g_n = model.observer_terms(t, x)
     v_app = model.inverse_input_map(t, x, u)
-    xi_dot, dhat_dot = ftdo_rates(model.observer, x_n - xi, v_app, f_n, g_n, dhat)
+    xi_dot, dhat_dot = model.observer.rates(x_n - xi, v_app, f_n, g_n, dhat)
     f = ca.Function("closed_loop", [t, s], [ca.vertcat(x_dot, xi_dot, dhat_dot, c_dot), e1])
 
     def updfcn(tt, st, uu, params):

@@ -11,7 +11,7 @@ from typing import Optional
 
 import casadi as ca
 
-from ..observer import ObserverGains
+from ..observers import ObserverGains
 from ..triggers import TriggerSpec
 from .actuator import ActuatorSettings
 

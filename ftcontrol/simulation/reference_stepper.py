@@ -19,7 +19,7 @@ from symbolic.settings import TriggerSettings
 from ..triggers import TriggerSpec
 from .actuator import ActuatorSettings
 from .integrators import get_integrator
-from ..observer import ObserverGains
+from ..observers import ObserverGains
 
 
 def sig(x: np.ndarray, a: float) -> np.ndarray:
@@ -145,15 +145,6 @@ def _spec(loop: NumericLoop) -> TriggerSpec:
     return TriggerSpec(loop.trigger, loop.dwell_samples, loop.p_exp, loop.q_exp)
 
 
-def _observer_step(obs: ObserverGains, dt: float, xi, dhat, x_n, v_app, f_n, g_n) -> tuple:
-    """One Euler step of Eqs. (8)-(9) with this tick's measurement and applied input."""
-    z = x_n - xi
-    if not obs.enabled:
-        return xi + dt * (g_n * v_app + f_n), dhat
-    xi_new = xi + dt * (g_n * v_app + f_n + dhat + obs.l1 * sig(z, obs.alpha1) + obs.l2 * sig(z, obs.beta1))
-    return xi_new, dhat + dt * (obs.l3 * sig(z, obs.alpha2) + obs.l4 * sig(z, obs.beta2))
-
-
 def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0: Optional[float] = None) -> dict:
     """Run ``samples`` ticks of the loop from ``x0``.
 
@@ -234,7 +225,7 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
             xk = method.numpy_step(f, t + s * h, xk, h)
         # observer (Euler, this tick's data)
         v_obs = u_star if obs.input == "commanded" else loop.inverse_input_map(t, x, u_app)
-        xi, dhat = _observer_step(obs, dt, xi, dhat, x_n, v_obs, f_n, g_n)
+        xi, dhat = obs.numpy_step(dt, xi, dhat, x_n, v_obs, f_n, g_n)
         c = c + dt * c_dot
         theta = np.array([rule.update_np(_spec(loop), dt, theta[i], e_n[i], eps_post[i], bool(fire[i])) for i in range(m)])
         x = xk

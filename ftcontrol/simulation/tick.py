@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ..observer import ftdo_euler_step
 from ..triggers import theta_step, wants_event
 from .actuator import all_finite, delay_fifo
 from .integrators import get_integrator
@@ -161,7 +160,7 @@ def build_controller_tick(model) -> ca.Function:
     # 8. observer: Euler step with this tick's measurement and applied input (or, as an
     # ablation, observer.input = "commanded": the law's u* before hold and saturation).
     v_obs = u_star if model.observer.input == "commanded" else _inverse(model, t, x, u_app)
-    xi_new, dhat_new = ftdo_euler_step(model.observer, dt, xi, dhat, x_n, v_obs, f_n, g_n)
+    xi_new, dhat_new = model.observer.step(dt, xi, dhat, x_n, v_obs, f_n, g_n)
     c_new = c + dt * c_dot
     # 9. theta, with the post-reset eps.
     theta_new, clipped = theta_step(model.trigger, dt, theta, e_n, eps_post, fire)

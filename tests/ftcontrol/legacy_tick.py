@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ftcontrol.observer import ftdo_euler_step, sig
+from ftcontrol.observers.ftdo import ftdo_euler_step, sig
 from ftcontrol.simulation.actuator import all_finite, delay_fifo
 from ftcontrol.simulation.layout import StateLayout
 

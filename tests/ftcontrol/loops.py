@@ -10,7 +10,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ftcontrol.observer import ObserverGains
+from ftcontrol.observers import ObserverGains
 from ftcontrol.simulation.actuator import ActuatorSettings
 from ftcontrol.simulation.model import LoopModel
 from ftcontrol.simulation.reference_stepper import NumericLoop

@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ftcontrol.observer import _commensurate, sig_shared
+from ftcontrol.observers.ftdo import _commensurate, sig_shared
 
 TABLE3 = (0.8, 1.2, 0.6, 1.4)  # alpha1, beta1, alpha2, beta2 of the manipulator's FTDO
 
