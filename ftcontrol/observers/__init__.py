@@ -5,7 +5,8 @@ measured last state ``x_n``, the applied channel input and the known drift and g
 of the last equation. It provides ``step`` (one sample, CasADi, used by
 `ftcontrol.simulation.tick`), ``numpy_step`` (its NumPy twin, used by
 `ftcontrol.simulation.reference_stepper`), ``rates`` (the continuous right-hand
-side, used by `ftcontrol.simulation.interop`), and ``RUNTIME``/``runtime_values``/
+side, used by `ftcontrol.simulation.interop`), ``input`` (``"applied"`` or
+``"commanded"``: which input drives it) and ``RUNTIME``/``runtime_values``/
 ``with_runtime`` (the gains that are runtime inputs of the compiled step).
 
 Registered (`OBSERVERS`):

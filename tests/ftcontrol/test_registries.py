@@ -70,6 +70,7 @@ class FrozenEstimate:
     """A test observer: Dhat stays at a fixed value, xi follows the model."""
 
     value: float
+    input = "applied"
     RUNTIME = ()
 
     def runtime_values(self):
