@@ -382,7 +382,8 @@ def figure_problems(fig, min_span: float = 0.05) -> list[str]:
                 out.append(f"{name}: y label {ylabel!r} has no unit in brackets")
         xlabels = [b.get_xlabel() for b in a.get_shared_x_axes().get_siblings(a)] + [a.get_xlabel()]
         twins = [b.get_xlabel() for b in fig.axes if b is not a and b.bbox.bounds == a.bbox.bounds]
-        if not any(unit.search(x) for x in xlabels + twins):
+        colorbar = getattr(a, "_colorbar", None) is not None  # a colour scale has only its value axis
+        if not colorbar and not any(unit.search(x) for x in xlabels + twins):
             out.append(f"{name}: no x label with a unit")
         if a.get_yscale() == "linear" and "zoom" not in ylabel.lower():
             y = _y_data(a)

@@ -14,7 +14,7 @@ import numpy as np
 
 from symbolic.problem_file import load_problem
 
-from . import ablations, figures
+from . import ablations, figures, observer_search
 from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
 from .paper_values import PaperValue, values_for
 from .runs import CONTROLLERS, PAPER_SIGN, commanded_inputs, observer_error, run, steady_state_error
@@ -30,6 +30,7 @@ FIGURES = {
     "triggering": "transmission rate (50 ms bins) and theta(t): Girard sign vs the paper's sign",
     "cumulative_events": "cumulative transmissions of every controller",
     "inter_event_histogram": "inter-event times, DETM (proposed) vs static (set-ft)",
+    "observer_search": "FTDO gain search: error after 0.5 s over the gain grid, and the best gains' estimate in closed loop",
 }
 
 
@@ -222,6 +223,20 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
     abl_rows = ablations.rows(ablations.MANIPULATOR, abl)
     art.table("ablations", abl_header, abl_rows)
 
+    grid = (observer_search.A_GRID[::3], observer_search.B_GRID[::3]) if quick else (observer_search.A_GRID, observer_search.B_GRID)
+    found = observer_search.search(problem, duration, grid=grid, compiled=False if quick else None)
+    art.json("observer_search.json", {k: v for k, v in found.items() if k not in ("replay", "results", "base")})
+    search_header = ("gains", "l1", "l2", "l3", "l4", "replayed error after 0.5 s [% of sup|D|]",
+                     "closed-loop error after 0.5 s [% of sup|D|]", "settling [s]")
+    o = problem.observer
+    search_rows = [("Table 3", o.l1, o.l2, o.l3, o.l4, 100 * found["table3"]["replay_relative_error"],
+                    100 * found["table3"]["closed_loop_relative_error"], metrics["proposed"]["settling_time"])]
+    search_rows += [(f"best #{i + 1} (a = {b['a']:.3g}, b = {b['b']:.3g})", b["l1"], b["l2"], b["l3"], b["l4"],
+                     100 * b["replay_relative_error"], 100 * b["closed_loop_relative_error"], b["settling_time"])
+                    for i, b in enumerate(found["best"])]
+    art.table("observer_search", search_header, search_rows)
+    art.figure(observer_search.figure(found), "observer_search")
+
     # Figures.
     p = results["proposed"]
     idx = [ix[0] for ix in problem.plant.channel_state_index]
@@ -293,6 +308,19 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "unchanged, so its accuracy changes only through the trajectory. With a time-varying D and continuous injection the FTDO "
         "error is ultimately bounded, not zero (audit B7, B10): it cannot track D = M(q)^-1 d exactly with any finite gains, and "
         "faster gains shrink the residual (last rows).",
+        "",
+        "## Beyond the paper: can the FTDO converge within 0.5 s?",
+        "",
+        f"The gains (l1, l2) = a (8, 5), (l3, l4) = b (10, 6) were searched on a {len(grid[0])} x {len(grid[1])} log grid: every "
+        "candidate's Euler observer step, at the 1 kHz sample rate, replayed in one mapped CasADi Function over the signals "
+        "of the shipped run; candidates inside Theorem 1's window for D_bar = sup|D| = "
+        f"{fmt(found['D_bar'])} (errata B6); the best {len(found['best'])} then run in closed loop. "
+        f"**{'Reachable' if found['reachable'] else 'Not reached'}**: the smallest closed-loop error after 0.5 s is "
+        f"{fmt(100 * min([b['closed_loop_relative_error'] for b in found['best']] or [float('nan')]))} % of sup|D| "
+        f"(band {fmt(100 * found['band'])} %); Table 3's gains leave {fmt(100 * found['table3']['closed_loop_relative_error'])} % "
+        "and lie outside Theorem 1's window for this disturbance.",
+        "",
+        markdown_table(search_header, search_rows),
         "",
         "## Verified bound and what it covers",
         "",

@@ -188,3 +188,22 @@ def test_ablation_table_isolates_each_difference(manip):
     assert data["proposed[controller.singularity=raw]"]["control_tv"] > 2 * data["proposed"]["control_tv"]
     report = (out / "report.md").read_text()
     assert "## Ablations" in report and "observer.input = commanded" in report
+
+
+def test_observer_search_replays_the_engine_exactly_and_improves_on_table3(manip):
+    import numpy as np
+
+    from ftcontrol.reproduction import observer_search as S
+    from symbolic.problem_file import load_problem
+
+    problem = load_problem("manipulator")
+    o = problem.observer
+    replay, base = S.replay_signals(problem, 1.0)
+    gains = np.array([[o.l1, o.l2, o.l3, o.l4], [2 * o.l1, o.l2, o.l3, o.l4]])
+    dh = S.batch_estimates(replay, gains, (o.a1, o.b1, o.alpha2, o.beta2))
+    np.testing.assert_allclose(dh[0], base.dhat, rtol=0, atol=1e-12)  # the batch step is the engine's step
+    assert np.abs(dh[1] - base.dhat).max() > 1e-6  # and the gains are live inputs
+    found = json.loads((manip[0] / "observer_search.json").read_text())
+    best = min(b["closed_loop_relative_error"] for b in found["best"])
+    assert best < found["table3"]["closed_loop_relative_error"]
+    assert found["reachable"] == (best <= found["band"])
