@@ -29,15 +29,16 @@ ROOT = Path(__file__).resolve().parents[2]
 #: The three problems of the float and reference checks: a chain with state-dependent gains, the
 #: manipulator (saturation active), the quadrotor (thrust-tilt saturation); all use the dynamic trigger.
 PROBLEMS = {"chain4": str(ROOT / "examples" / "chain4.toml"), "manipulator": "manipulator", "quadrotor": "quadrotor"}
-#: Further trigger rules and controller states, reproduced in double: dwell + vector scope; the static
-#: trigger with saturation and a non-unit input gain (delay removed: the network is not exported);
-#: command-filter states (singularity = "filter").
+#: Further trigger rules and controller states, reproduced in double: the integral trigger with a dwell
+#: and vector scope; the fixed-time trigger; the static trigger with saturation and a non-unit input
+#: gain (delay removed: the network is not exported); command-filter states (singularity = "filter").
 VARIANTS = {
-    "arm_dwell_vector": ("manipulator", {"trigger.dwell": 0.005, "trigger.scope": "vector"}),
+    "arm_dwell_vector": ("manipulator", {"trigger.kind": "integral", "trigger.dwell": 0.005, "trigger.scope": "vector"}),
+    "chain4_fixed_time": (str(ROOT / "examples" / "chain4.toml"), {"trigger.kind": "fixed_time", "trigger.mu1": 0.5, "trigger.mu2": 0.5}),
     "pendulum_static": (str(ROOT / "examples" / "pendulum.toml"), {"delay": 0.0, "saturation": (8.0,)}),
     "example_filter": (str(ROOT / "examples" / "example.toml"), {"controller.singularity": "filter"}),
 }
-PREFIX = {"chain4": "chain", "manipulator": "arm", "quadrotor": "quad", "arm_dwell_vector": "armdv",
+PREFIX = {"chain4": "chain", "manipulator": "arm", "quadrotor": "quad", "arm_dwell_vector": "armdv", "chain4_fixed_time": "chft",
           "pendulum_static": "pend", "example_filter": "exf"}
 STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
