@@ -5,14 +5,14 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install docs benchmarks clean
+.PHONY: demo test install docs notebooks benchmarks clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 
 $(STAMP): $(PY) pyproject.toml
-	$(PY) -m pip install --quiet -e '.[test,progress]'
+	$(PY) -m pip install --quiet -e '.[test,progress,explore]'
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -27,6 +27,11 @@ test: $(STAMP)
 docs: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[docs]'
 	$(VENV)/bin/sphinx-build -W --keep-going -E -b html docs docs/_build/html
+
+# JupyterLab on the tutorials, from this environment (Ctrl-C stops it).
+notebooks: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[notebooks]'
+	cd docs/tutorials && $(abspath $(VENV))/bin/jupyter lab
 
 benchmarks: $(STAMP)
 	$(PY) benchmarks/derive.py

@@ -26,6 +26,7 @@ COMMANDS = {
     "reproduce": ("ftcontrol.commands.reproduce", "reproduce the paper's study and write a report"),
     "montecarlo": ("ftcontrol.commands.montecarlo", "Monte Carlo over initial conditions"),
     "sweep": ("ftcontrol.commands.sweep", "sweep design parameters over a grid"),
+    "explore": ("ftcontrol.commands.explore", "explore gains, bounds and responses interactively in the browser"),
     "demo": ("ftcontrol.commands.demo", "the main job of `make demo`"),
     "export": ("ftcontrol.commands.export", "write the complete controller tick as embeddable C (NAME.h, NAME.c)"),
     "falsify": ("ftcontrol.commands.falsify", "search initial states for a run that breaks the certified settling time"),

@@ -1,0 +1,419 @@
+"""The explorer's Panel page: widgets bound to `state`, `evaluate` and `plots`.
+
+One `ExplorerApp` per browser session. Widgets only copy their values into the
+field texts; a `LatestWorker` validates, checks, derives and simulates the newest
+texts in the background and pushes the results to the session's document with
+``add_next_tick_callback`` (Bokeh's thread-safe route).
+"""
+from __future__ import annotations
+
+import html
+import math
+import threading
+import time
+from functools import partial
+from typing import Optional
+
+import panel as pn
+
+from symbolic.errors import InputError
+
+from . import evaluate
+from .fields import FIELDS, TRIGGER_KIND, format_value, parse_text, slider_value, trigger_kinds
+from .plots import MonteCarloPlot, ResponsePlots
+from .state import GENERAL, build, cli_command, initial_texts, save_problem
+from .worker import LatestWorker
+
+_EXPLAIN = {
+    "certified": "every condition is proven for the loop that runs",
+    "conditional": "proven under stated assumptions (see the rows below)",
+    "passed": "every necessary and sufficient condition passes",
+    "failed": "a necessary or sufficient condition fails (rows below)",
+}
+_COLOR = {"certified": "#1b7f3b", "passed": "#1b7f3b", "conditional": "#9a6700", "failed": "#b00020"}
+
+
+def css_name(key: str) -> str:
+    """The CSS class suffix of a field key (``controller.k1`` -> ``controller-k1``).
+
+    Parameters
+    ----------
+    key : str
+        A dotted field key.
+
+    Returns
+    -------
+    str
+    """
+    return key.replace(".", "-").replace("_", "-")
+
+
+def _fmt_s(value: Optional[float]) -> str:
+    return "n/a" if value is None else f"{value:.3g} s"
+
+
+def _decimals(step: float) -> int:
+    return max(0, -int(math.floor(math.log10(step)))) + 1
+
+
+class ExplorerApp:
+    """The page of one browser session.
+
+    Parameters
+    ----------
+    origin : str
+        A built-in problem name or a problem file, loaded first.
+    delay : float
+        Debounce of the live re-run, in seconds.
+    """
+
+    def __init__(self, origin: str = "manipulator", delay: float = 0.12):
+        from symbolic.problem_file import builtin_problems
+
+        self.doc = pn.state.curdoc
+        self.base = None
+        self.origin = None
+        self.saved_path: Optional[str] = None
+        self.problem = None  # the last valid problem on screen
+        self.bounds: dict = {}
+        self._syncing = False
+        self._from_slider = False
+        self._law_key, self._law = None, []
+        self.worker = LatestWorker(self._compute, self._publish, delay=delay)
+        # --- problem chooser
+        builtins = list(builtin_problems())
+        self.choice = pn.widgets.Select(label="built-in problem", options=builtins, value=origin if origin in builtins else builtins[0],
+                                        width=170, css_classes=["ftx-builtin"])
+        self.path = pn.widgets.TextInput(label="or a problem file (.toml)", placeholder="examples/example.toml", width=260,
+                                         value="" if origin in builtins else origin, css_classes=["ftx-path"])
+        self.load_button = pn.widgets.Button(label="Load file", color="primary", width=90, css_classes=["ftx-load"], align="end")
+        self.load_error = pn.pane.HTML("", css_classes=["ftx-error", "ftx-error-load"], styles={"color": "#b00020"}, width=420)
+        self.choice.param.watch(lambda e: self.load(e.new), "value")
+        self.load_button.on_click(lambda e: self.load(self.path.value.strip()))
+        # --- fields
+        self.sliders, self.texts, self.errors = {}, {}, {}
+        groups: dict = {}
+        for f in FIELDS:
+            cls = css_name(f.key)
+            text = pn.widgets.TextInput(label=f.label if not f.has_slider else "", width=280, css_classes=[f"ftx-text-{cls}"])
+            text.param.watch(partial(self._on_text, f.key), "value")
+            err = pn.pane.HTML("", css_classes=["ftx-error", f"ftx-error-{cls}"], styles={"color": "#b00020", "font-size": "12px"},
+                               width=280, margin=(0, 10))
+            parts = [text, err]
+            if f.has_slider:
+                slider = pn.widgets.FloatSlider(label=f.label, start=f.low, end=f.high, step=f.step, value=f.low, width=280,
+                                                css_classes=[f"ftx-slider-{cls}"])
+                slider.param.watch(partial(self._on_slider, f.key), "value")
+                self.sliders[f.key] = slider
+                parts.insert(0, slider)
+            self.texts[f.key], self.errors[f.key] = text, err
+            groups.setdefault(f.group, []).extend(parts)
+        self.kind = pn.widgets.Select(label="trigger kind", options=list(trigger_kinds()), width=280, css_classes=["ftx-trigger-kind"])
+        self.kind.param.watch(lambda e: self._changed(), "value")
+        self.errors[TRIGGER_KIND] = pn.pane.HTML("", css_classes=["ftx-error", "ftx-error-trigger-kind"], styles={"color": "#b00020"})
+        groups["trigger"][:0] = [self.kind, self.errors[TRIGGER_KIND]]
+        self.errors[GENERAL] = pn.pane.HTML("", css_classes=["ftx-error", "ftx-error-problem"], styles={"color": "#b00020"}, width=300)
+        titles = {"controller": "Controller (Eqs. 21-25)", "observer": "Observer FTDO (Eqs. 7-9)", "trigger": "Trigger (Eqs. 26-28)",
+                  "simulation": "Sample time, saturation, initial state"}
+        self.controls = pn.Column(self.errors[GENERAL], *[pn.Card(*groups[g], title=titles[g], width=310) for g in titles],
+                                  width=330, height=900, scroll=True)
+        # --- results
+        self.verdict = pn.pane.HTML("", css_classes=["ftx-verdict"], width=880)
+        self.status = pn.pane.HTML("", css_classes=["ftx-status"], width=880)
+        self.rows = pn.pane.Markdown("", css_classes=["ftx-rows"], width=880)
+        self.plots: Optional[ResponsePlots] = None
+        self.plot_pane = pn.GridBox(ncols=2, width=880)
+        self.latex = pn.Column(css_classes=["ftx-latex"], width=880)
+        self._latex_lines: list = []
+        self.metrics = pn.pane.Markdown("", css_classes=["ftx-metrics"], width=500)
+        self._build_monte_carlo()
+        self._build_save()
+        tabs = pn.Tabs(("Derived law", self.latex), ("Metrics", self.metrics), ("Monte Carlo", self.mc_panel),
+                       ("Save / CLI", self.save_panel), dynamic=False)
+        header = pn.Row(pn.pane.HTML("<h2 style='margin:8px 16px 0 0'>ftcontrol explore</h2>"), self.choice, self.path,
+                        self.load_button, self.load_error)
+        self.view = pn.Column(header, pn.Row(self.controls, pn.Column(self.verdict, self.status, self.rows, self.plot_pane, tabs)))
+        if self.doc is not None:
+            self.doc.on_session_destroyed(lambda ctx: self.worker.stop())
+        self.load(origin)
+
+    # ------------------------------------------------------------------ loading
+    def load(self, origin: str) -> None:
+        """Load a built-in problem or a file and put its settings into the fields.
+
+        Parameters
+        ----------
+        origin : str
+            Name or path; a bad one shows the loader's message beside the chooser.
+        """
+        from symbolic.problem_file import load_problem
+
+        if not origin:
+            self.load_error.object = "problem: give a problem file (.toml) or pick a built-in problem"
+            return
+        try:
+            problem = load_problem(origin)
+        except InputError as exc:
+            self.load_error.object = html.escape(str(exc))
+            return
+        self.load_error.object = ""
+        self.base, self.origin, self.saved_path = problem, origin, None
+        texts = initial_texts(problem)
+        self._syncing = True
+        try:
+            for key, widget in self.texts.items():
+                widget.value = texts[key]
+                self._sync_slider(key, texts[key])
+            self.kind.value = texts[TRIGGER_KIND]
+        finally:
+            self._syncing = False
+        plant = problem.plant
+        units = [plant.state_units[i[0]] if plant.state_units else "" for i in plant.channel_state_index]
+        self.plots = ResponsePlots([ch.name for ch in plant.channels], [str(u) for u in plant.inputs], units, list(plant.input_units))
+        self.plot_pane.objects = [pn.pane.Bokeh(f) for f in self.plots.figures]
+        self._changed()
+
+    # ------------------------------------------------------------------ edits
+    def field_texts(self) -> dict:
+        """The current text of every field (and the trigger kind).
+
+        Returns
+        -------
+        dict
+            Key -> text, the input of `ftcontrol.explore.state.build`.
+        """
+        texts = {key: w.value for key, w in self.texts.items()}
+        texts[TRIGGER_KIND] = self.kind.value
+        return texts
+
+    def _sync_slider(self, key: str, text: str) -> None:
+        slider = self.sliders.get(key)
+        value = slider_value(parse_text(text)) if slider is not None else None
+        if value is not None:
+            slider.value = min(max(value, slider.start), slider.end)
+
+    def _on_slider(self, key: str, event) -> None:
+        if self._syncing:
+            return
+        step = self.sliders[key].step
+        # The text follows the slider, but must not move the slider back: during a fast
+        # drag the browser is already further on, and an echo would undo its newer value.
+        self._from_slider = True
+        try:
+            self.texts[key].value = format_value(round(float(event.new), _decimals(step)))
+        finally:
+            self._from_slider = False
+
+    def _on_text(self, key: str, event) -> None:
+        if self._syncing:
+            return
+        if not self._from_slider:
+            self._syncing = True
+            try:
+                self._sync_slider(key, event.new)
+            finally:
+                self._syncing = False
+        self._changed()
+
+    def _changed(self) -> None:
+        if self._syncing or self.base is None:
+            return
+        self.status.object = "<span class='ftx-state' data-state='computing'>computing ...</span>"
+        self.worker.submit((self.base, self.field_texts(), self.origin))
+
+    # ------------------------------------------------------------------ compute (worker thread)
+    def _compute(self, job) -> dict:
+        base, texts, origin = job
+        start = time.perf_counter()
+        built = build(base, texts)
+        out = {"errors": built.errors, "problem": built.problem, "origin": origin}
+        if built.problem is None:
+            return out
+        out["check"] = evaluate.check_view(built.problem)
+        key = (id(base), built.problem.controller)  # the law depends on the plant and the controller settings only
+        if self._law_key != key:
+            self._law, self._law_key = evaluate.law_latex(built.problem), key
+        out["latex"] = self._law
+        self._push(self.worker.generation, dict(out, partial=True))
+        out["run"] = evaluate.run_view(built.problem)
+        out["seconds"] = time.perf_counter() - start
+        return out
+
+    def _push(self, generation: int, result) -> None:
+        if self.doc is not None:
+            self.doc.add_next_tick_callback(partial(self._show, generation, result))
+        else:  # no browser session (tests): apply directly
+            self._show(generation, result)
+
+    def _publish(self, generation: int, result) -> None:
+        self._push(generation, result)
+
+    # ------------------------------------------------------------------ show (document thread)
+    def _show(self, generation: int, result) -> None:
+        latest = generation == self.worker.generation
+        if isinstance(result, Exception):
+            self.status.object = (f"<span class='ftx-state' data-state='error' data-gen='{generation}' style='color:#b00020'>"
+                                  f"internal error: {html.escape(type(result).__name__)}: {html.escape(str(result))}</span>")
+            return
+        for key, pane in self.errors.items():
+            pane.object = html.escape(result["errors"].get(key, ""))
+        if result["problem"] is None:
+            self.status.object = (f"<span class='ftx-state' data-state='invalid' data-gen='{generation}' style='color:#b00020'>"
+                                  "fix the fields marked in red; the plots show the last valid settings</span>")
+            return
+        self.problem = result["problem"]
+        check = result["check"]
+        self.bounds = check.bounds
+        self._show_check(check, generation)
+        if result["latex"] != self._latex_lines:  # the law changes with the controller settings only
+            self._latex_lines = result["latex"]
+            self.latex.objects = [pn.pane.LaTeX(line, renderer="katex", margin=(2, 10)) for line in self._latex_lines]
+        if result.get("partial"):
+            return
+        run = result["run"]
+        self.plots.update(run.series)
+        self.metrics.object = evaluate.metrics_markdown(run.metrics)
+        self.cli.value = cli_command(self.problem, self.saved_path or result["origin"], self.save_path.value.strip() or "explored.toml")
+        state = "ready" if latest else "overtaken"
+        note = f"run {run.status} ({html.escape(run.message)}), updated in {result['seconds']:.2f} s" if latest else "a newer change is computing ..."
+        self.status.object = (f"<span class='ftx-state' data-state='{state}' data-gen='{generation}' "
+                              f"data-settling='{run.settling_time if run.settling_time is not None else ''}'>{note}</span>")
+
+    def _show_check(self, check, generation: int) -> None:
+        b = check.bounds
+        phi = b.get("phi")
+        word = check.verdict
+        settle = ""
+        self.verdict.object = (
+            f"<div data-verdict='{word}' data-gen='{generation}' style='font-size:15px'>"
+            f"<b style='color:{_COLOR.get(word, '#333')}'>verdict: {word.upper()}</b> ({_EXPLAIN.get(word, '')}) &nbsp;|&nbsp; "
+            f"bounds: T_L1 = <span class='ftx-T_L1'>{_fmt_s(b.get('T_L1'))}</span>, "
+            f"T* = <span class='ftx-T_star'>{_fmt_s(b.get('T_star'))}</span>, "
+            f"T(phi={phi}) = <span class='ftx-T_phi'>{_fmt_s(b.get('T_phi'))}</span>{settle}</div>")
+        if check.rows:
+            lines = ["| id | status | kind | requirement | margin | message |", "|---|---|---|---|---|---|"]
+            for r in check.rows:
+                margin = "" if r["margin"] is None else f"{r['margin']:.3g}"
+                cells = [r["id"], r["status"], r["kind"], r["requirement"], margin, r["message"]]
+                lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
+            self.rows.object = "\n".join(lines)
+        else:
+            self.rows.object = "no failing or unknown conditions"
+
+    # ------------------------------------------------------------------ Monte Carlo
+    def _build_monte_carlo(self) -> None:
+        self.mc_runs = pn.widgets.IntInput(label="runs", value=32, start=4, end=512, step=4, width=100, css_classes=["ftx-mc-runs"])
+        self.mc_radius = pn.widgets.FloatInput(label="radius around x0", value=0.5, start=0.0, step=0.1, width=140,
+                                               css_classes=["ftx-mc-radius"])
+        self.mc_button = pn.widgets.Button(label="Monte Carlo", color="primary", width=130, align="end", css_classes=["ftx-mc-run"])
+        self.mc_progress = pn.indicators.Progress(value=0, max=100, width=300, align="center", css_classes=["ftx-mc-progress"])
+        self.mc_message = pn.pane.HTML("", css_classes=["ftx-mc-message"], width=600)
+        self.mc_plot = MonteCarloPlot()
+        self.mc_button.on_click(lambda e: self.start_monte_carlo())
+        note = pn.pane.Markdown("Initial states uniform in the ball of this radius around `simulation.x0`; each run's settling "
+                                "time (band `simulation.settle_band`) against the settling-time bounds of `check`.", width=860)
+        self.mc_panel = pn.Column(note, pn.Row(self.mc_runs, self.mc_radius, self.mc_button, self.mc_progress), self.mc_message,
+                                  pn.pane.Bokeh(self.mc_plot.figure))
+
+    def start_monte_carlo(self) -> None:
+        """Run a small Monte Carlo of the problem on screen in a thread, with progress."""
+        problem, bounds = self.problem, dict(self.bounds)
+        if problem is None:
+            self.mc_message.object = "fix the fields marked in red first"
+            return
+        self.mc_button.disabled = True
+        self.mc_progress.value = 0
+        self.mc_message.object = "<span data-state='running'>running ...</span>"
+        runs, radius = int(self.mc_runs.value or 32), float(self.mc_radius.value or 0.0)
+
+        def progress(done: int, total: int) -> None:
+            self._later(lambda: setattr(self.mc_progress, "value", int(100 * done / total)))
+
+        def work() -> None:
+            start = time.perf_counter()
+            try:
+                points = evaluate.monte_carlo_points(problem, runs=runs, radius=radius, progress=progress)
+            except Exception as exc:  # InputError or a failed run: shown, the app keeps running
+                message = html.escape(str(exc))
+                self._later(lambda: self._mc_done(f"<span data-state='error' style='color:#b00020'>{message}</span>"))
+                return
+            elapsed = time.perf_counter() - start
+
+            def show() -> None:
+                self.mc_plot.update(points, bounds)
+                s = points["settling_time"]
+                settled = s[~(s != s)]
+                worst = f"{settled.max():.3g} s" if settled.size else "none settled"
+                self._mc_done(f"<span data-state='done' data-runs='{points['runs']}'>{points['runs']} runs in {elapsed:.1f} s; "
+                              f"{settled.size} settled, worst settling time {worst}, T* = {_fmt_s(bounds.get('T_star'))}</span>")
+            self._later(show)
+
+        threading.Thread(target=work, name="ftcontrol-explore-montecarlo", daemon=True).start()
+
+    def _mc_done(self, message: str) -> None:
+        self.mc_message.object = message
+        self.mc_progress.value = 100
+        self.mc_button.disabled = False
+
+    def _later(self, fn) -> None:
+        if self.doc is not None:
+            self.doc.add_next_tick_callback(fn)
+        else:
+            fn()
+
+    # ------------------------------------------------------------------ save / CLI
+    def _build_save(self) -> None:
+        self.save_path = pn.widgets.TextInput(label="problem file to write", value="explored.toml", width=320, css_classes=["ftx-save-path"])
+        self.overwrite = pn.widgets.Checkbox(label="overwrite an existing file", value=False, css_classes=["ftx-overwrite"], align="end")
+        self.save_button = pn.widgets.Button(label="Save as problem file", color="primary", width=170, align="end",
+                                             css_classes=["ftx-save"])
+        self.save_message = pn.pane.HTML("", css_classes=["ftx-save-message"], width=860)
+        self.cli = pn.widgets.TextAreaInput(label="the CLI command for what is on screen", value="", width=860, height=220,
+                                            css_classes=["ftx-cli"])
+        self.copy_button = pn.widgets.Button(label="Copy the CLI command", width=190, css_classes=["ftx-copy"])
+        self.copy_button.js_on_click(args={"area": self.cli}, code="navigator.clipboard.writeText(area.value)")
+        self.save_button.on_click(lambda e: self.save())
+        self.save_panel = pn.Column(pn.Row(self.save_path, self.overwrite, self.save_button), self.save_message, self.cli,
+                                    self.copy_button)
+
+    def save(self) -> Optional[str]:
+        """Write the problem on screen to the file named in the save field.
+
+        Returns
+        -------
+        str or None
+            The written path, or None (the reason is shown beside the button).
+        """
+        if self.problem is None:
+            self.save_message.object = "<span style='color:#b00020'>fix the fields marked in red first</span>"
+            return None
+        try:
+            path = save_problem(self.problem, self.save_path.value, overwrite=bool(self.overwrite.value))
+        except InputError as exc:
+            self.save_message.object = f"<span class='ftx-save-error' style='color:#b00020'>{html.escape(str(exc))}</span>"
+            return None
+        self.saved_path = str(path)
+        self.overwrite.value = False
+        self.save_message.object = f"<span class='ftx-saved'>saved {html.escape(str(path))}</span>"
+        self.cli.value = cli_command(self.problem, self.saved_path, str(path))
+        return str(path)
+
+
+def page(origin: str = "manipulator"):
+    """A new session's page (the function `pn.serve` calls per browser tab).
+
+    Parameters
+    ----------
+    origin : str
+        The problem to open first.
+
+    Returns
+    -------
+    panel.viewable.Viewable
+        The root layout.
+    """
+    pn.extension("katex", notifications=False)
+    return ExplorerApp(origin).view
+
+
+__all__ = ["ExplorerApp", "page", "css_name"]

@@ -1,0 +1,57 @@
+"""The Panel page's wiring without a browser: widgets -> worker -> panes (no server session)."""
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("panel")
+
+from ftcontrol.explore.app import ExplorerApp  # noqa: E402
+
+
+@pytest.fixture
+def app():
+    a = ExplorerApp("manipulator", delay=0.01)
+    assert a.worker.wait_idle(120)
+    yield a
+    a.worker.stop()
+
+
+def test_slider_text_and_result_follow_each_other(app):
+    app.sliders["controller.k1"].value = 6.3
+    assert app.texts["controller.k1"].value == "6.3"
+    assert app.worker.wait_idle(60)
+    assert app.problem.controller.k1 == (6.3,)
+    assert "data-state='ready'" in app.status.object
+    app.texts["controller.k2"].value = "2.5"
+    assert app.sliders["controller.k2"].value == 2.5
+    app.texts["controller.k2"].value = "[2, 2.5]"  # a list: the slider stays, the value is used
+    assert app.worker.wait_idle(60) and app.problem.controller.k2 == (2.0, 2.5)
+
+
+def test_a_bad_field_is_shown_and_the_last_good_problem_kept(app):
+    good = app.problem
+    app.texts["trigger.eta"].value = "-"
+    assert app.worker.wait_idle(60)
+    assert "trigger.eta: expected a number, got a string" in app.errors["trigger.eta"].object
+    assert "data-state='invalid'" in app.status.object and app.problem is good
+    app.texts["trigger.eta"].value = "0.3"
+    assert app.worker.wait_idle(60) and app.errors["trigger.eta"].object == ""
+
+
+def test_save_refuses_to_overwrite_and_the_command_follows(app, tmp_path):
+    target = tmp_path / "x.toml"
+    target.write_text("keep me")
+    app.save_path.value = str(target)
+    assert app.save() is None and target.read_text() == "keep me"
+    assert "exists; tick" in app.save_message.object
+    app.overwrite.value = True
+    assert app.save() == str(target) and app.overwrite.value is False  # one overwrite per tick
+    assert app.cli.value.startswith("ftcontrol check ")
+
+
+def test_loading_a_bad_file_keeps_the_page(app):
+    app.load("does/not/exist.toml")
+    assert "cannot be read" in app.load_error.object and app.problem is not None
+    app.load("examples/pendulum.toml")
+    assert app.worker.wait_idle(120) and app.load_error.object == ""
+    assert app.plots.channels == [ch.name for ch in app.base.plant.channels]

@@ -1,0 +1,189 @@
+"""The explorer's logic without a browser: field texts -> problem, the CLI's messages, save, command."""
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from ftcontrol.cli import main
+from ftcontrol.explore import evaluate
+from ftcontrol.explore.fields import FIELDS, format_value, parse_text, slider_value, trigger_kinds
+from ftcontrol.explore.state import GENERAL, build, cli_command, initial_texts, save_problem
+from ftcontrol.explore.worker import LatestWorker
+from symbolic.errors import InputError
+from symbolic.problem_file import dump_problem, load_problem, problem_to_raw
+
+SECTIONS = ("controller", "observer", "trigger", "simulation")
+
+
+@pytest.fixture(scope="module")
+def manipulator():
+    return load_problem("manipulator")
+
+
+def _settings(problem):
+    return {s: dataclasses.asdict(getattr(problem, s)) for s in SECTIONS}
+
+
+def test_text_round_trip():
+    for value in (5.0, 0.6, (5.0,), (1.0, 2.5), (-1.5, 0.0, 2.0, 0.0), "dynamic", 1e-3):
+        text = format_value(value)
+        back = parse_text(text)
+        expected = list(value) if isinstance(value, tuple) and len(value) > 1 else (value[0] if isinstance(value, tuple) else value)
+        assert back == expected, (value, text, back)
+    assert parse_text("abc") == "abc" and parse_text("1e400") == float("inf")
+    assert slider_value([4.0]) == 4.0 and slider_value([1, 2]) is None and slider_value("x") is None
+
+
+def test_the_fields_of_a_problem_build_the_same_problem(manipulator):
+    built = build(manipulator, initial_texts(manipulator))
+    assert built.ok and built.errors == {}
+    assert _settings(built.problem) == _settings(manipulator)
+    assert set(trigger_kinds()) >= {"periodic", "static", "dynamic"}
+
+
+def test_a_changed_field_changes_only_that_setting(manipulator):
+    texts = dict(initial_texts(manipulator), **{"controller.k1": "[6, 7]", "trigger.kind": "static", "simulation.sample_time": "0.002"})
+    p = build(manipulator, texts).problem
+    assert p.controller.k1 == (6.0, 7.0) and p.trigger.kind == "static" and p.simulation.sample_time == 0.002
+    assert p.controller.k2 == manipulator.controller.k2 and p.plant is manipulator.plant
+
+
+# (field, what the user types, the same value as written in a problem file)
+BAD = [
+    ("controller.k1", "abc", '"abc"'),
+    ("controller.k1", "[1, 2, 3]", "[1, 2, 3]"),
+    ("controller.gamma1", "1e400", "1e400"),
+    ("simulation.sample_time", "-0.001", "-0.001"),
+    ("simulation.x0", "[1, 2]", "[1, 2]"),
+    ("trigger.kind", '"dynamc"', '"dynamc"'),
+    ("simulation.duration", "0.0001", "0.0001"),
+]
+
+
+@pytest.mark.parametrize("key, typed, literal", BAD)
+def test_a_bad_value_gets_the_message_the_cli_prints(manipulator, tmp_path, capsys, key, typed, literal):
+    built = build(manipulator, dict(initial_texts(manipulator), **{key: typed}))
+    assert built.problem is None and set(built.errors) == {key}
+    section, name = key.split(".")
+    raw = problem_to_raw(manipulator)
+    del raw[section][name]
+    text = dump_problem(raw).replace(f"\n[{section}]\n", f"\n[{section}]\n{name} = {literal}\n")
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["simulate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert built.errors[key] in err, (built.errors[key], err)
+
+
+def test_every_bad_field_is_reported_at_once(manipulator):
+    texts = dict(initial_texts(manipulator), **{"controller.k1": "x", "observer.l1": "[]", "trigger.eta": "true", "simulation.x0": ""})
+    built = build(manipulator, texts)
+    assert set(built.errors) == {"controller.k1", "observer.l1", "trigger.eta"}  # an empty x0 means "zeros"
+    assert built.errors["trigger.eta"] == "trigger.eta: expected a number, got a boolean (true)"
+    empty = build(manipulator, dict(initial_texts(manipulator), **{"controller.k2": " "}))
+    assert "controller.k2" in empty.errors and GENERAL not in empty.errors
+
+
+def test_save_never_overwrites_silently(manipulator, tmp_path):
+    p = build(manipulator, dict(initial_texts(manipulator), **{"controller.k3": "4.5"})).problem
+    path = tmp_path / "mine.toml"
+    assert save_problem(p, path) == path
+    assert _settings(load_problem(path)) == _settings(p)
+    before = path.read_bytes()
+    q = build(manipulator, initial_texts(manipulator)).problem
+    with pytest.raises(InputError, match="exists; tick 'overwrite'"):
+        save_problem(q, path)
+    assert path.read_bytes() == before
+    save_problem(q, path, overwrite=True)
+    assert load_problem(path).controller.k3 == manipulator.controller.k3
+    for bad, words in ((tmp_path / "x.txt", "not a .toml"), (tmp_path / "no" / "x.toml", "does not exist"), ("", "give a file name")):
+        with pytest.raises(InputError, match=words):
+            save_problem(q, bad)
+
+
+def test_the_cli_command_reproduces_the_screen(manipulator, tmp_path):
+    assert cli_command(manipulator, "manipulator") == "ftcontrol check manipulator\nftcontrol simulate manipulator --plot\n"
+    p = build(manipulator, dict(initial_texts(manipulator), **{"trigger.eta": "0.2", "simulation.x0": "[1, 0, 0.5, 0]"})).problem
+    command = cli_command(p, "manipulator", "my run.toml")
+    assert command.endswith("ftcontrol check 'my run.toml'\nftcontrol simulate 'my run.toml' --plot\n")
+    script = command.split("\nftcontrol check")[0]
+    subprocess.run(["bash", "-c", script], cwd=tmp_path, check=True)
+    assert _settings(load_problem(tmp_path / "my run.toml")) == _settings(p)
+    save_problem(p, tmp_path / "saved.toml")
+    assert cli_command(p, str(tmp_path / "saved.toml")).startswith("ftcontrol check ")
+
+
+def test_worker_computes_only_the_newest_value_and_publishes_it_last():
+    seen, published, lock = [], [], threading.Lock()
+
+    def compute(v):
+        seen.append(v)
+        time.sleep(0.02)
+        if v == "boom":
+            raise ValueError("bad")
+        return v * 2
+
+    def publish(generation, result):
+        with lock:
+            published.append((generation, result))
+
+    w = LatestWorker(compute, publish, delay=0.05)
+    try:
+        for v in range(50):
+            w.submit(v)
+        assert w.wait_idle(10)
+        assert published[-1] == (50, 98) and len(seen) < 10
+        w.submit("boom")
+        assert w.wait_idle(10) and isinstance(published[-1][1], ValueError)
+    finally:
+        w.stop()
+
+
+def test_verdict_reads_the_three_levels_where_the_report_has_them():
+    class Old:
+        ok = False
+
+    class New:
+        ok, verdict = True, "conditional"
+
+    assert evaluate.verdict(Old()) == "failed" and evaluate.verdict(New()) == "conditional"
+
+
+def test_check_view_lists_the_failing_rows(manipulator):
+    p = build(manipulator, dict(initial_texts(manipulator), **{"controller.gamma1": "1.2"})).problem
+    view = evaluate.check_view(p)
+    assert view.verdict == "failed"
+    assert view.rows and view.rows[0]["id"].startswith("C1") and view.rows[0]["status"] == "fail"
+    ok = evaluate.check_view(manipulator)
+    assert ok.verdict != "failed" and ok.bounds["T_star"] < ok.bounds["T_L1"]
+
+
+def test_plot_series_against_the_reference_and_the_limit(manipulator):
+    p = build(manipulator, dict(initial_texts(manipulator), **{"simulation.duration": "2"})).problem
+    view = evaluate.run_view(p)
+    s = view.series
+    assert view.status == "ok" and len(s["t"]) <= evaluate.PLOT_POINTS
+    # the references of the manipulator are sin(t) and cos(t): y_ref = y - e1 must be them
+    np.testing.assert_allclose(s["y_ref"][0], np.sin(s["t"]), atol=1e-9)
+    np.testing.assert_allclose(s["y_ref"][1], np.cos(s["t"]), atol=1e-9)
+    assert s["limit"] == [30.0, 30.0] and max(np.abs(u).max() for u in s["u"]) <= 30.0 + 1e-9
+    assert all(np.all(np.diff(ev) > 0) for ev in s["events"])
+    assert "| settling_time |" in evaluate.metrics_markdown(view.metrics)
+
+
+def test_latex_has_one_line_per_quantity(manipulator):
+    lines = evaluate.law_latex(manipulator)
+    assert all(line.startswith("$") and line.endswith("$") for line in lines)
+    assert sum("u^{*}" in line for line in lines) == manipulator.n_channels
+
+
+def test_every_exposed_field_is_a_settings_field(manipulator):
+    for f in FIELDS:
+        assert hasattr(getattr(manipulator, f.section), f.name), f.key
+        if f.has_slider:
+            assert f.low < f.high and f.step > 0
