@@ -92,10 +92,27 @@ def nominal_run(problem, controller: str = "proposed") -> dict:
     digest = problem_hash(problem)
     eng = engine_for(problem, controller, digest=digest)
     rec = eng.run(problem.simulation.x0)
-    res = make_result(problem, controller, eng.model, rec, digest=digest)
+    return run_summary(problem, make_result(problem, controller, eng.model, rec, digest=digest))
+
+
+def run_summary(problem, res) -> dict:
+    """The `nominal_run` numbers of a run already made (e.g. by `ftcontrol.simulate`).
+
+    Parameters
+    ----------
+    problem : symbolic.problem.Problem
+        The problem the run simulates.
+    res : ftcontrol.result.SimulationResult
+        Its nominal run from ``simulation.x0``.
+
+    Returns
+    -------
+    dict
+        As `nominal_run`.
+    """
     keep = res.time.size
-    dt = float(eng.model.sample_time)
-    clipped = _limited(problem, np.asarray(rec["u"][:, :keep], dtype=float))
+    dt = float(res.sample_time)
+    clipped = _limited(problem, np.asarray(res.inputs[:, :keep], dtype=float))
     s = problem.simulation
     kind = None if not s.saturation else getattr(s, "saturation_kind", "box")
     out: dict = {"limit_kind": kind, "status": res.status, "message": res.message, "fault_time": res.status_time, "duration": float(problem.simulation.duration),
@@ -142,7 +159,7 @@ def _cache_file(problem, controller: str):
     return root / f"evidence-v{VERSION}-{controller}-{problem_hash(problem)[:32]}.json"
 
 
-def loop_evidence(problem, controller: str = "proposed", run: bool = True) -> dict:
+def loop_evidence(problem, controller: str = "proposed", run: bool = True, result=None) -> dict:
     """The numbers `verification.check` takes as ``sampled=``: `at_initial_state` and `nominal_run`.
 
     Parameters
@@ -154,6 +171,9 @@ def loop_evidence(problem, controller: str = "proposed", run: bool = True) -> di
     run : bool
         Also run the compiled nominal loop (cached on disk by problem hash).
         Without it the report's sampled-data verdict rests on the analytic rows only.
+    result : ftcontrol.result.SimulationResult, optional
+        The nominal run, already made (`ftcontrol.explore` simulates anyway): its
+        `run_summary` is used instead of running (or reading the cache) again.
 
     Returns
     -------
@@ -163,6 +183,9 @@ def loop_evidence(problem, controller: str = "proposed", run: bool = True) -> di
     """
     ev = {"version": VERSION, "sample_time": float(problem.simulation.sample_time), **at_initial_state(problem, controller), "run": None}
     if not run:
+        return ev
+    if result is not None:
+        ev["run"] = run_summary(problem, result)
         return ev
     path = _cache_file(problem, controller)
     if path is not None and path.is_file():
@@ -183,4 +206,4 @@ def loop_evidence(problem, controller: str = "proposed", run: bool = True) -> di
     return ev
 
 
-__all__ = ["loop_evidence", "at_initial_state", "nominal_run", "VERSION"]
+__all__ = ["loop_evidence", "at_initial_state", "nominal_run", "run_summary", "VERSION"]

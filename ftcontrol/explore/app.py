@@ -25,12 +25,14 @@ from .state import GENERAL, build, cli_command, initial_texts, save_problem
 from .worker import LatestWorker
 
 _EXPLAIN = {
-    "certified": "every condition is proven for the loop that runs",
-    "conditional": "proven under stated assumptions (see the rows below)",
-    "passed": "every necessary and sufficient condition passes",
-    "failed": "a necessary or sufficient condition fails (rows below)",
+    "certified": "every condition holds for the loop that runs",
+    "conditional": "nothing fails; it holds under the assumptions listed below",
+    "failed": "a necessary or sufficient condition fails or is undecided (rows below)",
 }
-_COLOR = {"certified": "#1b7f3b", "passed": "#1b7f3b", "conditional": "#9a6700", "failed": "#b00020"}
+#: LaTeX lines shown on the "Derived law" tab (a two-channel second-order law has 16).
+LATEX_LINES = 64
+
+_COLOR = {"certified": "#1b7f3b", "conditional": "#9a6700", "failed": "#b00020"}
 
 
 def css_name(key: str) -> str:
@@ -123,7 +125,11 @@ class ExplorerApp:
         self.rows = pn.pane.Markdown("", css_classes=["ftx-rows"], width=880)
         self.plots: Optional[ResponsePlots] = None
         self.plot_pane = pn.GridBox(ncols=2, width=880)
-        self.latex = pn.Column(css_classes=["ftx-latex"], width=880)
+        # A fixed pool of LaTeX panes whose text changes: replacing a Column's children while
+        # the page renders dropped some of them in Chromium (seen in the browser tests).
+        self._latex_panes = [pn.pane.LaTeX("", renderer="katex", margin=(2, 10), visible=False) for _ in range(LATEX_LINES)]
+        self._latex_more = pn.pane.HTML("", visible=False)
+        self.latex = pn.Column(*self._latex_panes, self._latex_more, css_classes=["ftx-latex"], width=880)
         self._latex_lines: list = []
         self.metrics = pn.pane.Markdown("", css_classes=["ftx-metrics"], width=500)
         self._build_monte_carlo()
@@ -229,13 +235,14 @@ class ExplorerApp:
         out = {"errors": built.errors, "problem": built.problem, "origin": origin}
         if built.problem is None:
             return out
-        out["check"] = evaluate.check_view(built.problem)
         key = (id(base), built.problem.controller)  # the law depends on the plant and the controller settings only
         if self._law_key != key:
             self._law, self._law_key = evaluate.law_latex(built.problem), key
         out["latex"] = self._law
-        self._push(self.worker.generation, dict(out, partial=True))
-        out["run"] = evaluate.run_view(built.problem)
+        out["run"] = run = evaluate.run_view(built.problem)
+        # the verdict is about the loop that runs: its sampled-data rows read this very run
+        out["check"] = evaluate.check_view(built.problem, run.result)
+        run.result = None  # only the plotted series are kept
         out["seconds"] = time.perf_counter() - start
         return out
 
@@ -267,9 +274,12 @@ class ExplorerApp:
         self._show_check(check, generation)
         if result["latex"] != self._latex_lines:  # the law changes with the controller settings only
             self._latex_lines = result["latex"]
-            self.latex.objects = [pn.pane.LaTeX(line, renderer="katex", margin=(2, 10)) for line in self._latex_lines]
-        if result.get("partial"):
-            return
+            for k, pane in enumerate(self._latex_panes):
+                line = self._latex_lines[k] if k < len(self._latex_lines) else ""
+                pane.object, pane.visible = line, bool(line)
+            extra = len(self._latex_lines) - LATEX_LINES
+            self._latex_more.object = f"... and {extra} more lines: <code>ftcontrol derive PROBLEM --latex</code> prints them all" if extra > 0 else ""
+            self._latex_more.visible = extra > 0
         run = result["run"]
         self.plots.update(run.series)
         self.metrics.object = evaluate.metrics_markdown(run.metrics)
@@ -298,7 +308,7 @@ class ExplorerApp:
                 lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
             self.rows.object = "\n".join(lines)
         else:
-            self.rows.object = "no failing or unknown conditions"
+            self.rows.object = "no failing, undecided or conditional rows"
 
     # ------------------------------------------------------------------ Monte Carlo
     def _build_monte_carlo(self) -> None:

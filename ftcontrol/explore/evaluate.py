@@ -28,7 +28,7 @@ LOCK = threading.Lock()
 
 
 def verdict(report) -> str:
-    """The verdict word of a `GainReport`; the one place that reads it.
+    """The verdict word of a `GainReport`; the one place the explorer reads it.
 
     Parameters
     ----------
@@ -38,14 +38,9 @@ def verdict(report) -> str:
     Returns
     -------
     str
-        ``report.verdict`` (``"certified"``, ``"conditional"`` or ``"failed"``) where
-        the report has one; otherwise ``"passed"`` when every necessary and
-        sufficient condition passes (`GainReport.ok`), else ``"failed"``.
+        ``"certified"``, ``"conditional"`` or ``"failed"`` (`GainReport.verdict`).
     """
-    level = getattr(report, "verdict", None)
-    if isinstance(level, str):
-        return level
-    return "passed" if report.ok else "failed"
+    return str(report.verdict)
 
 
 @dataclass
@@ -68,13 +63,17 @@ class CheckView:
     bounds: dict
 
 
-def check_view(problem: Problem) -> CheckView:
+def check_view(problem: Problem, result=None) -> CheckView:
     """Run `ftcontrol.check` on the problem and keep what the screen shows.
 
     Parameters
     ----------
     problem : Problem
         A validated problem.
+    result : SimulationResult, optional
+        Its nominal run: the sampled-data rows then judge the loop that runs, as
+        ``ftcontrol check`` does (`ftcontrol.loop_evidence`); without it they rest
+        on the analytic rows only.
 
     Returns
     -------
@@ -82,8 +81,12 @@ def check_view(problem: Problem) -> CheckView:
     """
     from verification.report import check
 
-    report = check(problem)
-    shown = [f for f in report.findings if f.blocking or f.status in ("fail", "unknown")]
+    from ftcontrol.loop_evidence import loop_evidence
+
+    with LOCK:
+        evidence = loop_evidence(problem, run=result is not None, result=result)
+    report = check(problem, sampled=evidence)
+    shown = [f for f in report.findings if f.blocking or f.status in ("fail", "unknown", "conditional")]
     shown.sort(key=lambda f: not f.blocking)
     rows = [{"id": f.id, "status": f.status, "kind": f.kind, "requirement": f.requirement,
              "margin": f.margin, "message": f.message} for f in shown]
@@ -141,6 +144,8 @@ class RunView:
         `SimulationResult.metrics` (the histogram left out).
     settling_time : float or None
         From the metrics, for the headline.
+    result : SimulationResult or None
+        The run itself (for `check_view`).
     """
 
     status: str
@@ -148,6 +153,7 @@ class RunView:
     series: dict
     metrics: dict
     settling_time: Optional[float] = None
+    result: object = None
 
 
 def run_view(problem: Problem, controller: str = "proposed") -> RunView:
@@ -169,7 +175,7 @@ def run_view(problem: Problem, controller: str = "proposed") -> RunView:
     with LOCK:
         result = simulate(problem, controller, verify=False, compiled=COMPILED)
     metrics = {k: v for k, v in result.metrics().items() if k != "inter_event_histogram"}
-    return RunView(result.status, result.message, plot_series(result, problem), metrics, metrics.get("settling_time"))
+    return RunView(result.status, result.message, plot_series(result, problem), metrics, metrics.get("settling_time"), result)
 
 
 def _stride(n: int, points: int = PLOT_POINTS) -> int:

@@ -119,11 +119,14 @@ def trigger_kinds() -> tuple[str, ...]:
     tuple of str
         E.g. ``("periodic", "static", "dynamic")``.
     """
-    from symbolic.settings import TriggerSettings
+    import symbolic.settings as settings
 
-    hint = typing.get_type_hints(TriggerSettings).get("kind")
+    registry = getattr(settings, "TRIGGER_KINDS", None)  # the registry of trigger kinds, where there is one
+    if registry:
+        return tuple(registry)
+    hint = typing.get_type_hints(settings.TriggerSettings).get("kind")
     kinds = typing.get_args(hint) if typing.get_origin(hint) is typing.Literal else ()
-    return tuple(str(k) for k in kinds) or (TriggerSettings().kind,)
+    return tuple(str(k) for k in kinds) or (settings.TriggerSettings().kind,)
 
 
 def parse_text(text: str) -> Any:

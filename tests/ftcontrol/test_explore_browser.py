@@ -138,7 +138,7 @@ def test_the_page_loads_with_the_verdict_bounds_law_and_plots(page, base):
     assert page.locator("[data-verdict]").get_attribute("data-verdict") == evaluate.verdict(__import__("ftcontrol").check(base))
     e1 = data(page, "ftx-e1-0")
     assert e1.size > 100 and e1[0] == pytest.approx(base.simulation.x0[0] - np.sin(0.0))  # e1(0) = q1(0) - sin(0)
-    assert page.locator(".ftx-latex .katex").count() >= 2 * 8  # two channels' laws, typeset
+    page.locator(".ftx-latex .katex").nth(2 * 8 - 1).wait_for(state="attached", timeout=30_000)  # two channels' laws, typeset
     assert not page.problems, page.problems
     shot = os.environ.get("FTCONTROL_EXPLORE_SCREENSHOT")
     if shot:

@@ -144,14 +144,15 @@ def test_worker_computes_only_the_newest_value_and_publishes_it_last():
         w.stop()
 
 
-def test_verdict_reads_the_three_levels_where_the_report_has_them():
-    class Old:
-        ok = False
+def test_the_verdict_is_the_reports_and_judges_the_run_on_screen(manipulator):
+    run = evaluate.run_view(manipulator)
+    with_run = evaluate.check_view(manipulator, run.result)
+    import ftcontrol
+    from ftcontrol.loop_evidence import loop_evidence
 
-    class New:
-        ok, verdict = True, "conditional"
-
-    assert evaluate.verdict(Old()) == "failed" and evaluate.verdict(New()) == "conditional"
+    cli = ftcontrol.check(manipulator, sampled=loop_evidence(manipulator))  # what `ftcontrol check` judges
+    assert with_run.verdict == cli.verdict in ("certified", "conditional", "failed")
+    assert [r["id"] for r in with_run.rows] == [f.id for f in cli.findings if f.blocking or f.status in ("fail", "unknown", "conditional")]
 
 
 def test_check_view_lists_the_failing_rows(manipulator):
