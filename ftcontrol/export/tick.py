@@ -172,11 +172,18 @@ def build_exported_tick(problem, model: LoopModel, reference: str = "compiled", 
         args["c"] = ca.vertcat(args["c"], ref)  # the reference rides in the tail of the law's c input
     args["j"] = ca.floor(t / float(model.sample_time) + 0.5)
     args["x"] = x
+    constants = _constant_blocks(model)
     for name in names_in:
-        if name not in args:
-            if inner.nnz_in(name):
-                raise ValueError(f"the controller tick has an input {name!r} the export cannot feed")
+        if name in args:
+            continue
+        if not inner.nnz_in(name):
             args[name] = ca.SX(inner.size1_in(name), inner.size2_in(name))
+        elif name in constants and constants[name].size == inner.nnz_in(name):
+            # A constant block of the engine state (runtime gains): compiled in with the
+            # problem's values, which CasADi folds into the generated code.
+            args[name] = ca.SX(ca.DM(constants[name]))
+        else:
+            raise ValueError(f"the controller tick has an input {name!r} the export cannot feed")
     res = inner.call(args)
     nexts = [res[f"{n}_next"] for n in state]
     if nref:
@@ -189,6 +196,14 @@ def build_exported_tick(problem, model: LoopModel, reference: str = "compiled", 
                        ["t", "x", "ref", "z"], ["z_next", "u", "sent", "fault"], {"cse": True})
     start = _start_function(model, blocks, f"{prefix}_start", nref)
     return ExportedTick(tick, start, tuple(blocks), nref, tuple(ref_layout), model)
+
+
+def _constant_blocks(model: LoopModel) -> dict:
+    """Block name -> value of the simulator's initial engine state (for ``x0 = 0``)."""
+    from ftcontrol.simulation.layout import StateLayout
+    from ftcontrol.simulation.runner import initial_state
+
+    return StateLayout.of(model).split(initial_state(model, [0.0] * model.nx))
 
 
 def _padded_c_init(model: LoopModel, nref: int) -> ca.Function:
@@ -204,11 +219,8 @@ def _start_function(model: LoopModel, blocks: list, name: str, nref: int) -> ca.
     ``c = c_init(x0)``) are CasADi expressions in ``x0``; every other block takes the
     constant the simulator starts from.
     """
-    from ftcontrol.simulation.layout import StateLayout
-    from ftcontrol.simulation.runner import initial_state
-
     x0 = ca.SX.sym("x0", model.nx)
-    constants = StateLayout.of(model).split(initial_state(model, [0.0] * model.nx))
+    constants = _constant_blocks(model)
     parts = []
     for block, n in blocks:
         if block == "xi":
