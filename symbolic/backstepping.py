@@ -153,7 +153,9 @@ class DerivedLaw:
         expr : sympy.Expr
             An expression in the reference symbols ``r_0..r_n``.
         """
-        return sp.sympify(expr).xreplace(dict(zip(self.ref_symbols, self.ref_derivatives)))
+        from .expressions import as_sympy
+
+        return as_sympy(expr, "expr").xreplace(dict(zip(self.ref_symbols, self.ref_derivatives)))
 
     def gains(self) -> Tuple[Tuple[float, ...], Tuple[float, ...], Tuple[float, ...]]:
         """``(k1, k2, k3)`` broadcast to the channel's ``n`` steps."""
@@ -364,7 +366,7 @@ def derive(
     ValueError
         For an unknown ``route``.
     DerivationError
-        For unknown modes, a plant whose names clash with ``Dhat``, or exponents the
+        For unknown modes, or exponents the
         patch cannot handle.
 
     Warns
@@ -387,12 +389,11 @@ def derive(
     g1, g2 = sp.Float(settings.gamma1), sp.Float(settings.gamma2)
 
     taken = _plant_names(plant)
-    if "Dhat" in taken:
-        raise DerivationError("the plant uses the name 'Dhat', which is reserved for the disturbance estimate")
-    dhat = sp.Symbol("Dhat", real=True)
-    taken.add("Dhat")
+    dhat = _fresh_symbol("Dhat", taken)  # never the user's: a parameter named Dhat stays theirs
     refs = tuple(_fresh_symbol(f"r_{k}", taken) for k in range(n + 1))
-    yr = sp.sympify(reference)
+    from .expressions import as_sympy
+
+    yr = as_sympy(reference, "reference", {"t": t, **{str(p): p for p in plant.parameters}})
     bad = yr.free_symbols - {t}
     if bad:
         raise DerivationError(f"reference: depends on {sorted(map(str, bad))}; it may depend only on {t}")

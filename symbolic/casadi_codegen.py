@@ -513,7 +513,9 @@ def derive_ad(
 
     tr = ca.SX.sym("t")
     ref_conv = SympyToCasadi({plant.time: tr, **_parameter_values(plant)}, "reference")
-    ref = [ref_conv(sp.sympify(reference))]
+    from .expressions import as_sympy
+
+    ref = [ref_conv(as_sympy(reference, "reference", {"t": plant.time, **{str(p): p for p in plant.parameters}}))]
     for _ in range(n):
         ref.append(ca.jacobian(ref[-1], tr))
     r_of_t = ca.substitute(ca.vertcat(*ref), tr, t)

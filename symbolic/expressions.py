@@ -87,9 +87,12 @@ FUNCTIONS: dict[str, tuple[int, Callable[..., sp.Expr]]] = {
 #: Built-in constants usable in every expression.
 CONSTANTS: dict[str, sp.Expr] = {"pi": sp.pi}
 
-#: Names a user may not declare: SymPy's single-letter singletons and constants,
-#: the time symbol and every function or constant of the grammar.
-RESERVED = frozenset({"I", "E", "S", "N", "O", "Q", "pi", "oo", "zoo", "nan", "t"} | set(FUNCTIONS) | set(CONSTANTS))
+#: Names a user may not declare: those the expression language itself defines (the
+#: time ``t``, the constants and the functions). SymPy's own names (``I``, ``E``, ``S``,
+#: ``N``, ``O``, ``Q``, ...) are not reserved: the parser never consults SymPy, so a
+#: parameter ``I`` (an inertia) or ``E`` (a modulus) is just a symbol. Internal symbols
+#: (the estimate ``Dhat``, reference derivatives) are given fresh names instead.
+RESERVED = frozenset({"t"} | set(FUNCTIONS) | set(CONSTANTS))
 
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,31}")
 
@@ -129,6 +132,57 @@ ALLOWED_SUMMARY = (
 def _hint(name: str, candidates) -> str:
     close = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.5)
     return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def as_sympy(value: object, field: str, names: Optional[Mapping[str, sp.Expr]] = None, source: Optional[str] = None) -> sp.Expr:
+    """A value given to the Python API as a SymPy expression, without ever evaluating a string.
+
+    `sympy.sympify` runs ``eval`` on strings, so a string is parsed by `parse_expression`
+    when ``names`` says which names it may use, and refused otherwise. SymPy objects
+    pass through; Python and NumPy numbers must be finite; anything else goes through
+    ``sympify(..., strict=True)``, which never parses text.
+
+    Parameters
+    ----------
+    value : object
+        A SymPy expression, a number, or (with ``names``) an expression string.
+    field : str
+        The argument or field named in errors, e.g. ``"f[0]"``.
+    names : mapping of str to sympy.Expr, optional
+        The names a string may use; without it strings are refused.
+    source : str, optional
+        Where the value came from, for messages.
+
+    Returns
+    -------
+    sympy.Expr
+
+    Raises
+    ------
+    ExpressionError
+        For a string without ``names`` (pass SymPy objects), a string that is not
+        plain arithmetic on those names, a non-finite number, or a value SymPy does
+        not convert without parsing.
+    """
+    if isinstance(value, sp.Basic):
+        return value
+    if isinstance(value, (str, bytes)):
+        if names is None:
+            raise ExpressionError(field, "strings are not evaluated here (SymPy's sympify would run them as code); pass a "
+                                         "SymPy expression, e.g. sympy.sin(x1), or read the problem from a file", source)
+        return parse_expression(value if isinstance(value, str) else value.decode("ascii", "replace"), names,
+                                field=field, source=source)
+    if isinstance(value, bool):
+        raise ExpressionError(field, "expected an expression, got a boolean", source)
+    if isinstance(value, (int, float)):
+        return _number(value, field, source)
+    try:
+        out = sp.sympify(value, strict=True)
+    except (sp.SympifyError, TypeError, ValueError) as exc:
+        raise ExpressionError(field, f"expected a SymPy expression or a number, got {type(value).__name__} ({exc})", source) from None
+    if isinstance(out, sp.Number) and not out.is_finite:
+        raise ExpressionError(field, f"number {value!r} is not finite", source)
+    return out
 
 
 def validate_identifier(name: object, field: str, source: Optional[str] = None, taken=()) -> str:
@@ -501,5 +555,5 @@ def _op_text(op: ast.AST) -> str:
     }.get(type(op), type(op).__name__)
 
 
-__all__ = ["FUNCTIONS", "CONSTANTS", "RESERVED", "MAX_LENGTH", "MAX_EXPRESSION_DEPTH", "expression_depth", "parse_expression",
-           "validate_identifier"]
+__all__ = ["FUNCTIONS", "CONSTANTS", "RESERVED", "MAX_LENGTH", "MAX_EXPRESSION_DEPTH", "as_sympy", "expression_depth",
+           "parse_expression", "validate_identifier"]

@@ -271,7 +271,9 @@ def euler_lagrange_from_lagrangian(
     to_dynamic = {s: c for s, c in zip(q, coords)}
     to_dynamic.update({v: c.diff(t_mech) for v, c in zip(qd, coords)})
     to_dynamic[time] = t_mech
-    L_dyn = sp.sympify(lagrangian).xreplace(to_dynamic)
+    from .expressions import as_sympy
+
+    L_dyn = as_sympy(lagrangian, "lagrangian").xreplace(to_dynamic)  # a string is refused, never evaluated
     M, C, G, _, _ = lagranges_equations(L_dyn, coords, q=q, qd=qd, time=time)
     return M, C, G
 

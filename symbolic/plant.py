@@ -89,9 +89,14 @@ class StrictFeedbackPlant:
     time: sp.Symbol = TIME
 
     def __post_init__(self) -> None:
+        from .expressions import as_sympy
+
         states = _as_tuple(self.states)
-        f = tuple(sp.sympify(e) if not isinstance(e, sp.Basic) else e for e in self.f)
-        g = tuple(sp.sympify(e) if not isinstance(e, sp.Basic) else e for e in (self.g or (1,) * len(states)))
+        # Strings may use the plant's own names and are parsed by the whitelist parser
+        # (never sympify, which evaluates them as Python code).
+        names = {str(v): v for v in (*states, self.input, *dict(self.parameters), self.time) if isinstance(v, sp.Symbol)}
+        f = tuple(as_sympy(e, f"f[{i}]", names) for i, e in enumerate(self.f))
+        g = tuple(as_sympy(e, f"g[{i}]", names) for i, e in enumerate(self.g or (1,) * len(states)))
         object.__setattr__(self, "states", states)
         object.__setattr__(self, "f", f)
         object.__setattr__(self, "g", g)

@@ -51,7 +51,12 @@ class Problem:
     disturbance_exprs: tuple = ()
 
     def __post_init__(self) -> None:
-        refs = tuple(sp.sympify(r) if not isinstance(r, sp.Basic) else r for r in self.references)
+        from .expressions import as_sympy
+
+        # A reference string may use t and the parameters, as in a problem file's reference.y.
+        names = {str(p): p for p in dict(getattr(self.plant, "parameters", {})) if isinstance(p, sp.Symbol)}
+        names["t"] = getattr(self.plant, "time", sp.Symbol("t", real=True))
+        refs = tuple(as_sympy(r, f"reference.y[{j}]", names) for j, r in enumerate(self.references))
         if len(refs) == 1 and len(self.plant.channels) > 1:
             refs = refs * len(self.plant.channels)
         object.__setattr__(self, "references", refs)

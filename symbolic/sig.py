@@ -267,7 +267,9 @@ def patch_coefficients(a: Number, width: Number, smoothness: int) -> tuple:
     m = int(smoothness)
     if m < 1:
         raise ValueError(f"smoothness must be an integer >= 1, got {smoothness!r}")
-    a, w = sp.sympify(a), sp.sympify(width)
+    from .expressions import as_sympy
+
+    a, w = as_sympy(a, "a"), as_sympy(width, "width")
     c = (a - 1) / 2
     z, z0 = sp.Dummy("z"), w**2
     # Taylor polynomial of z^c at z0 (module docstring).
@@ -458,7 +460,9 @@ def patched_sig(x: sp.Expr, a: Number, width: Number, smoothness: int = 1, *, pi
     -------
     sympy.Expr
     """
-    out = PatchedSig(sp.sympify(x), sp.sympify(a), sp.sympify(width), sp.Integer(smoothness), sp.S.Zero)
+    from .expressions import as_sympy
+
+    out = PatchedSig(as_sympy(x, "x"), as_sympy(a, "a"), as_sympy(width, "width"), sp.Integer(smoothness), sp.S.Zero)
     if piecewise and isinstance(out, PatchedSig):
         return out.as_piecewise()
     return out

@@ -262,8 +262,6 @@ def test_valid_identifiers_pass(name):
         ("sig", "reserved"),
         ("pi", "reserved"),
         ("t", "reserved"),
-        ("I", "reserved"),
-        ("nan", "reserved"),
         (3, "expected a name"),
         (None, "expected a name"),
     ],
@@ -278,8 +276,13 @@ def test_identifiers_must_be_unique():
         validate_identifier("x1", "plant.parameters.x1", SOURCE, taken={"x1", "x2"})
 
 
-def test_reserved_names_cover_sympy_singletons():
-    assert {"I", "E", "S", "N", "O", "Q", "oo", "zoo", "nan", "pi", "t"} <= RESERVED
+def test_only_the_expression_language_is_reserved():
+    """SymPy's names (I, E, S, N, O, Q) are the user's: the parser never consults SymPy."""
+    from symbolic.expressions import CONSTANTS, FUNCTIONS
+
+    assert RESERVED == {"t", *FUNCTIONS, *CONSTANTS}
+    x = {n: sp.Symbol(n, real=True) for n in ("I", "E", "S", "N", "O", "Q")}
+    assert parse_expression("I*E + S - N/O + Q", x, field="f[0]") == x["I"] * x["E"] + x["S"] - x["N"] / x["O"] + x["Q"]
 
 
 @pytest.mark.parametrize("text, reason", [
