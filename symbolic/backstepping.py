@@ -37,7 +37,8 @@ import sympy as sp
 
 from .errors import DerivationError
 from .plant import StrictFeedbackPlant
-from .settings import ControllerSettings, default_patch_smoothness, patch_plan
+from .design import default_patch_smoothness, patch_plan
+from .settings import ControllerSettings
 from .sig import PatchedSig, sig
 
 Route = Literal["sympy"]

@@ -33,7 +33,8 @@ import sympy as sp
 from .casadi_convert import SympyToCasadi
 from .errors import DerivationError, InputError
 from .plant import MultiChannelPlant, StrictFeedbackPlant
-from .settings import ControllerSettings, default_patch_smoothness, patch_plan
+from .design import default_patch_smoothness, patch_plan
+from .settings import ControllerSettings
 
 #: What CasADi may be given as a Function or IO name: it does not escape IO names
 #: in generated C (reliability-anchors section 2.3), so only plain identifiers pass.

@@ -35,7 +35,7 @@ from .expressions import parse_expression, validate_identifier
 from .files import atomic_write, special_file
 from .plant import TIME, MultiChannelPlant, StrictFeedbackPlant
 from .problem import Problem
-from . import schema
+from . import schema, validation
 from .settings import SECTIONS as SETTINGS_SECTIONS
 
 if sys.version_info >= (3, 11):
@@ -254,10 +254,10 @@ class _Reader:
 
     # The value rules are those of the settings schema, so a file and Python agree.
     def number(self, value: Any, field: str) -> float:
-        return schema.as_number(value, field, self.source)
+        return validation.as_number(value, field, self.source)
 
     def string(self, value: Any, field: str) -> str:
-        return schema.as_string(value, field, self.source)
+        return validation.as_string(value, field, self.source)
 
     def expression_list(self, value: Any, field: str) -> list:
         if not isinstance(value, list):
@@ -479,16 +479,16 @@ class _Reader:
         table = self.table(value, section)
         declared = {s.name: s for s in schema.specs(cls)}
         self.keys(table, list(declared), section)
-        table = schema.upgrade(cls, table, self.source)  # old spellings, with a FutureWarning
+        table = validation.upgrade(cls, table, self.source)  # old spellings, with a FutureWarning
         values = {}
         for key, val in table.items():
             spec = declared[key]
             if spec.per == "disturbances":  # the strings are kept; `disturbances` parses them
                 values[key] = self.disturbance_texts(spec.field, val, plant)
                 continue
-            values[key] = schema.convert(spec, val, self.source)
+            values[key] = validation.convert(spec, val, self.source)
             if spec.per is not None:
-                values[key] = self.plant_length(spec, values[key], plant, isinstance(schema.plain(val), (list, tuple)))
+                values[key] = self.plant_length(spec, values[key], plant, isinstance(validation.plain(val), (list, tuple)))
         check = getattr(cls, "cross_check", None)
         broken = check(values) if check is not None else None
         if broken is not None:
@@ -537,8 +537,8 @@ def _expression_text(value: Union[str, int, float]) -> str:
     return value if isinstance(value, str) else repr(value)
 
 
-_hint = schema.did_you_mean
-_kind = schema.kind_of
+_hint = validation.did_you_mean
+_kind = validation.kind_of
 
 
 # ---------------------------------------------------------------------- writing
@@ -659,7 +659,7 @@ def settings_to_raw(settings) -> dict:
     """
     out = {}
     for f in dataclasses.fields(settings):
-        value = schema.plain(getattr(settings, f.name))
+        value = validation.plain(getattr(settings, f.name))
         if value is None or (isinstance(value, tuple) and not value):
             continue
         if isinstance(value, tuple):

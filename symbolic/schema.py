@@ -13,26 +13,21 @@ id, never refuses it), the *equation* it comes from, and ``per`` when its length
 follows the plant (``"steps"``, ``"states"``, ``"inputs"``, ``"disturbances"``).
 
 Everything that checks a settings value derives from that declaration: the problem
-file loader (`symbolic.problem_file`) converts TOML values with `convert`; the
-``simulate()`` overrides and `verification.inputs` check settings objects built in
-Python with `validate`; `verification.findings.PARAMETER_CONSTRAINTS` is read off
-the declared conditions by `conditions`. Messages name the file (``source``), the
-dotted field and what is allowed.
+file loader (`symbolic.problem_file`) converts TOML values with
+`symbolic.validation.convert`; the ``simulate()`` overrides and `verification.inputs`
+check settings objects built in Python with `symbolic.validation.validate`;
+`verification.findings.PARAMETER_CONSTRAINTS` is read off the declared conditions by
+`conditions`. Messages name the file (``source``), the dotted field and what is allowed.
 
 This module imports neither SymPy nor CasADi.
 """
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import functools
-import math
 import typing
-import warnings
 from dataclasses import dataclass
 from typing import Any, Literal, Optional, Union
-
-from .errors import InputError
 
 Closed = Literal["neither", "left", "right", "both"]
 
@@ -329,301 +324,6 @@ def spec_of(cls: type, name: str) -> Spec:
     raise KeyError(f"{cls.__name__} has no field {name!r}")
 
 
-# ---------------------------------------------------------------------- primitives
-def kind_of(value: Any) -> str:
-    """How a value is named in a message: ``"a string 'abc'"``, ``"a boolean (true)"``.
-
-    Parameters
-    ----------
-    value : object
-        Any value read from a file or passed in Python.
-
-    Returns
-    -------
-    str
-        A short description (strings cut at 40 characters).
-    """
-    if value is None:
-        return "nothing (None)"
-    if isinstance(value, bool):
-        return f"a boolean ({str(value).lower()})"
-    if isinstance(value, str):
-        shown = value if len(value) <= 40 else value[:40] + "..."
-        return f"a string {shown!r}"
-    if isinstance(value, (int, float)):
-        return f"a number ({value!r})"
-    if isinstance(value, (list, tuple)):
-        return "a list"
-    if isinstance(value, dict):
-        return "a table"
-    return type(value).__name__
-
-
-def did_you_mean(name: str, candidates) -> str:
-    """``" (did you mean 'gamma1'?)"`` for the closest candidate, or ``""``.
-
-    Parameters
-    ----------
-    name : str
-        The unknown name.
-    candidates : iterable
-        The allowed names.
-
-    Returns
-    -------
-    str
-        The hint, with a leading space, or an empty string.
-    """
-    close = difflib.get_close_matches(str(name), [str(c) for c in candidates], n=1, cutoff=0.5)
-    return f" (did you mean '{close[0]}'?)" if close else ""
-
-
-def plain(value: Any) -> Any:
-    """NumPy scalars and arrays as Python numbers and lists (without importing NumPy).
-
-    Parameters
-    ----------
-    value : object
-        Any value.
-
-    Returns
-    -------
-    object
-        ``value.item()`` for a NumPy scalar, ``value.tolist()`` for an array,
-        else ``value`` itself.
-    """
-    if type(value).__module__ == "numpy":
-        if getattr(value, "ndim", None) == 0:
-            return value.item()
-        if hasattr(value, "tolist"):
-            return value.tolist()
-    return value
-
-
-def as_number(value: Any, field: str, source: Optional[str] = None) -> float:
-    """A finite real number (not a boolean), as a float.
-
-    Parameters
-    ----------
-    value : object
-        The value.
-    field : str
-        Dotted field, for the message.
-    source : str, optional
-        The file, for the message.
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    InputError
-        For a non-number, a boolean, NaN or an infinity.
-    """
-    value = plain(value)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(field, f"expected a number, got {kind_of(value)}", source)
-    if not math.isfinite(value):
-        raise InputError(field, f"must be a finite number, got {value!r} (1e400 overflows to inf)", source)
-    return float(value)
-
-
-def as_integer(value: Any, field: str, source: Optional[str] = None) -> int:
-    """A whole number (a TOML integer; ``4.0`` is not one).
-
-    Parameters
-    ----------
-    value : object
-    field : str
-    source : str, optional
-
-    Returns
-    -------
-    int
-
-    Raises
-    ------
-    InputError
-        For anything but an integer.
-    """
-    value = plain(value)
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError(field, f"expected a whole number (integer), got {kind_of(value)}", source)
-    return value
-
-
-def as_string(value: Any, field: str, source: Optional[str] = None) -> str:
-    """A string.
-
-    Parameters
-    ----------
-    value : object
-    field : str
-    source : str, optional
-
-    Returns
-    -------
-    str
-
-    Raises
-    ------
-    InputError
-        For anything but a string.
-    """
-    if not isinstance(value, str):
-        raise InputError(field, f"expected a string, got {kind_of(value)}", source)
-    return value
-
-
-def as_boolean(value: Any, field: str, source: Optional[str] = None) -> bool:
-    """``true`` or ``false``.
-
-    Parameters
-    ----------
-    value : object
-    field : str
-    source : str, optional
-
-    Returns
-    -------
-    bool
-
-    Raises
-    ------
-    InputError
-        For anything but a boolean.
-    """
-    value = plain(value)
-    if not isinstance(value, bool):
-        raise InputError(field, f"expected true or false, got {kind_of(value)}", source)
-    return value
-
-
-_CONVERT = {float: as_number, int: as_integer, str: as_string, bool: as_boolean}
-
-
-# ---------------------------------------------------------------------- checking
-def convert(spec: Spec, value: Any, source: Optional[str] = None):
-    """Check one value against its declaration and return it in the field's type.
-
-    Accepts what a TOML file holds (a list for a sequence, a scalar meaning one
-    entry) and what Python passes (tuples, NumPy scalars). Checks the type, the
-    choices and the structural range; not the length against the plant (that is
-    `symbolic.problem_file`'s, which sees the plant) and not the gain condition.
-
-    Parameters
-    ----------
-    spec : Spec
-        The field's declaration.
-    value : object
-        The value; ``None`` is allowed for optional fields only.
-    source : str, optional
-        The file (or ``"simulate() argument"``), for messages.
-
-    Returns
-    -------
-    object
-        ``float``, ``int``, ``bool``, ``str``, a tuple of those, or ``None``.
-
-    Raises
-    ------
-    InputError
-        Naming ``source``, the dotted field and what is allowed.
-    """
-    fld = spec.field
-    value = plain(value)
-    if value is None:
-        if spec.optional:
-            return None
-        raise InputError(fld, f"is missing; expected {_expected(spec)}", source)
-    if spec.sequence:
-        items = list(value) if isinstance(value, (list, tuple)) else [value]
-        if not items and spec.default != ():  # () is a declared "none" (no disturbance strings)
-            raise InputError(fld, f"is an empty list; give {_expected(spec)}", source)
-        many = isinstance(value, (list, tuple))
-        return tuple(_one(spec, v, f"{fld}[{k}]" if many else fld, source) for k, v in enumerate(items))
-    return _one(spec, value, fld, source)
-
-
-def _expected(spec: Spec) -> str:
-    what = {float: "number", int: "whole number", str: "string", bool: "true or false"}[spec.base]
-    return f"a {what} or a list of {what}s" if spec.sequence else ("true or false" if spec.base is bool else f"a {what}")
-
-
-def _one(spec: Spec, value: Any, fld: str, source: Optional[str]):
-    out = _CONVERT[spec.base](value, fld, source)
-    if spec.choices and out not in spec.choices:
-        raise InputError(fld, f"{out[:40]!r} is not allowed{did_you_mean(out, spec.choices)}; allowed: {', '.join(map(repr, spec.choices))}", source)
-    if spec.range is not None and not spec.range.contains(out):
-        raise InputError(fld, f"{spec.range.requirement(spec.base is int)}, got {out!r}", source)
-    return out
-
-
-def validate(settings: Any, cls: type, source: Optional[str] = None):
-    """Check a settings object field by field; return a validated ``cls`` instance.
-
-    For settings built in Python (``simulate(**overrides)``, `verification.check`
-    on a hand-made `Problem`): every declared field is read by attribute (duck-typed
-    stand-ins work; a missing attribute counts as ``None``) and passed to `convert`,
-    after old spellings are rewritten (`upgrade`); then the class's cross-field rule
-    ``cls.cross_check`` (if any) runs.
-
-    Parameters
-    ----------
-    settings : object
-        The settings object.
-    cls : type
-        The settings dataclass it should be.
-    source : str, optional
-        For messages.
-
-    Returns
-    -------
-    cls instance
-        With plain Python values (tuples, floats).
-
-    Raises
-    ------
-    InputError
-        As `convert`, or the cross-field rule.
-    """
-    raw = {s.name: getattr(settings, s.name, None) for s in specs(cls)}
-    raw = upgrade(cls, raw, source)
-    values = {s.name: convert(s, raw.get(s.name), source) for s in specs(cls)}
-    check = getattr(cls, "cross_check", None)
-    problem = check(values) if check is not None else None
-    if problem is not None:
-        raise InputError(problem[0], problem[1], source)
-    return cls(**values)
-
-
-def upgrade(cls: type, values: dict, source: Optional[str] = None) -> dict:
-    """Rewrite old spellings (``cls.upgrade``) with a `FutureWarning` naming the file, field and new spelling.
-
-    Parameters
-    ----------
-    cls : type
-        The settings dataclass.
-    values : dict
-        Field name -> value, as read (a TOML table or attributes).
-    source : str, optional
-        The file, for the warning.
-
-    Returns
-    -------
-    dict
-        A new dict in the current spelling (``values`` itself when nothing changed).
-    """
-    hook = getattr(cls, "upgrade", None)
-    if hook is None:
-        return values
-    new, notes = hook(dict(values))
-    for field, message in notes:
-        warnings.warn(f"{source + ': ' if source else ''}{field}: {message}", FutureWarning, stacklevel=3)
-    return new if notes else values
-
-
 def conditions(classes, paper: bool = False) -> dict:
     """Declared gain conditions by dotted field (``"controller.k1[i]"`` for per-step gains).
 
@@ -658,21 +358,11 @@ __all__ = [
     "Condition",
     "Spec",
     "Variant",
-    "upgrade",
     "POSITIVE",
     "NONNEGATIVE",
     "AT_LEAST_ONE",
     "setting",
     "specs",
     "spec_of",
-    "convert",
-    "validate",
     "conditions",
-    "kind_of",
-    "plain",
-    "did_you_mean",
-    "as_number",
-    "as_integer",
-    "as_string",
-    "as_boolean",
 ]

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import Optional
 
 from symbolic.errors import DerivationError
-from symbolic.settings import lyapunov_exponents, patch_plan
+from symbolic.design import lyapunov_exponents, patch_plan
 
 from .findings import Finding, compare, fmt, interval_finding, PARAMETER_CONSTRAINTS
 from .inputs import Channel, Inputs

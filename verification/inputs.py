@@ -1,7 +1,7 @@
 """Read and validate the numbers the checker needs from a `symbolic.problem.Problem`.
 
 One job: turn the problem's settings into plain floats. Every settings object is
-checked by its declaration (`symbolic.schema.validate`, the rules the problem-file
+checked by its declaration (`symbolic.validation.validate`, the rules the problem-file
 loader applies), so a missing, non-finite or wrongly typed value, an unknown choice
 or a structurally impossible value raises `symbolic.errors.InputError` with the
 dotted field (``controller.k1[2]``). Gain conditions of the theorems are *not*
@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
-from symbolic import schema
+from symbolic import validation
 from symbolic.settings import SECTIONS, TRIGGER_KINDS
 
 
@@ -181,7 +181,7 @@ def read_inputs(problem) -> Inputs:
         gain list too short for a channel, naming its dotted field.
     """
     src = getattr(problem, "source", None)
-    ctrl, obs, trig, sim = (schema.validate(getattr(problem, name, None), cls, src) for name, cls in SECTIONS.items())
+    ctrl, obs, trig, sim = (validation.validate(getattr(problem, name, None), cls, src) for name, cls in SECTIONS.items())
     chans = []
     for j, ch in enumerate(problem.plant.channels):
         chans.append(Channel(str(getattr(ch, "name", f"channel{j}")), ch.n, *ctrl.gains_for(ch.n, src), _g_abs(ch)))

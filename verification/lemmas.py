@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from symbolic.settings import lyapunov_exponents
+from symbolic.design import lyapunov_exponents
 
 
 def _check(a: float, b: float, p: float, q: float) -> None:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Iterable, Optional
 
 from symbolic.errors import FtcontrolError, InputError
-from symbolic.settings import lyapunov_exponents
+from symbolic.design import lyapunov_exponents
 
 from . import controller as ctl
 from . import observer as obs

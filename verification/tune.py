@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass, replace
 
 from symbolic.errors import InputError
-from symbolic.settings import lyapunov_exponents
+from symbolic.design import lyapunov_exponents
 
 from . import controller as ctl
 from .inputs import read_inputs

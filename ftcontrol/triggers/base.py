@@ -24,7 +24,8 @@ import math
 from dataclasses import dataclass
 
 from symbolic.schema import Variant
-from symbolic.settings import TRIGGER_KINDS, TriggerSettings, lyapunov_exponents
+from symbolic.design import lyapunov_exponents
+from symbolic.settings import TRIGGER_KINDS, TriggerSettings
 
 #: Rule key -> rule object (`register` fills it; `ftcontrol.triggers` imports every rule module).
 REGISTRY: dict = {}

@@ -5,7 +5,7 @@ import dataclasses
 
 import pytest
 
-from symbolic import schema
+from symbolic import schema, validation
 from symbolic.errors import InputError
 from symbolic.problem_file import loads_problem, validate_settings
 from symbolic.settings import SECTIONS, SimulationSettings, TriggerSettings
@@ -55,7 +55,7 @@ def test_a_structural_range_is_refused_alike_by_file_and_python(spec):
         validate_settings(dataclasses.replace(cls(), **{spec.name: value}), plant, "simulate() argument")
     assert from_python.value.message == from_file.value.message
     with pytest.raises(InputError) as direct:
-        schema.validate(dataclasses.replace(cls(), **{spec.name: value}), cls, "x")
+        validation.validate(dataclasses.replace(cls(), **{spec.name: value}), cls, "x")
     assert direct.value.message == from_file.value.message
 
 
