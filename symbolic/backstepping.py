@@ -506,7 +506,7 @@ def derive(
 def _shapers(n: int, g1, g2, mode: str, width: float, m: Optional[int], notes: List[str]):
     """Per step ``i`` the two maps replacing ``sig(., gamma1)`` and ``sig(., gamma2)``.
 
-    ``"patched"``: the terms `symbolic.settings.patch_plan` patches, with smoothness ``m``.
+    ``"patched"``: the terms `symbolic.design.patch_plan` patches, with smoothness ``m``.
     """
     raw = lambda a: (lambda e: sig(e, a))  # noqa: E731
     if mode != "patched":

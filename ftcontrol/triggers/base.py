@@ -41,7 +41,7 @@ class TriggerSpec:
     dwell_samples : int
         ``ceil(dwell / Delta t)``, at least 0.
     p, q : float
-        ``(1+gamma1)/2``, ``(1+gamma2)/2`` (`symbolic.settings.lyapunov_exponents`),
+        ``(1+gamma1)/2``, ``(1+gamma2)/2`` (`symbolic.design.lyapunov_exponents`),
         the exponents of the fixed-time trigger's ``theta^p``, ``theta^q`` terms.
     """
 
