@@ -68,9 +68,14 @@ class Range:
             True inside the interval.
         """
         lo, hi = self._ops()
-        ok_lo = self.left is None or (x >= self.left if lo == ">=" else x > self.left)
-        ok_hi = self.right is None or (x <= self.right if hi == "<=" else x < self.right)
+        ok_lo = self.left is None or self._holds(x, self.left, lo)
+        ok_hi = self.right is None or self._holds(x, self.right, hi)
         return bool(ok_lo and ok_hi)
+
+    @staticmethod
+    def _holds(x: float, bound: float, op: str) -> bool:
+        # Exact here; `verification.findings.Interval` puts its tie rule in.
+        return {">": x > bound, ">=": x >= bound, "<": x < bound, "<=": x <= bound}[op]
 
     def requirement(self, integer: bool = False) -> str:
         """The rule as it ends a message: ``"must be > 0"``, ``"must be at least 1"``.

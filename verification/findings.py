@@ -206,26 +206,10 @@ class Interval(Range):
         Which bounds belong to the interval.
     """
 
-    def contains(self, x: float) -> bool:
-        """Whether ``x`` lies in the interval (tie rule of `compare`).
-
-        Parameters
-        ----------
-        x : float
-            The value tested.
-
-        Returns
-        -------
-        bool
-            True inside; at a bound within `REL_TOL`, True only if that side is closed.
-        """
-        lo, hi = self._ops()
-        ok = True
-        if self.left is not None:
-            ok = ok and compare(x, self.left, lo)
-        if self.right is not None:
-            ok = ok and compare(x, self.right, hi)
-        return ok
+    @staticmethod
+    def _holds(x: float, bound: float, op: str) -> bool:
+        # `Range.contains` with the tie rule: at a bound within REL_TOL only a closed side holds.
+        return compare(x, bound, op)
 
     def margin(self, x: float) -> float:
         """Signed distance to the nearest bound (positive inside).
