@@ -13,7 +13,7 @@ gains, explicit time dependence, a parameter) is derived in "patched" mode by
 
 then ``u_star`` is compiled with gcc (`symbolic.compiler.compile_function`). The
 two routes' ``u_star`` are compared at a seeded random point (relative difference).
-Goals (issue 2): n = 4 under 2 s, n = 6 under 20 s, derivation plus compilation.
+Goals: n = 4 under 2 s, n = 6 under 20 s, derivation plus compilation.
 """
 from __future__ import annotations
 
