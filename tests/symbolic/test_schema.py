@@ -135,3 +135,12 @@ def test_every_trigger_kind_declares_fields_that_exist():
     assert schema.spec_of(TriggerSettings, "kind").choices == tuple(TRIGGER_KINDS)
     for kind in TRIGGER_KINDS.values():
         assert set(kind.uses) <= names, kind.name
+
+
+def test_the_problem_file_reference_documents_every_declared_key_and_choice():
+    from pathlib import Path
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "problem-file.md").read_text()
+    for spec in ALL_SPECS:
+        assert f"`{spec.name}`" in doc, f"{spec.field} is not in docs/problem-file.md"
+        for choice in spec.choices:
+            assert f'"{choice}"' in doc, f"{spec.field} = {choice!r} is not in docs/problem-file.md"
