@@ -76,6 +76,11 @@ class ActuatorSettings:
     saturation_kind: Literal["componentwise", "norm", "thrust-tilt"] = "componentwise"
     tilt_limit: Optional[float] = None
 
+    def __post_init__(self) -> None:
+        # Any other value would silently act as "v" wherever the code tests hold == "u".
+        if self.hold not in ("u", "v"):
+            raise ValueError(f"ActuatorSettings.hold: must be 'u' or 'v' (simulate() names them 'physical', 'channel'), got {self.hold!r}")
+
     def apply(self, u: ca.SX) -> ca.SX:
         """Saturate a physical command (see `saturate` and `saturate_norm`).
 

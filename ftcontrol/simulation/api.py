@@ -200,7 +200,7 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
     problem : Problem
     controller : str
         A name of `ftcontrol.controllers.CONTROLLERS`.
-    hold : {"u", "v"}
+    hold : {"physical", "channel"} or the actuator's codes {"u", "v"}
         What the actuator holds (see `ftcontrol.simulation.actuator`).
     """
     from symbolic.casadi_codegen import expr_function
@@ -224,7 +224,7 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
     parts = build_controller(problem, controller)
     s = problem.simulation
     dt = float(s.sample_time)
-    act = ActuatorSettings(hold=hold, delay_samples=int(round(s.delay / dt)), saturation=tuple(s.saturation) if s.saturation else None,
+    act = ActuatorSettings(hold=HOLD_MODES.get(hold, hold), delay_samples=int(round(s.delay / dt)), saturation=tuple(s.saturation) if s.saturation else None,
                            saturation_kind=_saturation_kind(problem), tilt_limit=s.tilt_limit)
     ctrl = problem.controller
     return LoopModel(
@@ -278,12 +278,13 @@ def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", 
     ----------
     problem : Problem
     controller : str
-    hold : {"u", "v"}
+    hold : {"physical", "channel"} or the actuator's codes {"u", "v"}
     compiled : bool
         Compile to C (default) or use the CasADi VM.
     digest : str, optional
         `problem_hash` of ``problem``, if already computed.
     """
+    hold = HOLD_MODES.get(hold, hold)
     key = (problem_hash(problem) if digest is None else digest, controller, hold, compiled)
     eng = _ENGINES.get(key)
     if eng is None:

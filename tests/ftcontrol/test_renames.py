@@ -36,3 +36,10 @@ def test_sign_ft_override_is_the_fixed_time_kind(manipulator):
         old = simulate(manipulator, **{"trigger.sign": "ft", "trigger.mu1": 1.0, "trigger.mu2": 1.0}, **short)
     np.testing.assert_array_equal(old.theta, new.theta)
     assert new.info["trigger"]["kind"] == "fixed_time"
+
+
+def test_engine_for_takes_the_public_hold_names_too(manipulator):
+    from ftcontrol.simulation.api import engine_for
+    short = manipulator.replace(simulation=manipulator.simulation.__class__(**{**manipulator.simulation.__dict__, "duration": 0.01}))
+    assert engine_for(short, "proposed", "channel") is engine_for(short, "proposed", "v")
+    assert engine_for(short, "proposed", "physical").model.actuator.hold == "u"
