@@ -19,8 +19,14 @@ Executors (`execute`):
   ``workers`` CasADi ``map`` threads (one compile, no pickling, no start-up);
 * ``scheduler="processes"``: a local process pool of ``workers`` processes;
 * any other string (``"tcp://host:8786"``) or a ``distributed.Client``: Dask.
-  Workers get the problem as TOML text, never a pickled object of ours; results
-  come back to this process, which alone writes files (no shared file system).
+  Workers get the configuration, the chunk and the problem as JSON text
+  (`symbolic.wire`, rebuilt through a whitelist and validated again) and send the
+  chunk back as NPZ bytes (loaded without pickles): nothing of ours is pickled over
+  the network. Results come back to this process, which alone writes files (no
+  shared file system).
+
+In-process and process-pool workers get the `Problem` object itself (a pool pickles
+it between this machine's own processes), so a problem built in Python runs too.
 """
 from __future__ import annotations
 
@@ -87,8 +93,8 @@ class BatchConfig:
     Attributes
     ----------
     kind : {"montecarlo", "sweep"}
-    problem_text : str
-        The problem as TOML (`symbolic.problem_file.dump_problem`).
+    problem_wire : str
+        The problem as JSON (`symbolic.wire.problem_to_wire`), for remote workers.
     problem_hash : str
         `ftcontrol.simulation.problem_hash` of the base problem.
     controller : str
@@ -108,7 +114,7 @@ class BatchConfig:
     """
 
     kind: str
-    problem_text: str
+    problem_wire: str
     problem_hash: str
     controller: str
     runs: int
@@ -120,7 +126,7 @@ class BatchConfig:
 
     def digest(self) -> str:
         """SHA-256 of the configuration (everything that changes a row)."""
-        payload = {k: v for k, v in dataclasses.asdict(self).items() if k != "problem_text"}
+        payload = {k: v for k, v in dataclasses.asdict(self).items() if k != "problem_wire"}
         return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
     def chunks(self) -> list:
@@ -168,12 +174,12 @@ _PROBLEMS: dict = {}
 
 
 def _problem(text: str):
-    from symbolic.problem_file import loads_problem
+    from symbolic.wire import problem_from_wire
 
     key = hashlib.sha256(text.encode()).hexdigest()
     if key not in _PROBLEMS:
         _PROBLEMS.clear()
-        _PROBLEMS[key] = loads_problem(text, "<batch problem>")
+        _PROBLEMS[key] = problem_from_wire(text, "<batch problem>")
     return _PROBLEMS[key]
 
 
@@ -221,7 +227,7 @@ def simd_lanes() -> int:
     return 8 if "avx512f" in _cpu_flags() else 4
 
 
-def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Optional[int] = None) -> dict:
+def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Optional[int] = None, problem=None) -> dict:
     """Simulate one chunk and return its table columns (NumPy arrays, one row per run).
 
     Parameters
@@ -233,6 +239,8 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
     lanes : int, optional
         Runs per lock-step group; default `DEFAULT_LANES` ("exact") or
         `simd_lanes` ("libmvec").
+    problem : Problem, optional
+        The base problem; default rebuilt from ``config.problem_wire``.
 
     Returns
     -------
@@ -243,7 +251,7 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
     from . import metrics as _metrics
     from .simulation import engine_for
 
-    problem = point_problem(_problem(config.problem_text), chunk.overrides)
+    problem = point_problem(problem if problem is not None else _problem(config.problem_wire), chunk.overrides)
     s = problem.simulation
     eng = engine_for(problem, config.controller)
     x0s = initial_states(eng.model.x0, config.radius, config.seed, chunk.start, chunk.stop)
@@ -280,9 +288,58 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
     }
 
 
-def _run_chunk_task(config: BatchConfig, chunk: Chunk, threads: int = 1) -> dict:
-    """`run_chunk` for a pool or Dask worker (module-level, so it is picklable by name)."""
-    return run_chunk(config, chunk, threads)
+def _run_chunk_task(config: BatchConfig, chunk: Chunk, threads: int = 1, problem=None) -> dict:
+    """`run_chunk` for a process-pool worker (module-level, so it is picklable by name)."""
+    return run_chunk(config, chunk, threads, problem=problem)
+
+
+def config_to_json(config: BatchConfig, chunk: Chunk) -> str:
+    """A batch configuration and one chunk as JSON text (what a Dask worker receives).
+
+    Parameters
+    ----------
+    config : BatchConfig
+    chunk : Chunk
+    """
+    return json.dumps({"config": dataclasses.asdict(config), "chunk": dataclasses.asdict(chunk)}, sort_keys=True, allow_nan=False)
+
+
+def config_from_json(text: str) -> tuple:
+    """`config_to_json` text back as ``(BatchConfig, Chunk)``, fields checked by name and type.
+
+    Parameters
+    ----------
+    text : str
+
+    Raises
+    ------
+    InputError
+        For text that is not such a document.
+    """
+    try:
+        doc = json.loads(text)
+        c, k = doc["config"], doc["chunk"]
+        grid = tuple((str(key), tuple(float(v) if isinstance(v, float) else int(v) for v in vals)) for key, vals in c.pop("grid"))
+        cfg_fields = {f.name for f in dataclasses.fields(BatchConfig)}
+        config = BatchConfig(grid=grid, **{n: v for n, v in c.items() if n in cfg_fields})
+        ov = tuple((str(key), float(v) if isinstance(v, float) else int(v)) for key, v in k.pop("overrides"))
+        chunk = Chunk(overrides=ov, **{n: int(k[n]) for n in ("index", "point", "start", "stop")})
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise InputError("chunk", f"not a batch task document ({type(exc).__name__}: {str(exc)[:80]})") from None
+    return config, chunk
+
+
+def _run_chunk_wire(task: str, threads: int = 1) -> bytes:
+    """A Dask task: JSON in (configuration, chunk, problem), NPZ bytes out; nothing pickled of ours."""
+    config, chunk = config_from_json(task)
+    return npz_bytes(run_chunk(config, chunk, threads))
+
+
+def _columns_of(data: bytes) -> dict:
+    import io
+
+    with np.load(io.BytesIO(data), allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
 
 
 # ------------------------------------------------------------------------ files
@@ -369,7 +426,7 @@ def connect(scheduler, timeout: float = CONNECT_TIMEOUT):
                                       f"or leave --scheduler out to run locally") from None
 
 
-def execute(store: OutputDirectory, workers: Optional[int] = None, scheduler=None, progress: bool = True) -> list:
+def execute(store: OutputDirectory, workers: Optional[int] = None, scheduler=None, progress: bool = True, problem=None) -> list:
     """Run the pending chunks of ``store``; write each as it completes.
 
     Parameters
@@ -382,6 +439,9 @@ def execute(store: OutputDirectory, workers: Optional[int] = None, scheduler=Non
         Where to run (see the module docstring).
     progress : bool
         Show a progress bar on stderr.
+    problem : Problem, optional
+        The base problem, given to in-process and pool workers as an object
+        (default: rebuilt from the configuration's JSON form).
 
     Returns
     -------
@@ -397,9 +457,9 @@ def execute(store: OutputDirectory, workers: Optional[int] = None, scheduler=Non
     try:
         if scheduler is None:
             for c in pending:
-                _one(store, c, lambda: run_chunk(store.config, c, threads=W), bar)
+                _one(store, c, lambda: run_chunk(store.config, c, threads=W, problem=problem), bar)
         elif scheduler == "processes":
-            _pool(store, pending, W, bar)
+            _pool(store, pending, W, bar, problem)
         else:
             _dask(store, pending, connect(scheduler), scheduler, bar)
     finally:
@@ -424,7 +484,7 @@ def _one(store: OutputDirectory, chunk: Chunk, work: Callable[[], dict], bar: Pr
     bar.update(chunk.runs)
 
 
-def _pool(store: OutputDirectory, pending: list, workers: int, bar: Progress) -> None:
+def _pool(store: OutputDirectory, pending: list, workers: int, bar: Progress, problem=None) -> None:
     import concurrent.futures as cf
     import multiprocessing as mp
 
@@ -432,7 +492,7 @@ def _pool(store: OutputDirectory, pending: list, workers: int, bar: Progress) ->
     while todo:
         # spawn, not fork: CasADi and BLAS threads do not survive a fork safely.
         with cf.ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-            futures = {pool.submit(_run_chunk_task, store.config, c): c for c in todo}
+            futures = {pool.submit(_run_chunk_task, store.config, c, 1, problem): c for c in todo}
             todo = []
             broken = False
             for fut in cf.as_completed(futures):
@@ -463,12 +523,13 @@ def _dask(store: OutputDirectory, pending: list, client, scheduler, bar: Progres
 
     owned = not isinstance(scheduler, type(client))  # we opened it from an address: we close it
     try:
-        futures = {client.submit(_run_chunk_task, store.config, c, key=f"ftcontrol-chunk-{store.digest[:16]}-{c.index}", pure=False): c
+        futures = {client.submit(_run_chunk_wire, config_to_json(store.config, c), key=f"ftcontrol-chunk-{store.digest[:16]}-{c.index}",
+                                 pure=False): c
                    for c in pending}
         for fut in as_completed(list(futures)):
             c = futures[fut]
             try:
-                cols = fut.result()
+                cols = _columns_of(fut.result())
             except InputError:
                 raise
             except Exception as exc:  # KilledWorker, a worker-side error, a lost connection
@@ -483,4 +544,5 @@ def _dask(store: OutputDirectory, pending: list, client, scheduler, bar: Progres
 
 
 __all__ = ["BatchConfig", "Chunk", "OutputDirectory", "Progress", "connect", "execute", "initial_states", "npz_bytes",
+           "config_to_json", "config_from_json",
            "point_problem", "run_chunk", "simd_lanes", "DEFAULT_LANES", "CONNECT_TIMEOUT", "VECTOR_MATH"]

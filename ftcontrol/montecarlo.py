@@ -74,7 +74,7 @@ def make_config(problem, controller: str, runs: int, radius: float, seed: int, c
     vector_math : {None, "exact", "libmvec"}
         See `monte_carlo`.
     """
-    from symbolic.problem_file import dump_problem
+    from symbolic.wire import problem_to_wire
 
     from .controllers import check_controller_name
     from .simulation import problem_hash, validate_simulation
@@ -90,7 +90,7 @@ def make_config(problem, controller: str, runs: int, radius: float, seed: int, c
     from .budgets import check_batch
 
     check_batch(problem, runs, math.prod(len(v) for _, v in grid) if grid else 1, chunk_size, source)
-    return BatchConfig(kind=kind, problem_text=dump_problem(problem), problem_hash=problem_hash(problem), controller=controller,
+    return BatchConfig(kind=kind, problem_wire=problem_to_wire(problem), problem_hash=problem_hash(problem), controller=controller,
                        runs=runs, radius=float(radius), seed=seed, chunk_size=chunk_size, grid=tuple(grid),
                        vector_math=vector_math)
 
@@ -150,7 +150,13 @@ def run_config(config: BatchConfig, problem, out=None, resume: bool = False, wor
     try:
         store = OutputDirectory(path, config, resume=resume, overwrite=overwrite)
         try:
-            failed = execute(store, workers=workers, scheduler=scheduler, progress=progress)
+            if not temp and "plant" in problem.raw and not (path / "problem.toml").exists():
+                from symbolic.problem_file import dump_problem
+
+                from .batch.store import write_bytes
+
+                write_bytes(path / "problem.toml", dump_problem(problem).encode())  # replayable with ftcontrol simulate
+            failed = execute(store, workers=workers, scheduler=scheduler, progress=progress, problem=problem)
             result = _result(store, config, problem, failed, None if temp else path, result_type)
             if not failed and not temp and len(result):
                 store.write_tables({"results.npz": npz_bytes(result.columns), "results.csv": result.to_csv().encode(),

@@ -38,7 +38,7 @@ from .lock import LOCK_NAME, DirectoryLock
 MANIFEST = "manifest.json"
 FORMAT = "ftcontrol-batch-1"
 #: Files of a batch besides its chunks; only these (and chunks/) are ever removed.
-OWN_FILES = (MANIFEST, "problem.toml", "results.npz", "results.csv", "summary.md", "summary.png", "summary.pdf")
+OWN_FILES = (MANIFEST, "problem.toml", "problem.json", "results.npz", "results.csv", "summary.md", "summary.png", "summary.pdf")
 
 
 def npz_bytes(columns: dict) -> bytes:
@@ -180,7 +180,7 @@ class OutputDirectory:
     def discard(self) -> None:
         """Release the lock; if no chunk was written, leave the directory as it was found."""
         if getattr(self, "fresh", False) and not any(v["state"] == "done" for v in self.status.values()):
-            for name in (MANIFEST, "problem.toml"):
+            for name in (MANIFEST, "problem.toml", "problem.json"):
                 (self.path / name).unlink(missing_ok=True)
             shutil.rmtree(self.path / "chunks", ignore_errors=True)
         if getattr(self, "lock", None) is not None:
@@ -246,13 +246,13 @@ class OutputDirectory:
         self._last_write = now
         from ftcontrol.result import package_versions
 
-        cfg = {k: v for k, v in dataclasses.asdict(self.config).items() if k != "problem_text"}
+        cfg = {k: v for k, v in dataclasses.asdict(self.config).items() if k != "problem_wire"}
         counts = {s: sum(1 for v in self.status.values() if v["state"] == s) for s in ("done", "failed", "missing")}
         doc = {"format": FORMAT, "config_hash": self.digest, "config": cfg, "counts": counts, "versions": package_versions(),
                "chunks": {str(c.index): {"point": c.point, "runs": [c.start, c.stop], **self.status[c.index]} for c in self.plan}}
         write_bytes(self.path / MANIFEST, json.dumps(doc, sort_keys=True, indent=1, allow_nan=False).encode())
-        if not (self.path / "problem.toml").exists():
-            write_bytes(self.path / "problem.toml", self.config.problem_text.encode())
+        if not (self.path / "problem.json").exists():  # the problem as the workers got it (symbolic.wire)
+            write_bytes(self.path / "problem.json", self.config.problem_wire.encode())
 
     def failed(self) -> list:
         """Indices of failed chunks."""

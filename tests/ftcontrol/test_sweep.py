@@ -118,3 +118,15 @@ def test_killed_worker_chunk_is_named_and_resume_completes_it(problem, cluster, 
     assert all(after[n] == t for n, t in done_before.items())
     ftcontrol.sweep(problem, grid, out=tmp_path / "ref", **kw)
     assert sha(out / "results.npz") == sha(tmp_path / "ref" / "results.npz")
+
+
+def test_a_python_built_problem_sweeps_on_dask_through_the_json_form(cluster, tmp_path):
+    """No TOML and no pickle of ours on the wire: the worker rebuilds the problem from symbolic.wire JSON."""
+    from test_batch_wire import python_built
+
+    p = python_built()
+    kw = dict(runs=2, radius=0.2, seed=3, chunk_size=1)
+    ftcontrol.sweep(p, {"trigger.eta": [0.2, 0.4]}, out=tmp_path / "local", **kw)
+    res = ftcontrol.sweep(p, {"trigger.eta": [0.2, 0.4]}, out=tmp_path / "dask", scheduler=cluster, **kw)
+    assert res.complete and len(res) == 4
+    assert sha(tmp_path / "local" / "results.npz") == sha(tmp_path / "dask" / "results.npz")
