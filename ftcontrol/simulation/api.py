@@ -27,9 +27,10 @@ from symbolic.problem import Problem
 from symbolic.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
 
 from .actuator import ActuatorSettings
-from ..controllers import build_controller, check_controller_name
+from ..controllers import SCHEMES, build_controller, check_controller_name
 from .model import LoopModel
 from .runner import Engine, first_fault
+from .runtime import structure_payload
 from .result import SimulationResult
 from ..triggers import TriggerSpec
 
@@ -192,6 +193,11 @@ def parameter_symbols(problem: Problem) -> list:
     return sorted(problem.plant.parameters, key=str)
 
 
+def _trigger_spec(problem: Problem, settings) -> TriggerSpec:
+    ctrl = problem.controller
+    return TriggerSpec.resolve(settings, float(problem.simulation.sample_time), ctrl.gamma1, ctrl.gamma2)
+
+
 def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") -> LoopModel:
     """Assemble the `LoopModel` of ``problem`` under ``controller`` (no validation here).
 
@@ -226,11 +232,10 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
     dt = float(s.sample_time)
     act = ActuatorSettings(hold=HOLD_MODES.get(hold, hold), delay_samples=int(round(s.delay / dt)), saturation=tuple(s.saturation) if s.saturation else None,
                            saturation_kind=_saturation_kind(problem), tilt_limit=s.tilt_limit)
-    ctrl = problem.controller
     return LoopModel(
         name=problem.name, rhs=rhs, disturbance=dist, input_map=phi, inverse_input_map=phi_inv, law=parts.law,
         observer_terms=obs, lumped=lumped, observer=parts.observer,
-        trigger=TriggerSpec.resolve(parts.trigger, dt, ctrl.gamma1, ctrl.gamma2), actuator=act, sample_time=dt,
+        trigger=_trigger_spec(problem, parts.trigger), actuator=act, sample_time=dt,
         substeps=int(s.substeps), integrator=s.integrator, divergence_bound=float(s.divergence_bound),
         x0=tuple(s.x0) if s.x0 is not None else (0.0,) * len(xs), p0=tuple(float(plant.parameters[q]) for q in params),
         c_init=parts.c_init, identity_map=_is_identity(plant),
@@ -250,23 +255,27 @@ def _plant_text(plant) -> str:
     return text
 
 
-def problem_hash(problem: Problem) -> str:
+def problem_hash(problem: Problem, structure: bool = False) -> str:
     """SHA-256 of the problem's canonical content: dynamics, references and all settings.
 
     Parameters
     ----------
     problem : Problem
+    structure : bool
+        Leave out the runtime gains (`ftcontrol.simulation.runtime.structure_payload`):
+        equal for problems that one compiled loop simulates.
 
     Returns
     -------
     str
         64 hexadecimal digits; equal for problems that simulate identically.
     """
+    sections = {k: dataclasses.asdict(getattr(problem, k)) for k in _SECTIONS}
     payload = {
         "plant": _plant_text(problem.plant),
         "channels": [(repr(ch), [str(e) for e in (*ch.f, *ch.g)]) for ch in problem.plant.channels],
         "references": [str(r) for r in problem.references], "disturbance": [str(d) for d in problem.disturbance_exprs],
-        **{k: dataclasses.asdict(getattr(problem, k)) for k in _SECTIONS},
+        **(structure_payload(sections) if structure else sections),
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
@@ -282,10 +291,17 @@ def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", 
     compiled : bool
         Compile to C (default) or use the CasADi VM.
     digest : str, optional
-        `problem_hash` of ``problem``, if already computed.
+        Accepted for older callers; the cache keys on the structure hash.
+
+    Returns
+    -------
+    Engine
+        Bound to ``problem``'s runtime gains. Problems that differ only in them
+        (`ftcontrol.simulation.runtime`: a sweep over ``trigger.eta``, say) share
+        one compiled engine: the loop is derived and compiled once.
     """
     hold = HOLD_MODES.get(hold, hold)
-    key = (problem_hash(problem) if digest is None else digest, controller, hold, compiled)
+    key = (problem_hash(problem, structure=True), controller, hold, compiled)
     eng = _ENGINES.get(key)
     if eng is None:
         model = build_loop(problem, controller, hold)
@@ -293,7 +309,10 @@ def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", 
         if len(_ENGINES) > 32:
             _ENGINES.pop(next(iter(_ENGINES)))
         _ENGINES[key] = eng
-    return eng
+        return eng
+    scheme = SCHEMES[controller]
+    return eng.rebind(dataclasses.replace(eng.model, trigger=_trigger_spec(problem, scheme.trigger_for(problem)),
+                                          observer=scheme.observer_for(problem)))
 
 
 # ---------------------------------------------------------------------------- result

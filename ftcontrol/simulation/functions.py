@@ -28,7 +28,8 @@ def _model(problem_or_model: Union[Problem, LoopModel], controller: str, hold: s
     return build_loop(problem_or_model, controller, hold)
 
 
-def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str = "proposed", hold: str = "u") -> ca.Function:
+def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str = "proposed", hold: str = "u",
+                    runtime_gains: bool = False) -> ca.Function:
     """The controller side of one sample as a CasADi Function (`docs/timing.md`).
 
     One call is one controller tick at ``t_j = j * sample_time``: measure the state,
@@ -48,6 +49,12 @@ def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str
         A registered controller name (for a `Problem`).
     hold : {"u", "v"}
         What is transmitted and held (for a `Problem`; see `ftcontrol.simulation.actuator`).
+    runtime_gains : bool
+        ``False`` (default): the trigger and observer gains are compiled in and
+        ``gains`` has no rows. ``True``: they are read from ``gains``, in the order
+        of `ftcontrol.simulation.runtime.gain_names` (``trigger.eta, trigger.m,
+        trigger.sigma, trigger.mu, trigger.mu1, trigger.mu2, observer.l1 .. l4``),
+        as the engine runs it.
 
     Returns
     -------
@@ -68,7 +75,8 @@ def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str
         - ``arrived`` (width, only with ``simulation.delay > 0``; else 0 rows): the
           command arriving at the actuator now, sent ``delay`` ticks earlier (the
           plant side's FIFO head; zeros until the first command has arrived);
-        - ``gains`` (0): runtime gains; empty (gains are compiled in).
+        - ``gains`` (10 with ``runtime_gains``, else 0): the runtime gains
+          (`ftcontrol.simulation.runtime.gain_values` of the model).
 
         Outputs, in order: ``xi_next``, ``dhat_next``, ``theta_next``,
         ``v_held_next``, ``u_cmd_next``, ``k_last_next``, ``c_next``,
@@ -80,7 +88,7 @@ def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str
         ``fault`` (1): 2 for a non-finite ``u*``, 5 for a non-finite observer,
         trigger or filter state, else 0.
     """
-    return build_controller_tick(_model(problem_or_model, controller, hold))
+    return build_controller_tick(_model(problem_or_model, controller, hold), runtime_gains)
 
 
 def plant_step(problem_or_model: Union[Problem, LoopModel], controller: str = "proposed", hold: str = "u") -> ca.Function:

@@ -3,13 +3,14 @@
 Engine state ``z`` (one column, carried from tick to tick by ``mapaccum``)::
 
     x (nx) | xi (m) | Dhat (m) | theta (m) | v_held (m) | u_cmd (nu) | k_last (m)
-    | FIFO (d * width) | c (nc) | p (np) | started (1) | dead (1)
+    | FIFO (d * width) | c (nc) | p (np) | gains (ng) | started (1) | dead (1)
 
 ``x`` and the FIFO belong to the plant side (`ftcontrol.simulation.tick.plant_step`),
 ``xi .. k_last``, ``c`` and ``started`` to the controller side
 (`ftcontrol.simulation.tick.controller_tick`, `CONTROLLER_STATE`). ``c`` are
 controller-internal states (command filters), ``p`` plant parameters (constant,
-carried so that `Engine.run_batch` can map over them), ``dead`` latches the first
+carried so that `Engine.run_batch` can map over them), ``gains`` the runtime gains
+(constant; `ftcontrol.simulation.runtime`), ``dead`` latches the first
 fault: from then on the state is frozen, so a diverging plant costs no more than a
 healthy one and never produces a hang; the Python side cuts the trajectory at the
 first fault.
@@ -51,7 +52,7 @@ class StateLayout:
 
     sizes: tuple
 
-    NAMES = ("x", "xi", "dhat", "theta", "v_held", "u_cmd", "k_last", "fifo", "c", "p", "started", "dead")
+    NAMES = ("x", "xi", "dhat", "theta", "v_held", "u_cmd", "k_last", "fifo", "c", "p", "gains", "started", "dead")
 
     @classmethod
     def of(cls, model) -> "StateLayout":
@@ -61,9 +62,12 @@ class StateLayout:
         ----------
         model : LoopModel
         """
+        from .runtime import gain_names
+
         m = model.m
         d = model.actuator.delay_samples
-        return cls((model.nx, m, m, m, m, model.nu, m, d * model.width, model.nc, model.np, 1, 1))
+        ng = len(gain_names(model))
+        return cls((model.nx, m, m, m, m, model.nu, m, d * model.width, model.nc, model.np, ng, 1, 1))
 
     @property
     def size(self) -> int:

@@ -8,6 +8,7 @@ compiler exists. There is no per-step Python on this path.
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
@@ -18,6 +19,7 @@ from .cache import compile_loop
 from .layout import StateLayout, record_sizes
 from .lockstep import build_lockstep, build_summary_run, summarise
 from .model import LoopModel
+from .runtime import gain_names, gain_values
 from .tick import build_step
 
 
@@ -48,6 +50,7 @@ def initial_state(model: LoopModel, x0: Optional[Sequence[float]] = None, p: Opt
     if model.c_init is not None:
         z[sl["c"]] = np.asarray(model.c_init(x0), dtype=float).reshape(-1)
     z[sl["p"]] = np.asarray(model.p0 if p is None else p, dtype=float)
+    z[sl["gains"]] = gain_values(model)
     return z
 
 
@@ -101,6 +104,32 @@ class Engine:
         self.step = build_step(self.model)
         run = build_run(self.step, self.samples, self.layout.size)
         self.run_function = compile_loop(run, self.compiled)
+
+    def rebind(self, model: LoopModel) -> "Engine":
+        """This engine's compiled functions run with ``model``'s runtime gains and initial ``theta``.
+
+        Parameters
+        ----------
+        model : LoopModel
+            The same loop as ``self.model`` up to the runtime gains
+            (`ftcontrol.simulation.runtime`): same structure, other values.
+
+        Returns
+        -------
+        Engine
+            A copy sharing the compiled run and summary functions (nothing is
+            rebuilt or compiled); its `run` and `summaries` start from ``model``.
+
+        Raises
+        ------
+        ValueError
+            If ``model`` differs in its gains' names or its state layout.
+        """
+        if gain_names(model) != gain_names(self.model) or StateLayout.of(model) != self.layout:
+            raise ValueError("rebind() needs the same loop structure (state layout and runtime gains)")
+        other = copy.copy(self)
+        other.model = model
+        return other
 
     def summary_function(self, lanes: int, band: float, groups: int = 1, threads: int = 1,
                          vector_math: Optional[str] = None) -> ca.Function:

@@ -27,13 +27,15 @@ from ..triggers import theta_step, wants_event
 from .actuator import all_finite, delay_fifo
 from .integrators import get_integrator
 from .layout import StateLayout, any_of, record_sizes
+from .runtime import gain_names, symbolic_model
 
 #: ``(name, size)`` of the inputs of `build_controller_tick`, in order (sizes as
 #: attribute names of `LoopModel`; ``arrived`` has ``width`` rows when
-#: ``delay_samples > 0`` and none otherwise; ``gains`` is empty for now).
+#: ``delay_samples > 0`` and none otherwise; ``gains`` has one row per
+#: `ftcontrol.simulation.runtime.gain_names`, or none with ``runtime_gains=False``).
 CONTROLLER_TICK_INPUTS = (
     ("j", "1"), ("x", "nx"), ("xi", "m"), ("dhat", "m"), ("theta", "m"), ("v_held", "m"), ("u_cmd", "nu"),
-    ("k_last", "m"), ("c", "nc"), ("started", "1"), ("arrived", "width if delay else 0"), ("gains", "0"),
+    ("k_last", "m"), ("c", "nc"), ("started", "1"), ("arrived", "width if delay else 0"), ("gains", "ng"),
 )
 
 #: ``(name, size)`` of the outputs of `build_controller_tick`, in order.
@@ -121,18 +123,23 @@ def _hold(model, t, x, fire, u_star, v_held, u_cmd):
     return v_held_new, u_cmd_new, sent, eps_post
 
 
-def _tick_symbols(model) -> dict:
-    sizes = {"1": 1, "nx": model.nx, "m": model.m, "nu": model.nu, "nc": model.nc, "0": 0,
+def _tick_symbols(model, runtime_gains: bool) -> dict:
+    sizes = {"1": 1, "nx": model.nx, "m": model.m, "nu": model.nu, "nc": model.nc,
+             "ng": len(gain_names(model)) if runtime_gains else 0,
              "width if delay else 0": model.width if model.actuator.delay_samples > 0 else 0}
     return {name: ca.SX.sym(name, sizes[size]) for name, size in CONTROLLER_TICK_INPUTS}
 
 
-def build_controller_tick(model) -> ca.Function:
+def build_controller_tick(model, runtime_gains: bool = True) -> ca.Function:
     """The controller side of one sample as a CasADi Function (`docs/timing.md`, steps 1-5, 8, 9).
 
     Parameters
     ----------
     model : LoopModel
+    runtime_gains : bool
+        Read the trigger and observer gains from the ``gains`` input (default; see
+        `ftcontrol.simulation.runtime`) or compile the model's values in (``gains``
+        then has no rows).
 
     Returns
     -------
@@ -141,7 +148,9 @@ def build_controller_tick(model) -> ca.Function:
         outputs of `CONTROLLER_TICK_OUTPUTS` (see `ftcontrol.simulation.controller_tick`
         for their meaning).
     """
-    a = _tick_symbols(model)
+    a = _tick_symbols(model, runtime_gains)
+    if runtime_gains:
+        model = symbolic_model(model, a["gains"])
     j, x, xi, dhat, theta, c, started = a["j"], a["x"], a["xi"], a["dhat"], a["theta"], a["c"], a["started"]
     dt = float(model.sample_time)
     t = j * dt
@@ -248,13 +257,13 @@ def build_step(model, controller=None, plant=None) -> ca.Function:
     d = model.actuator.delay_samples
     arrived = s["fifo"][0 : model.width] if d > 0 else ca.SX(0, 1)
     c_out = ctick(j, s["x"], s["xi"], s["dhat"], s["theta"], s["v_held"], s["u_cmd"], s["k_last"], s["c"], s["started"],
-                  arrived, ca.SX(0, 1))
+                  arrived, s["gains"])
     xi_n, dhat_n, theta_n, v_held_n, u_cmd_n, k_last_n, c_n, started_n, sent, _, u_star, e1, fire, clipped, c_fault = c_out
     xk, fifo_n, u_app, lumped, p_fault = pstep(j, s["x"], s["fifo"], sent, s["p"])
     # Faults, by priority: bad u*, bad disturbance, bad state, state beyond bound, bad internal state.
     fault = ca.if_else(c_fault == 2, 2, ca.if_else(p_fault > 0, p_fault, c_fault))
     dead_new = ca.logic_or(s["dead"], fault > 0)
-    z_cand = ca.vertcat(xk, xi_n, dhat_n, theta_n, v_held_n, u_cmd_n, k_last_n, fifo_n, c_n, s["p"], started_n, ca.SX(0))
+    z_cand = ca.vertcat(xk, xi_n, dhat_n, theta_n, v_held_n, u_cmd_n, k_last_n, fifo_n, c_n, s["p"], s["gains"], started_n, ca.SX(0))
     z_next = ca.if_else(dead_new, ca.vertcat(z[:-1], ca.SX(1)), z_cand)
     y = ca.vertcat(s["x"], u_app, u_star, s["dhat"], s["theta"], fire, e1, lumped, fault, clipped)
     assert y.numel() == sum(record_sizes(model).values())

@@ -11,7 +11,6 @@ import casadi as ca
 
 from ftcontrol.observers.ftdo import ftdo_euler_step, sig
 from ftcontrol.simulation.actuator import all_finite, delay_fifo
-from ftcontrol.simulation.layout import StateLayout
 
 
 def wants_event(spec: TriggerSpec, eps, e_n, theta):
@@ -75,6 +74,42 @@ def theta_step(spec: TriggerSpec, dt: float, theta, e_n, eps_post):
     if spec.projects:
         return ca.fmax(nxt, 0), nxt < 0
     return nxt, theta * 0
+
+
+class StateLayout:
+    """The v0.1.0 engine state (no ``gains`` block: every gain was a literal)."""
+
+    NAMES = ("x", "xi", "dhat", "theta", "v_held", "u_cmd", "k_last", "fifo", "c", "p", "started", "dead")
+
+    def __init__(self, sizes):
+        self.sizes = sizes
+
+    @classmethod
+    def of(cls, model):
+        m = model.m
+        d = model.actuator.delay_samples
+        return cls((model.nx, m, m, m, m, model.nu, m, d * model.width, model.nc, model.np, 1, 1))
+
+    @property
+    def size(self):
+        return int(sum(self.sizes))
+
+    def split(self, z):
+        out, k = {}, 0
+        for name, n in zip(self.NAMES, self.sizes):
+            out[name] = z[k : k + n]
+            k += n
+        return out
+
+
+def legacy_state(z0, model):
+    """The v0.1.0 state of a current initial state: the same blocks without ``gains``."""
+    from ftcontrol.simulation.layout import StateLayout as Current
+
+    import numpy as np
+
+    gains = Current.of(model).slices()["gains"]
+    return np.delete(z0, np.arange(gains.start, gains.stop))
 
 
 def _any(flags) -> ca.SX:

@@ -16,18 +16,20 @@ import pytest
 from ftcontrol.simulation import controller_tick, plant_step
 from ftcontrol.simulation.api import build_loop
 from ftcontrol.simulation.runner import build_run, initial_state
+from ftcontrol.simulation.runtime import gain_names, gain_values
 from ftcontrol.simulation.tick import CONTROLLER_TICK_INPUTS, CONTROLLER_TICK_OUTPUTS, build_step
 from symbolic.problem_file import load_problem
 from symbolic.settings import TriggerSettings
 
-from legacy_tick import legacy_build_step
+from legacy_tick import legacy_build_step, legacy_state
 from loops import double_integrator_loop
 
 
 def _records(model, samples):
     z0 = initial_state(model)
     new = np.asarray(build_run(build_step(model), samples, z0.size)(z0))
-    old = np.asarray(build_run(legacy_build_step(model), samples, z0.size)(z0))
+    z0_old = legacy_state(z0, model)
+    old = np.asarray(build_run(legacy_build_step(model), samples, z0_old.size)(z0_old))
     return new, old
 
 
@@ -75,6 +77,15 @@ def test_controller_tick_has_the_documented_signature_and_state(manipulator):
     for k, name in enumerate(fn.name_in()):
         if name + "_next" in fn.name_out():
             assert fn.size1_out(fn.index_out(name + "_next")) == fn.size1_in(k), name
+    # With runtime gains the same tick reads them from its `gains` input.
+    rt = controller_tick(manipulator, runtime_gains=True)
+    assert rt.size1_in(rt.index_in("gains")) == len(gain_names(model)) == 10
+    rng = np.random.default_rng(3)
+    args = {n: rng.normal(size=fn.size1_in(n)) for n in fn.name_in() if n != "gains"}
+    args.update(j=5.0, started=1.0, k_last=np.zeros(m))
+    lit, run = fn.call({**args, "gains": ca.DM(0, 1)}), rt.call({**args, "gains": gain_values(model)})
+    for name in fn.name_out():
+        np.testing.assert_array_equal(np.asarray(lit[name]), np.asarray(run[name]), err_msg=name)
     # It is code-generable on its own: no free symbols, one self-contained C function.
     assert not fn.has_free()
     gen = ca.CodeGenerator("ct.c")

@@ -1,0 +1,88 @@
+"""Trigger and observer gains are runtime inputs: a sweep over them compiles one loop.
+
+Compilations are counted (`ftcontrol.simulation.cache.COMPILE_COUNTS`, every loop
+the process asks for, compiled or loaded from the disk cache). The results at each
+gain value must be those of a loop built for that value alone, so a gain that was
+silently ignored (the first point's value reused) fails the tests.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import ftcontrol
+from ftcontrol.simulation import api, engine_for, simulate
+from ftcontrol.simulation.cache import COMPILE_COUNTS
+from ftcontrol.simulation.runtime import gain_names, gain_values
+from symbolic.problem_file import loads_problem
+
+DI = """
+[plant]
+model = "double-integrator"
+[reference]
+y = "sin(t)"
+[simulation]
+duration = 1.0
+metrics_from = 0.5
+x0 = [-1.0, 0.0]
+disturbance = "0.5*sin(3*t)"
+"""
+
+
+@pytest.fixture()
+def problem():
+    return loads_problem(DI, "di.toml")
+
+
+def _fresh():
+    api._ENGINES.clear()
+    COMPILE_COUNTS.clear()
+
+
+def _sweep(problem, etas, out):
+    _fresh()
+    res = ftcontrol.sweep(problem, {"trigger.eta": etas}, runs=2, radius=0.1, out=out)
+    return res, sum(COMPILE_COUNTS.values())
+
+
+def test_a_three_point_eta_sweep_compiles_as_many_loops_as_one_point(problem, tmp_path):
+    one, n1 = _sweep(problem, [0.3], tmp_path / "one")
+    three, n3 = _sweep(problem, [0.05, 0.3, 3.0], tmp_path / "three")
+    assert n1 >= 1 and n3 == n1
+    # and the gains were used: eta widens the threshold of Eq. (27), fewer events
+    ev = three["events"].reshape(3, 2)
+    assert (ev[0] > ev[1]).all() and (ev[1] > ev[2]).all()
+    np.testing.assert_array_equal(ev[1], one["events"])
+
+
+def test_observer_and_trigger_gains_share_one_engine_and_match_a_fresh_build(problem):
+    _fresh()
+    engine_for(problem)
+    base_loops = COMPILE_COUNTS["loop"]
+    tuned = {"trigger.eta": 0.9, "trigger.sigma": 0.4, "trigger.mu": 3.0, "trigger.theta0": 2.0, "trigger.m": 1e-3,
+             "observer.l1": 12.0, "observer.l3": 20.0}
+    warm = simulate(problem, verify=False, **tuned)
+    assert COMPILE_COUNTS["loop"] == base_loops  # nothing compiled for the new gains
+    eng = engine_for(api.apply_overrides(problem, tuned)[0])
+    assert eng.run_function is engine_for(problem).run_function
+    values = dict(zip(gain_names(eng.model), gain_values(eng.model)))
+    assert values["trigger.eta"] == 0.9 and values["observer.l1"] == 12.0
+    _fresh()
+    cold = simulate(problem, verify=False, **tuned)  # built and compiled for these gains alone
+    assert COMPILE_COUNTS["loop"] == base_loops
+    for name in ("states", "inputs", "dhat", "theta", "events"):
+        np.testing.assert_array_equal(getattr(warm, name), getattr(cold, name), err_msg=name)
+    assert warm.theta[0, 0] == 2.0  # theta0 is the initial state of this point, not the cached one's
+    default = simulate(problem, verify=False)
+    assert not np.array_equal(default.events, warm.events)
+
+
+def test_structure_changes_still_compile_a_new_loop(problem):
+    _fresh()
+    engine_for(problem)
+    n = COMPILE_COUNTS["loop"]
+    engine_for(dataclasses.replace(problem, trigger=dataclasses.replace(problem.trigger, kind="static")))
+    engine_for(api.apply_overrides(problem, {"observer.alpha2": 0.7})[0])  # an exponent shapes the graph
+    assert COMPILE_COUNTS["loop"] == n + 2
