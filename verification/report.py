@@ -95,11 +95,12 @@ class GainReport:
         (this includes the sampled-data rows S2, which predict the sampled loop).
         *conditional*: nothing blocks, but at least one finding holds only under a
         named assumption (status ``"conditional"``, listed by `assumptions`).
-        *certified*: neither.
+        *certified*: neither. Paper mode never certifies: it checks the paper's
+        literal conditions only, so at best it is conditional on them.
         """
         if any(f.blocking for f in self.findings):
             return "failed"
-        if any(f.status == "conditional" for f in self.findings):
+        if self.mode == "paper" or any(f.status == "conditional" for f in self.findings):
             return "conditional"
         return "certified"
 
@@ -111,7 +112,8 @@ class GainReport:
     @property
     def assumptions(self) -> tuple:
         """The messages of the ``"conditional"`` findings: what a conditional verdict assumes."""
-        return tuple(f"{f.id}: {f.message}" for f in self.findings if f.status == "conditional")
+        paper = ("paper mode: the paper's literal conditions only; the corrections and the sampled loop are not examined",) if self.mode == "paper" else ()
+        return paper + tuple(f"{f.id}: {f.message}" for f in self.findings if f.status == "conditional")
 
     def _shown(self, failures_only: bool) -> tuple:
         return tuple(f for f in self.findings if decisive(f)) if failures_only else self.findings

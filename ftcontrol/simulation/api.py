@@ -347,7 +347,8 @@ def _verdict(problem: Problem) -> str:
         return "verification: not available"
     report = check(problem)
     if report.ok:
-        return f"verification: ok ({len(report.findings)} findings, none blocking)"
+        # Analytic rows only here (the sampled loop is examined by `ftcontrol check`), so at best conditional.
+        return f"verification: {report.verdict} ({len(report.findings)} findings, none blocking; sampled loop not examined here)"
     return "verification: FAILED " + ", ".join(f.id for f in report.failures)
 
 
