@@ -271,14 +271,14 @@ class GainReport:
 
 #: What ``ignore`` may name: a checklist id (math-audit section 6), optionally with
 #: its channel/part suffix (``C3[q1]``, ``D3.39``). A typo must not ignore nothing silently.
-_IGNORABLE = re.compile(r"(O[1-8]|C[1-8]|D[1-6]|S[1-3]|T1|G[01])([.\[].*)?")
+_IGNORABLE = re.compile(r"(O[1-8]|C[1-8]|D[1-7]|S[1-3]|T1|G[01])([.\[].*)?")
 
 
 def _filter(findings: Iterable[Finding], ignore: Iterable[str]) -> tuple[tuple, tuple]:
     ign = tuple(ignore)
     bad = [i for i in ign if not (isinstance(i, str) and _IGNORABLE.fullmatch(i))]
     if bad:
-        raise InputError("ignore", f"unknown finding id(s) {', '.join(map(repr, bad))}; allowed: O1-O8, C1-C8, D1-D6, S1-S3, T1, G0, G1 "
+        raise InputError("ignore", f"unknown finding id(s) {', '.join(map(repr, bad))}; allowed: O1-O8, C1-C8, D1-D7, S1-S3, T1, G0, G1 "
                          "(optionally with a suffix such as D3.39 or C3[q1])")
 
     def hit(fid: str) -> bool:

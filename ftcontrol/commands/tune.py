@@ -76,7 +76,7 @@ def tuned_text(problem, res) -> str:
         doc["controller"] = tomlkit.table()
     for key in ("k1", "k2", "k3"):
         doc["controller"][key] = [float(v) for v in getattr(res, key)]
-    if problem.trigger.sign == "ft":
+    if problem.trigger.kind == "fixed_time":
         if "trigger" not in doc:
             doc["trigger"] = tomlkit.table()
         doc["trigger"]["mu1"], doc["trigger"]["mu2"] = float(res.mu1), float(res.mu2)
@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     print("[controller]")
     for name in ("k1", "k2", "k3"):
         print(f"{name} = [{', '.join(repr(float(v)) for v in getattr(res, name))}]")
-    if problem.trigger.sign == "ft":
+    if problem.trigger.kind == "fixed_time":
         print("[trigger]")
         print(f"mu1 = {res.mu1!r}")
         print(f"mu2 = {res.mu2!r}")
