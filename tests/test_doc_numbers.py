@@ -51,6 +51,8 @@ def test_scanner_can_fail():
 def test_keys_used_by_the_docs_compute():
     used = {k for page in PAGES for k in doc_numbers.scan(page.read_text(encoding="utf-8"))["computed"]}
     for key in sorted(used):
+        if doc_numbers.NUMBERS[key].slow:
+            continue  # computed by the docs build (make docs), which fails on an error
         assert math.isfinite(float(doc_numbers.value(key))), key
 
 

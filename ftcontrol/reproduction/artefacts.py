@@ -247,7 +247,7 @@ def comparison_rows(values: Sequence[PaperValue], ours: dict, reason: Callable[[
     ours : dict
         ``"controller|metric"`` -> our computed value (None when not computed).
     reason : callable
-        ``PaperValue -> str``: why ours differs (audit items cited inside).
+        ``PaperValue -> str``: why ours differs (errata items cited inside).
 
     Returns
     -------
@@ -264,8 +264,8 @@ def comparison_rows(values: Sequence[PaperValue], ours: dict, reason: Callable[[
             d = float(mine) - pv.value
             diff = f"{fmt(d)} ({fmt(100.0 * d / pv.value)} %)" if pv.value != 0 else fmt(d)
         why = reason(pv)
-        if pv.audit and pv.audit not in why:
-            why = f"{why} (audit {pv.audit})" if why else f"audit {pv.audit}"
+        if pv.errata and pv.errata not in why:
+            why = f"{why} (errata {pv.errata})" if why else f"errata {pv.errata}"
         rows.append((pv.source, pv.controller, pv.metric, fmt(pv.value), fmt(mine), diff, why))
     return rows
 

@@ -36,11 +36,15 @@ class Number:
         Format spec for `format` (e.g. ``".6g"``, ``"d"``).
     what : str
         What it is, in a few words (shown by ``python -m ftcontrol.reproduction.doc_numbers``).
+    slow : bool
+        Needs a study of tens of seconds (the gain search, 10 s ablation runs): computed
+        by the docs build, not by the fast unit test.
     """
 
     compute: Callable[[], float]
     fmt: str
     what: str
+    slow: bool = False
 
 
 # ---------------------------------------------------------------- shared computations
@@ -149,7 +153,8 @@ def trigger_run(mode: str) -> dict:
     """
     from .runs import run
 
-    r, _ = run(_problem("manipulator"), "proposed", **TRIGGER_MODES[mode])
+    # Uncompiled (CasADi's VM): seven variants cost less than seven C compiles.
+    r, _ = run(_problem("manipulator"), "proposed", compiled=False, **TRIGGER_MODES[mode])
     m = r.metrics()
     return {"events": m["events"], "theta_min": float(r.theta.min()), "theta_negative": int(np.sum(np.any(r.theta < 0, axis=0))),
             "rms_after": max(m["rms_error_after"])}
@@ -244,9 +249,44 @@ def _omega(delta: float, phi: float = 0.9) -> tuple[float, float]:
     return level, math.sqrt(2 * level)
 
 
+@lru_cache(maxsize=None)
+def _ablation(name: str, controller: str, items: tuple, delay_ms: int = 0) -> dict:
+    """`ablations.summary` of one variant of a shipped problem over its full duration."""
+    from . import ablations
+
+    problem = _problem(name)
+    v = ablations.Variant("", "", dict(items), controller)
+    common = {"delay": delay_ms * 1e-3} if delay_ms else {}
+    if name == "quadrotor":
+        common["metrics_from"] = 3.0
+    return ablations.ablate(problem, [v], float(problem.simulation.duration), **common)[v.key]
+
+
+def _abl(name, key, controller="proposed", delay_ms=0, **overrides):
+    return lambda: _ablation(name, controller, tuple(sorted(overrides.items())), delay_ms)[key]
+
+
+def _budget_change(**overrides) -> float:
+    a = _ablation("manipulator", "proposed", tuple(sorted(overrides.items())), 0)["events"]
+    b = _ablation("manipulator", "proposed", tuple(sorted(overrides.items())), 5)["events"]
+    return 100.0 * (b / a - 1.0)
+
+
+@lru_cache(maxsize=None)
+def _search() -> dict:
+    from . import observer_search
+
+    problem = _problem("manipulator")
+    return observer_search.search(problem, float(problem.simulation.duration))
+
+
+def _best(key: str) -> float:
+    return min(_search()["best"], key=lambda b: b["closed_loop_relative_error"])[key]
+
+
 # ---------------------------------------------------------------- the registry
-def _n(compute, fmt=".6g", what=""):
-    return Number(compute, fmt, what)
+def _n(compute, fmt=".6g", what="", slow=False):
+    return Number(compute, fmt, what, slow)
 
 
 NUMBERS: dict[str, Number] = {
@@ -324,6 +364,39 @@ NUMBERS: dict[str, Number] = {
     "euler.chatter_obs": _n(lambda: _euler("observer"), ".1g", "observer l1 chatter band"),
 }
 
+NUMBERS.update({
+    # Ablations (the reports' measured causes), full-length runs of the shipped problems.
+    "abl.manip.settling": _n(_abl("manipulator", "settling_time"), ".3g", "proposed settling [s]", True),
+    "abl.manip.settling.commanded": _n(_abl("manipulator", "settling_time", **{"observer.input": "commanded"}), ".3g",
+                                       "proposed settling, FTDO fed u* [s]", True),
+    "abl.manip.ftcont.settling": _n(_abl("manipulator", "settling_time", "ft-cont"), ".3g", "ft-cont settling [s]", True),
+    "abl.manip.ftcont.settling.commanded": _n(_abl("manipulator", "settling_time", "ft-cont", **{"observer.input": "commanded"}),
+                                              ".3g", "ft-cont settling, FTDO fed u* [s]", True),
+    "abl.manip.events": _n(_abl("manipulator", "events"), "d", "proposed events", True),
+    "abl.manip.events.physical": _n(_abl("manipulator", "events", **{"trigger.error_units": "physical"}), "d",
+                                    "events, hold error in torque units", True),
+    "abl.manip.events.raw": _n(_abl("manipulator", "events", **{"controller.singularity": "raw"}), "d", "events, raw sig", True),
+    "abl.manip.rms": _n(_abl("manipulator", "rms_after"), ".3g", "worst RMS e1 after 3 s [rad]", True),
+    "abl.manip.rms.raw": _n(_abl("manipulator", "rms_after", **{"controller.singularity": "raw"}), ".3g", "worst RMS, raw sig [rad]", True),
+    "abl.manip.tv": _n(_abl("manipulator", "control_tv"), ".3g", "largest control TV [N m/s]", True),
+    "abl.manip.tv.raw": _n(_abl("manipulator", "control_tv", **{"controller.singularity": "raw"}), ".3g", "control TV, raw sig", True),
+    "abl.manip.settling.paper_coupling": _n(_abl("manipulator", "settling_time", **{"controller.coupling": "paper"}), ".3g",
+                                            "settling, paper coupling [s]", True),
+    "abl.quad.settling": _n(_abl("quadrotor", "settling_time"), ".3g", "quadrotor settling, tilt limit [s]", True),
+    "abl.quad.settling.norm": _n(_abl("quadrotor", "settling_time", saturation_kind="norm"), ".3g",
+                                 "quadrotor settling, thrust-norm limit only [s]", True),
+    "abl.delay.budget.patched": _n(lambda: _budget_change(), ".2g", "events change 0 -> 5 ms delay, patched [%]", True),
+    "abl.delay.budget.raw": _n(lambda: _budget_change(**{"controller.singularity": "raw"}), ".2g",
+                               "events change 0 -> 5 ms delay, raw sig [%]", True),
+    # The FTDO gain search (beyond the paper).
+    "search.verdict": _n(lambda: "reachable" if _search()["reachable"] else "not reached", "s", "does any gain meet the 0.5 s claim", True),
+    "search.best_pct": _n(lambda: 100 * _best("closed_loop_relative_error"), ".2g", "best closed-loop error after 0.5 s [% sup|D|]", True),
+    "search.table3_pct": _n(lambda: 100 * _search()["table3"]["closed_loop_relative_error"], ".2g",
+                            "Table 3 error after 0.5 s [% sup|D|]", True),
+    "search.D_bar": _n(lambda: _search()["D_bar"], ".3g", "sup |D| of the run", True),
+    **{f"search.best_{g}": _n(lambda g=g: _best(g), ".4g", f"best {g}", True) for g in ("l1", "l2", "l3", "l4")},
+})
+
 for _mode in TRIGGER_MODES:
     NUMBERS[f"trig.{_mode}.events"] = _n(lambda m=_mode: trigger_run(m)["events"], "d", f"events, trigger mode {_mode}")
     NUMBERS[f"trig.{_mode}.theta_min"] = _n(lambda m=_mode: trigger_run(m)["theta_min"], ".3g", f"min theta, mode {_mode}")
@@ -381,6 +454,8 @@ def text(key: str) -> str:
     """
     v = value(key)
     spec = NUMBERS[key].fmt
+    if spec == "s":
+        return str(v)
     return format(int(v), spec) if spec == "d" else format(float(v), spec)
 
 

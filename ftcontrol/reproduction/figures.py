@@ -133,7 +133,7 @@ def inputs(time: np.ndarray, applied: np.ndarray, commanded: np.ndarray, labels:
             for s in (-limit, limit):
                 ax[k].axhline(s, color="k", ls=":", lw=1)
         # A linear axis that spans the commanded input too: the law asks for far more
-        # than the limit at t = 0 (audit C8), and that is the point of the figure.
+        # than the limit at t = 0 (errata C8), and that is the point of the figure.
         ax[k].set_ylabel(f"{labels[k]} [{unit}]")
         ax[k].grid(True, alpha=0.3)
     ax[0].legend(loc="upper right", fontsize="small")

@@ -298,7 +298,7 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         f"With the paper's sign theta goes negative (minimum {fmt(theta_min)}), the threshold sigma*theta + eta*e_n^2 drops below zero "
         f"and the loop transmits on more ticks than the static trigger ({metrics[PAPER_SIGN]['events']} vs {metrics['set-ft']['events']}); "
         f"with Girard's sign theta stays >= {fmt(float(p.theta.min()))} and the dynamic trigger transmits least "
-        f"({metrics['proposed']['events']}). Audit D1, D2.",
+        f"({metrics['proposed']['events']}). Errata D1, D2.",
         "",
         "## Observer accuracy (after metrics_from)",
         "",
@@ -306,7 +306,7 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "",
         "`verification.tune` tunes the *controller* gains (here: the smallest gains with the same verified T*); the FTDO gains are "
         "unchanged, so its accuracy changes only through the trajectory. With a time-varying D and continuous injection the FTDO "
-        "error is ultimately bounded, not zero (audit B7, B10): it cannot track D = M(q)^-1 d exactly with any finite gains, and "
+        "error is ultimately bounded, not zero (errata B7, B10): it cannot track D = M(q)^-1 d exactly with any finite gains, and "
         "faster gains shrink the residual (last rows).",
         "",
         "## Beyond the paper: can the FTDO converge within 0.5 s?",

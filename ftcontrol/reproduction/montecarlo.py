@@ -9,8 +9,8 @@ cases:
 * ``nominal``: no saturation, disturbance known exactly (an *oracle*: the law
   receives the true lumped disturbance ``D(t, x)`` in place of the FTDO estimate).
   This is the setting of the verified bound.
-* ``ftdo``: the FTDO estimate, no saturation (T_obs is uncertified, audit 2.2).
-* ``ftdo+sat``: the FTDO and the ±30 N·m torque limit (not covered, audit C8).
+* ``ftdo``: the FTDO estimate, no saturation (T_obs is uncertified, errata R2).
+* ``ftdo+sat``: the FTDO and the ±30 N·m torque limit (not covered, errata C8).
 
 What is compared with the bound. `verification.check` bounds the Lyapunov function
 ``V_j = (e_1^2 + e_2^2)/2`` of each channel's whole error system: with the patched
@@ -242,7 +242,7 @@ def monte_carlo(out, quick: bool = False, progress_bar: bool = True, radii=RADII
         "",
         f"Manipulator, x(0) = x_r(0) + R w, w uniform on the unit sphere of (q1, q1d, q2, q2d), {n} runs per radius (seed {SEED}), "
         f"{fmt(horizon)} s at {fmt(dt * 1e3)} ms. The paper reports no number for this study; it claims settling independent of the "
-        "initial condition, which ignores the torque limit (audit C8).",
+        "initial condition, which ignores the torque limit (errata C8).",
         "",
         f"Verified bounds (`verification.check`, corrected): T* = {fmt(b['T_star'])} s (no residual), T(phi = {fmt(b['phi'])}) = "
         f"{fmt(b['T_phi'])} s to reach the residual set V_j <= {fmt(residual)} (|e| <= {fmt(b['residual_error'])}) of the patched law. "
@@ -266,8 +266,8 @@ def monte_carlo(out, quick: bool = False, progress_bar: bool = True, radii=RADII
         "",
         "## With the FTDO and with saturation (no guarantee applies)",
         "",
-        "The ftdo rows replace the oracle by the FTDO (T_obs uncertified, audit 2.2, B10); the ftdo+sat rows add the torque limit "
-        "(audit C8): with saturation the settling time grows with R, i.e. it is not independent of the initial condition.",
+        "The ftdo rows replace the oracle by the FTDO (T_obs uncertified, errata R2, B10); the ftdo+sat rows add the torque limit "
+        "(errata C8): with saturation the settling time grows with R, i.e. it is not independent of the initial condition.",
         "",
         "## Figure",
         "",
@@ -295,7 +295,7 @@ def _figure(summary: dict, fine: dict, radii, b: dict, dt: float, dt_fine: float
                 # t = 0 s, where a marker would read as "settled at once".
                 y = 0.96 if color == "C1" else 0.91
                 a.plot(bad, [y] * len(bad), "x", color=color, ms=9, mew=2, transform=a.get_xaxis_transform(), clip_on=False,
-                       label=f"{law}: some runs faulted or never settled (top strip: no settling time)")
+                       label=f"{law}: runs without a settling time (top strip, k/n)")
                 for R in bad:
                     n, ok = s[R]["t_e1"]["n"], s[R]["t_e1"]["settled"]
                     a.annotate(f"{n - ok}/{n}", (R, y), xycoords=a.get_xaxis_transform(), xytext=(6, -3), textcoords="offset points",
@@ -306,7 +306,6 @@ def _figure(summary: dict, fine: dict, radii, b: dict, dt: float, dt_fine: float
         a.axhline(b["T_star"], color="k", lw=1, label=f"T* = {b['T_star']:.3g} s")
         a.axhline(b["T_phi"], color="k", lw=1, ls=":", label=f"T(phi) = {b['T_phi']:.3g} s")
         a.set_xscale("log")
-        a.set_ylim(bottom=0.0)
         a.set_xlabel("initial-condition radius R [state units]")
         a.set_title({"nominal": "nominal (oracle D, no saturation)", "ftdo": "FTDO, no saturation", "ftdo+sat": "FTDO + torque limit"}[case], fontsize="medium")
         a.grid(True, which="both", alpha=0.3)
@@ -314,7 +313,13 @@ def _figure(summary: dict, fine: dict, radii, b: dict, dt: float, dt_fine: float
     for a in ax:  # one legend for all panels, below them, so no curve is hidden
         for h, lab in zip(*a.get_legend_handles_labels()):
             handles.setdefault(lab, h)
-    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=4, fontsize="small")
+    fig.legend(list(handles.values()), list(handles), loc="outside lower center", ncol=3, fontsize="small")
+    # Room above the data for the strip of fault markers (axes fraction 0.91-0.96).
+    ys = [np.asarray(ln.get_ydata(), dtype=float) for a in ax for ln in a.get_lines()
+          if ln.get_transform().contains_branch_seperately(a.transData)[1]]
+    finite = [y[np.isfinite(y)] for y in ys]
+    top = max((float(y.max()) for y in finite if y.size), default=1.0)
+    ax[0].set_ylim(0.0, 1.25 * top)
     ax[0].set_ylabel(f"settling time t_e1 [s] (dt = {dt * 1e3:g} ms)")
     fig.suptitle("Manipulator: settling time against the initial-condition radius")
     return fig

@@ -3,7 +3,7 @@
 These are the *paper's* values, kept only for the "paper" column of ``report.md``;
 ftcontrol never uses them as results. Each entry names its source (table, section)
 and, where the number is inconsistent with the paper's own text or tables, the
-math-audit item that explains the inconsistency (``../shared/notes/math-audit.md``,
+errata item that explains the inconsistency (``docs/explanation/paper-errata.md``,
 section F).
 
 Units: seconds, radians, metres, N·m or N; energy is ``∫ ||u||^2 dt`` in the paper's
@@ -31,8 +31,8 @@ class PaperValue:
         The paper's number.
     source : str
         Where the paper reports it.
-    audit : str or None
-        The math-audit item that concerns it, if any.
+    errata : str or None
+        The errata item (docs/explanation/paper-errata.md) that concerns it, if any.
     note : str
         What the paper says, in its words, when that matters for the comparison.
     """
@@ -42,16 +42,16 @@ class PaperValue:
     metric: str
     value: float
     source: str
-    audit: Optional[str] = None
+    errata: Optional[str] = None
     note: str = ""
 
 
-def _table(experiment, source, metrics, rows, audit=None):
+def _table(experiment, source, metrics, rows, errata=None):
     out = []
     for controller, values in rows.items():
         for metric, value in zip(metrics, values):
             if value is not None:
-                out.append(PaperValue(experiment, controller, metric, value, source, audit))
+                out.append(PaperValue(experiment, controller, metric, value, source, errata))
     return out
 
 
@@ -102,13 +102,13 @@ TABLE4 = _table(
         "smc-do": (0.136, 9.4e-6, 29.5, 3153.0, 10000, 0.0),
     },
 )
-#: Table 4's two extra rows (SET-FT and SMC-DO repeated with other numbers): audit F3.
+#: Table 4's two extra rows (SET-FT and SMC-DO repeated with other numbers): errata F3.
 TABLE4_EXTRA_ROWS = _table(
     "quadrotor",
     "Table 4 (extra rows)",
     _T4_METRICS,
     {"set-ft": (0.41, 3.1e-3, 1.6e-2, 12.5, 3162, 68.4), "smc-do": (0.18, 5.2e-4, 8.4e-3, 14.8, 10000, 0.0)},
-    audit="F3",
+    errata="F3",
 )
 
 QUADROTOR_TEXT = [

@@ -4,7 +4,7 @@ Table 4 metrics over ``[metrics_from, T]`` (the problem sets ``metrics_from = 3`
 via the settings; RMS after it), the figures of Section 6.4 (position tracking, tilt
 commands from `symbolic.models.thrust_and_tilt`, FTDO output, triggering instants,
 inter-event histogram), and `verification.check` in paper mode, whose failures show
-that the Section 6.4 gains violate the paper's own conditions (audit F7).
+that the Section 6.4 gains violate the paper's own conditions (errata F7).
 """
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ def reason(pv: PaperValue, abl: Optional[dict] = None) -> str:
         isolates the cause.
     """
     text = _reason(pv)
-    if abl and pv.controller == "proposed" and pv.audit != "F3":
+    if abl and pv.controller == "proposed" and pv.errata != "F3":
         a = lambda key, unit, **ov: ablations.cause(abl, "proposed", key, unit, **ov)  # noqa: E731
         if pv.metric == "settling_time":
             text += (f"; ablation: {a('settling_time', ' s')} with the +-0.4 rad tilt limit, "
@@ -54,7 +54,7 @@ def reason(pv: PaperValue, abl: Optional[dict] = None) -> str:
 
 def _reason(pv: PaperValue) -> str:
     k = pv.metric
-    if pv.audit == "F3":
+    if pv.errata == "F3":
         return "one of Table 4's duplicated rows; they look like misplaced manipulator rows (F3)"
     if k == "settling_time":
         return "first time after which |e1| stays inside the settle band on all axes (criterion undeclared in the paper)"
@@ -160,7 +160,7 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "## The Section 6.4 gains fail the paper's own conditions",
         "",
         f"`verification.check(problem, mode='paper')`: **{'OK' if paper_rep.ok else 'FAILED'}**, {len(paper_rep.failures)} failures "
-        f"(corrected mode: {'OK' if corr_rep.ok else 'FAILED'}). Audit F7.",
+        f"(corrected mode: {'OK' if corr_rep.ok else 'FAILED'}). errata F7.",
         "",
         markdown_table(fail_header, fail_rows),
         "",
