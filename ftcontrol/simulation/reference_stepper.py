@@ -140,6 +140,15 @@ def _fire(loop: NumericLoop, j: int, eps, e_n, theta, last: list) -> np.ndarray:
     return fire
 
 
+def _hold(loop: NumericLoop, t: float, x, fire, v_held, u_cmd) -> tuple:
+    """``(u_cmd, v_eff, sent)`` after the transmitting channels refreshed ``v_held``."""
+    if loop.actuator.hold == "u":
+        if fire.any():
+            u_cmd = loop.input_map(t, x, v_held)
+        return u_cmd, loop.inverse_input_map(t, x, u_cmd), u_cmd.copy()
+    return u_cmd, v_held.copy(), v_held.copy()
+
+
 def _spec(loop: NumericLoop) -> TriggerSpec:
     """The trigger settings as the rules take them (their NumPy twins run here)."""
     return TriggerSpec(loop.trigger, loop.dwell_samples, loop.p_exp, loop.q_exp)
@@ -195,14 +204,7 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
             if fire[i]:
                 v_held[i] = u_star[i]
                 last[i] = j
-        if act.hold == "u":
-            if fire.any():
-                u_cmd = loop.input_map(t, x, v_held)
-            v_eff_new = loop.inverse_input_map(t, x, u_cmd)
-            sent = u_cmd.copy()
-        else:
-            v_eff_new = v_held.copy()
-            sent = v_held.copy()
+        u_cmd, v_eff_new, sent = _hold(loop, t, x, fire, v_held, u_cmd)
         eps_post = np.where(fire, 0.0, _error(loop, t, x, v_eff_new, u_star))
         if zero_cmd is None:
             zero_cmd = np.zeros_like(sent)
