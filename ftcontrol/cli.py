@@ -91,11 +91,61 @@ def build_parser(load_all: bool = True) -> argparse.ArgumentParser:
     return parser
 
 
+_PARSERS: dict = {}
+
+
 def _register(sub, name: str, module: str, helptext: str) -> None:
     """Add one subcommand's parser, plus the ``--debug`` option every command has."""
     p = importlib.import_module(module).add_parser(sub, name, helptext)
     if p is not None and "--debug" not in p._option_string_actions:
         p.add_argument("--debug", action="store_true", help="on failure, print the Python traceback too")
+    _PARSERS[name] = p
+
+
+def _given(p: argparse.ArgumentParser, argv: Sequence[str]) -> dict:
+    """How often each single-valued option appears in ``argv`` (``--opt v``, ``--opt=v``, a unique prefix)."""
+    counts: dict = {}
+    longs = [o for o in p._option_string_actions if o.startswith("--")]
+    for arg in argv:
+        if arg == "--":
+            break
+        if not arg.startswith("-") or arg == "-":
+            continue
+        opt = arg.split("=", 1)[0]
+        if opt not in p._option_string_actions and opt.startswith("--"):
+            matches = [o for o in longs if o.startswith(opt)]
+            opt = matches[0] if len(matches) == 1 else opt
+        action = p._option_string_actions.get(opt)
+        if action is not None:
+            counts[action] = counts.get(action, 0) + 1
+    return counts
+
+
+def check_usage(p: argparse.ArgumentParser, argv: Sequence[str], conflicts=()) -> None:
+    """Refuse what argparse accepts silently: a single-valued option given twice, and declared conflicts.
+
+    argparse keeps the last of ``--format json --format table`` and says nothing; a
+    command module may declare ``CONFLICTS = (("--a", "--b", "why"), ...)``, options
+    that must not be given together (``check --compare`` with ``--mode``).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    argv : sequence of str
+        The command line after the subcommand.
+    conflicts : sequence of tuple
+        ``(option, option, reason)`` triples.
+    """
+    counts = _given(p, argv)
+    repeatable = (argparse._AppendAction, argparse._AppendConstAction, argparse._CountAction, argparse._HelpAction)
+    for action, n in counts.items():
+        if n > 1 and not isinstance(action, repeatable):
+            p.error(f"argument {'/'.join(action.option_strings)}: given {n} times; give it once")
+    for a, b, why in conflicts:
+        given = {o for act in counts for o in act.option_strings}
+        if a in given and b in given:
+            p.error(f"{a} and {b} cannot be combined: {why}")
 
 
 def _parser_for(argv: Sequence[str]) -> argparse.ArgumentParser:
@@ -136,6 +186,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         parser.print_help()
         return 2
     module = importlib.import_module(COMMANDS[args.command][0])
+    if _PARSERS.get(args.command) is not None:
+        rest = argv[argv.index(args.command) + 1:] if args.command in argv else argv
+        check_usage(_PARSERS[args.command], rest, getattr(module, "CONFLICTS", ()))
     try:
         return int(module.run(args) or 0)
     except BaseException as exc:  # every failure becomes one line and an exit code

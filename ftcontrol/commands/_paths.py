@@ -38,7 +38,7 @@ class OutputPlan:
         self.inputs = [Path(p) for p in inputs if p is not None and Path(p).is_file()]
         self.targets: list = []
 
-    def file(self, path, option: str) -> Path:
+    def file(self, path, option: str, make_parent: bool = False) -> Path:
         """Check one output file and add it to the plan.
 
         Parameters
@@ -47,6 +47,9 @@ class OutputPlan:
             The file to be written (atomically).
         option : str
             The command-line option named in errors.
+        make_parent : bool
+            Whether a missing parent directory will be made (an output directory);
+            otherwise it is refused (a mistyped path is more likely than a wish).
 
         Returns
         -------
@@ -65,7 +68,10 @@ class OutputPlan:
             raise InputError(option, f"{out} exists; pass --overwrite to replace it, or choose another name")
         if out in self.targets:
             raise InputError(option, f"{out} would be written twice by this command")
-        probe_directory(out.parent if str(out.parent) else Path("."), option)
+        parent = out.parent if str(out.parent) else Path(".")
+        if not make_parent and not parent.is_dir():
+            raise InputError(option, f"the directory {parent} does not exist")
+        probe_directory(parent, option)
         self.targets.append(out)
         return out
 
@@ -91,7 +97,7 @@ class OutputPlan:
             raise InputError(option, f"{out} exists and is not a directory; give a directory to write into")
         probe_directory(out, option)
         for name in files:
-            self.file(out / name, option)
+            self.file(out / name, option, make_parent=True)
         return out
 
 

@@ -18,6 +18,10 @@ exit codes: 0 certified or conditional; 1 failed; 2 bad input or usage. With
 """
 
 
+#: Options that must not be given together (checked by `ftcontrol.cli.check_usage`).
+CONFLICTS = (("--compare", "--mode", "--compare already shows the corrected and the paper verdicts; leave --mode out"),)
+
+
 def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     """Register ``check`` with its options.
 

@@ -80,6 +80,10 @@ def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
+#: Options that must not be given together (checked by `ftcontrol.cli.check_usage`).
+CONFLICTS = (("--resume", "--overwrite", "--resume completes the batch in DIR, --overwrite replaces it"),)
+
+
 def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     """Register ``montecarlo``.
 

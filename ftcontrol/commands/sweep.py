@@ -21,6 +21,10 @@ exit codes: 0 every chunk done; 1 a chunk failed (rerun with --resume);
 """
 
 
+#: Options that must not be given together (checked by `ftcontrol.cli.check_usage`).
+CONFLICTS = (("--resume", "--overwrite", "--resume completes the batch in DIR, --overwrite replaces it"),)
+
+
 def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     """Register ``sweep``.
 

@@ -268,6 +268,8 @@ def test_the_table_is_byte_identical_for_any_chunk_size(tmp_path, capsys):
     """docs/how-to/sweeps.md: the table does not depend on --chunk-size (no ``chunk`` column)."""
     a, b = tmp_path / "a", tmp_path / "b"
     assert main(_mc(a)) == 0
-    assert main([*_mc(b)[:-1], "--chunk-size", "3", "--no-progress"]) == 0
+    argv = _mc(b)
+    argv[argv.index("--chunk-size") + 1] = "3"
+    assert main(argv) == 0
     for name in ("results.npz", "results.csv"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
