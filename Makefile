@@ -28,10 +28,11 @@ docs: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[docs]'
 	$(VENV)/bin/sphinx-build -W --keep-going -E -b html docs docs/_build/html
 
-# JupyterLab on the tutorials, from this environment (Ctrl-C stops it).
+# JupyterLab on the tutorials, from this environment (Ctrl-C stops it). Jupyter refuses
+# to run as root without --allow-root (containers, CI machines); nobody else gets it.
 notebooks: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[notebooks]'
-	cd docs/tutorials && $(abspath $(VENV))/bin/jupyter lab
+	cd docs/tutorials && $(abspath $(VENV))/bin/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root)
 
 benchmarks: $(STAMP)
 	$(PY) benchmarks/derive.py

@@ -28,6 +28,16 @@ def test_stored_without_outputs(path):
     assert not dirty, f"{path.name}: cells {dirty} carry outputs; clear them before committing"
 
 
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_ends_with_an_exercise_whose_answer_the_next_cell_checks(path):
+    """Question (markdown), the student's answer cell (worked answer folded), a check cell that asserts."""
+    question, answer, check = nbformat.read(path, as_version=4).cells[-3:]
+    assert question.cell_type == "markdown" and "exercise" in question.source.lower(), f"{path.name}: no exercise at the end"
+    assert answer.cell_type == "code" and "answer =" in answer.source, f"{path.name}: the cell after the question must set `answer`"
+    assert answer.metadata.get("jupyter", {}).get("source_hidden") is True, f"{path.name}: fold the worked answer (source_hidden)"
+    assert check.cell_type == "code" and "assert" in check.source and "answer" in check.source, f"{path.name}: the last cell must check `answer`"
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_executes(path, tmp_path):

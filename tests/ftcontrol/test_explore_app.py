@@ -55,3 +55,20 @@ def test_loading_a_bad_file_keeps_the_page(app):
     app.load("examples/pendulum.toml")
     assert app.worker.wait_idle(120) and app.load_error.object == ""
     assert app.plots.channels == [ch.name for ch in app.base.plant.channels]
+
+
+def test_monte_carlo_button_plots_settling_time_against_the_bound(app):
+    import time
+
+    app.mc_runs.value, app.mc_radius.value = 8, 0.3
+    app.start_monte_carlo()
+    assert app.mc_button.disabled
+    end = time.monotonic() + 120
+    while app.mc_button.disabled and time.monotonic() < end:
+        time.sleep(0.2)
+    assert "data-state='done'" in app.mc_message.object, app.mc_message.object
+    assert app.mc_progress.value == 100
+    d, s = app.mc_plot.source.data["d"], app.mc_plot.source.data["s"]
+    assert 0 < len(d) <= 8 and all(0 <= x <= 0.3 + 1e-12 for x in d) and all(v > 0 for v in s)
+    star = app.mc_plot.bounds["T_star"]
+    assert star.visible and star.location == app.bounds["T_star"]
