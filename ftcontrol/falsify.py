@@ -176,7 +176,7 @@ def _check_args(runs, radius, seed) -> tuple:
 
 
 def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, controller: str = "proposed", bound: str = "star",
-            progress: bool = False) -> FalsifyResult:
+            progress=False) -> FalsifyResult:
     """Search the ball of radius ``radius`` around ``x0`` for the slowest-settling initial state.
 
     Parameters
@@ -194,8 +194,9 @@ def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, contro
         A name of `ftcontrol.controllers.CONTROLLERS`.
     bound : {"star", "L1"}
         The certified bound compared with (``T*`` or ``T_L1`` of `verification.check`).
-    progress : bool
-        Print one line per generation to stderr.
+    progress : bool or callable
+        Print one line per generation to stderr; a callable is called instead as
+        ``progress(done, runs)`` after each generation.
 
     Returns
     -------
@@ -249,7 +250,9 @@ def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, contro
         best = int(np.argmax(state["scores"]))
         state["history"].append({"evaluations": state["used"], "best_score": float(state["scores"][best]),
                                  "settling_time": _opt(state["settling"][best])})
-        if progress:
+        if callable(progress):  # e.g. the explorer's progress bar
+            progress(state["used"], runs)
+        elif progress:
             import sys
 
             print(f"falsify: {state['used']}/{runs} runs, worst settling {state['history'][-1]['settling_time']} s", file=sys.stderr)

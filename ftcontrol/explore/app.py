@@ -20,7 +20,7 @@ from symbolic.errors import InputError
 
 from . import evaluate
 from .fields import FIELDS, TRIGGER_KIND, format_value, parse_text, slider_value, trigger_kinds
-from .plots import MonteCarloPlot, ResponsePlots
+from .plots import FalsifyPlot, MonteCarloPlot, ResponsePlots
 from .state import GENERAL, build, cli_command, initial_texts, save_problem
 from .worker import LatestWorker
 
@@ -81,6 +81,7 @@ class ExplorerApp:
         self._syncing = False
         self._from_slider = False
         self._law_key, self._law = None, []
+        self.last_batch: Optional[tuple] = None  # (kind, points) of the last Monte Carlo or falsify
         self.worker = LatestWorker(self._compute, self._publish, delay=delay)
         # --- problem chooser
         builtins = list(builtin_problems())
@@ -134,7 +135,7 @@ class ExplorerApp:
         self.metrics = pn.pane.Markdown("", css_classes=["ftx-metrics"], width=500)
         self._build_monte_carlo()
         self._build_save()
-        tabs = pn.Tabs(("Derived law", self.latex), ("Metrics", self.metrics), ("Monte Carlo", self.mc_panel),
+        tabs = pn.Tabs(("Derived law", self.latex), ("Metrics", self.metrics), ("Monte Carlo / Falsify", self.mc_panel),
                        ("Save / CLI", self.save_panel), dynamic=False)
         header = pn.Row(pn.pane.HTML("<h2 style='margin:8px 16px 0 0'>ftcontrol explore</h2>"), self.choice, self.path,
                         self.load_button, self.load_error)
@@ -310,30 +311,44 @@ class ExplorerApp:
         else:
             self.rows.object = "no failing, undecided or conditional rows"
 
-    # ------------------------------------------------------------------ Monte Carlo
+    # ------------------------------------------------------------------ Monte Carlo / falsify
     def _build_monte_carlo(self) -> None:
-        self.mc_runs = pn.widgets.IntInput(label="runs", value=32, start=4, end=512, step=4, width=100, css_classes=["ftx-mc-runs"])
+        self.mc_runs = pn.widgets.IntInput(label="runs", value=32, start=8, end=512, step=8, width=100, css_classes=["ftx-mc-runs"])
         self.mc_radius = pn.widgets.FloatInput(label="radius around x0", value=0.5, start=0.0, step=0.1, width=140,
                                                css_classes=["ftx-mc-radius"])
-        self.mc_button = pn.widgets.Button(label="Monte Carlo", color="primary", width=130, align="end", css_classes=["ftx-mc-run"])
-        self.mc_progress = pn.indicators.Progress(value=0, max=100, width=300, align="center", css_classes=["ftx-mc-progress"])
-        self.mc_message = pn.pane.HTML("", css_classes=["ftx-mc-message"], width=600)
-        self.mc_plot = MonteCarloPlot()
-        self.mc_button.on_click(lambda e: self.start_monte_carlo())
-        note = pn.pane.Markdown("Initial states uniform in the ball of this radius around `simulation.x0`; each run's settling "
-                                "time (band `simulation.settle_band`) against the settling-time bounds of `check`.", width=860)
-        self.mc_panel = pn.Column(note, pn.Row(self.mc_runs, self.mc_radius, self.mc_button, self.mc_progress), self.mc_message,
-                                  pn.pane.Bokeh(self.mc_plot.figure))
+        self.mc_button = pn.widgets.Button(label="Monte Carlo", color="primary", width=120, align="end", css_classes=["ftx-mc-run"])
+        self.falsify_button = pn.widgets.Button(label="Falsify", color="warning", width=100, align="end", css_classes=["ftx-falsify"])
+        self.mc_progress = pn.indicators.Progress(value=0, max=100, width=260, align="center", css_classes=["ftx-mc-progress"])
+        self.mc_message = pn.pane.HTML("", css_classes=["ftx-mc-message"], width=860)
+        self.mc_plot, self.falsify_plot = MonteCarloPlot(), FalsifyPlot()
+        self.mc_button.on_click(lambda e: self.start_batch("montecarlo"))
+        self.falsify_button.on_click(lambda e: self.start_batch("falsify"))
+        note = pn.pane.Markdown("**Monte Carlo**: initial states uniform in the ball of this radius around `simulation.x0`; each "
+                                "run's settling time (band `simulation.settle_band`) against the bounds of `check`. **Falsify**: "
+                                "`ftcontrol falsify`, a search (differential evolution) for the slowest initial state in the same "
+                                "ball, with exactly this many simulations.", width=860)
+        self.mc_panel = pn.Column(note, pn.Row(self.mc_runs, self.mc_radius, self.mc_button, self.falsify_button, self.mc_progress),
+                                  self.mc_message, pn.pane.Bokeh(self.mc_plot.figure), pn.pane.Bokeh(self.falsify_plot.figure))
 
     def start_monte_carlo(self) -> None:
         """Run a small Monte Carlo of the problem on screen in a thread, with progress."""
+        self.start_batch("montecarlo")
+
+    def start_batch(self, kind: str) -> None:
+        """Run a small Monte Carlo or falsify search of the problem on screen in a thread, with progress.
+
+        Parameters
+        ----------
+        kind : {"montecarlo", "falsify"}
+            Which batch; the runs and radius fields set its budget.
+        """
         problem, bounds = self.problem, dict(self.bounds)
         if problem is None:
             self.mc_message.object = "fix the fields marked in red first"
             return
-        self.mc_button.disabled = True
+        self.mc_button.disabled = self.falsify_button.disabled = True
         self.mc_progress.value = 0
-        self.mc_message.object = "<span data-state='running'>running ...</span>"
+        self.mc_message.object = f"<span data-state='running'>{kind} running ...</span>"
         runs, radius = int(self.mc_runs.value or 32), float(self.mc_radius.value or 0.0)
 
         def progress(done: int, total: int) -> None:
@@ -342,28 +357,42 @@ class ExplorerApp:
         def work() -> None:
             start = time.perf_counter()
             try:
-                points = evaluate.monte_carlo_points(problem, runs=runs, radius=radius, progress=progress)
+                if kind == "falsify":
+                    points = evaluate.falsify_points(problem, runs=runs, radius=radius, progress=progress)
+                else:
+                    points = evaluate.monte_carlo_points(problem, runs=runs, radius=radius, progress=progress)
             except Exception as exc:  # InputError or a failed run: shown, the app keeps running
                 message = html.escape(str(exc))
                 self._later(lambda: self._mc_done(f"<span data-state='error' style='color:#b00020'>{message}</span>"))
                 return
             elapsed = time.perf_counter() - start
+            self._later(partial(self._show_batch, kind, points, bounds, elapsed))
 
-            def show() -> None:
-                self.mc_plot.update(points, bounds)
-                s = points["settling_time"]
-                settled = s[~(s != s)]
-                worst = f"{settled.max():.3g} s" if settled.size else "none settled"
-                self._mc_done(f"<span data-state='done' data-runs='{points['runs']}'>{points['runs']} runs in {elapsed:.1f} s; "
-                              f"{settled.size} settled, worst settling time {worst}, T* = {_fmt_s(bounds.get('T_star'))}</span>")
-            self._later(show)
+        threading.Thread(target=work, name=f"ftcontrol-explore-{kind}", daemon=True).start()
 
-        threading.Thread(target=work, name="ftcontrol-explore-montecarlo", daemon=True).start()
+    def _show_batch(self, kind: str, points: dict, bounds: dict, elapsed: float) -> None:
+        self.last_batch = (kind, points)
+        if kind == "falsify":
+            self.falsify_plot.update(points)
+            st = points["settling_time"]
+            worst = f"{st:.3g} s" if st is not None else f"never settled ({points['status']})"
+            verdict = "a counterexample to the bound" if points["counterexample"] else "within the bound"
+            x0 = ", ".join(f"{v:.4g}" for v in points["x0"])
+            self._mc_done(f"<span data-state='done' data-kind='falsify'>falsify: {points['evaluations'][-1]} simulations in "
+                          f"{elapsed:.1f} s; worst settling time {worst} from x0 = [{x0}], {verdict} "
+                          f"({points['bound']['name']} = {_fmt_s(points['bound']['value'])})</span>")
+            return
+        self.mc_plot.update(points, bounds)
+        s = points["settling_time"]
+        settled = s[~(s != s)]
+        worst = f"{settled.max():.3g} s" if settled.size else "none settled"
+        self._mc_done(f"<span data-state='done' data-kind='montecarlo' data-runs='{points['runs']}'>{points['runs']} runs in "
+                      f"{elapsed:.1f} s; {settled.size} settled, worst settling time {worst}, T* = {_fmt_s(bounds.get('T_star'))}</span>")
 
     def _mc_done(self, message: str) -> None:
         self.mc_message.object = message
         self.mc_progress.value = 100
-        self.mc_button.disabled = False
+        self.mc_button.disabled = self.falsify_button.disabled = False
 
     def _later(self, fn) -> None:
         if self.doc is not None:

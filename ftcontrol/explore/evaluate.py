@@ -283,5 +283,40 @@ def monte_carlo_points(problem: Problem, runs: int = 32, radius: float = 0.5, se
     return {"distance": np.concatenate(dist), "settling_time": np.concatenate(settle), "status": status, "runs": slices * per}
 
 
+def falsify_points(problem: Problem, runs: int = 64, radius: float = 0.5, seed: int = 0, controller: str = "proposed",
+                   progress: Optional[Callable[[int, int], None]] = None) -> dict:
+    """A small adversarial search for the slowest initial state (`ftcontrol.falsify.falsify`).
+
+    Parameters
+    ----------
+    problem : Problem
+    runs : int
+        Simulations to spend (at least 8).
+    radius : float
+        Ball radius around ``x0``, in state units (> 0).
+    seed : int
+        Seed of the search (deterministic).
+    controller : str
+    progress : callable, optional
+        Called as ``progress(done, runs)`` after each generation.
+
+    Returns
+    -------
+    dict
+        ``evaluations`` and ``worst`` (the worst settling time found after each
+        generation, NaN while no run settled), ``settling_time``, ``status`` and
+        ``x0`` of the worst case, ``counterexample`` (it settled after the bound,
+        never settled or faulted), ``bound`` (name and value in seconds).
+    """
+    from ftcontrol.falsify import falsify
+
+    with LOCK:
+        res = falsify(problem, radius=radius, runs=runs, seed=seed, controller=controller, progress=progress or False)
+    worst = [h["settling_time"] if h["settling_time"] is not None else math.nan for h in res.history]
+    return {"evaluations": [h["evaluations"] for h in res.history], "worst": worst, "settling_time": res.settling_time,
+            "status": res.status, "x0": [float(v) for v in res.x0], "counterexample": bool(res.counterexample),
+            "bound": {"name": res.bound.get("name"), "value": res.bound.get("value")}}
+
+
 __all__ = ["PLOT_POINTS", "COMPILED", "verdict", "CheckView", "check_view", "law_latex", "RunView", "run_view",
-           "plot_series", "metrics_markdown", "monte_carlo_points"]
+           "plot_series", "metrics_markdown", "monte_carlo_points", "falsify_points"]

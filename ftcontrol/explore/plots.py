@@ -147,4 +147,35 @@ class MonteCarloPlot:
                                   + (f"; bounds {', '.join(shown)}" if shown else ""))
 
 
-__all__ = ["ResponsePlots", "MonteCarloPlot"]
+class FalsifyPlot:
+    """The worst settling time `falsify` has found after each generation, against the bound."""
+
+    def __init__(self):
+        self.figure = figure(title="Falsify: worst settling time found so far", width=2 * _WIDTH, height=240,
+                             x_axis_label="simulations spent", y_axis_label="worst settling time [s]", tools="pan,box_zoom,reset,save")
+        self.figure.toolbar.logo = None
+        self.source = ColumnDataSource({"n": [], "s": []}, name="ftx-falsify")
+        self.figure.line("n", "s", source=self.source, line_width=2)
+        self.figure.scatter("n", "s", source=self.source, size=6)
+        self.bound = Span(dimension="width", line_color="green", line_width=2, visible=False)
+        self.figure.renderers.append(self.bound)
+
+    def update(self, points: dict) -> None:
+        """Show a `falsify_points` result.
+
+        Parameters
+        ----------
+        points : dict
+            As `ftcontrol.explore.evaluate.falsify_points` returns.
+        """
+        self.source.data = {"n": np.asarray(points["evaluations"], dtype=float), "s": np.asarray(points["worst"], dtype=float)}
+        bound = points["bound"]
+        self.bound.visible = bound.get("value") is not None
+        if self.bound.visible:
+            self.bound.location = float(bound["value"])
+        found = "a counterexample" if points["counterexample"] else "no counterexample"
+        value = f"{bound['value']:.3g} s" if bound.get("value") is not None else "n/a"
+        self.figure.title.text = f"Falsify: worst settling time found so far ({found}; bound {bound.get('name')} = {value}, solid green)"
+
+
+__all__ = ["ResponsePlots", "MonteCarloPlot", "FalsifyPlot"]

@@ -72,3 +72,28 @@ def test_monte_carlo_button_plots_settling_time_against_the_bound(app):
     assert 0 < len(d) <= 8 and all(0 <= x <= 0.3 + 1e-12 for x in d) and all(v > 0 for v in s)
     star = app.mc_plot.bounds["T_star"]
     assert star.visible and star.location == app.bounds["T_star"]
+
+
+def test_falsify_button_finds_a_worst_case_that_replays(app):
+    import dataclasses
+    import time
+
+    import numpy as np
+
+    import ftcontrol
+
+    app.mc_runs.value, app.mc_radius.value = 16, 0.3
+    app.start_batch("falsify")
+    end = time.monotonic() + 180
+    while app.falsify_button.disabled and time.monotonic() < end:
+        time.sleep(0.2)
+    assert "data-kind='falsify'" in app.mc_message.object, app.mc_message.object
+    n, worst = app.falsify_plot.source.data["n"], app.falsify_plot.source.data["s"]
+    assert n[-1] == 16 and np.all(np.diff(worst) >= 0)  # the best-so-far never gets better
+    kind, points = app.last_batch
+    x0 = points["x0"]
+    assert kind == "falsify" and points["settling_time"] == worst[-1]
+    assert np.linalg.norm(np.subtract(x0, app.problem.simulation.x0)) <= 0.3 * (1 + 1e-6)
+    replay = app.problem.replace(simulation=dataclasses.replace(app.problem.simulation, x0=tuple(x0)))
+    settle = ftcontrol.simulate(replay, verify=False).metrics()["settling_time"]
+    assert settle == pytest.approx(worst[-1], abs=1.5e-3)  # the replay settles at the same tick (VM here, C in falsify)
