@@ -18,7 +18,7 @@ $(STAMP): $(PY) pyproject.toml
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/ftcontrol demo
+	$(VENV)/bin/ftcontrol demo --overwrite
 
 test: $(STAMP)
 	$(PY) -m pytest -q

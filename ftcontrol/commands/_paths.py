@@ -101,6 +101,26 @@ class OutputPlan:
         return out
 
 
+def fresh_directories(paths: Sequence, option: str, overwrite: bool) -> None:
+    """Refuse directories that already hold files unless ``overwrite`` (commands that write a tree of results).
+
+    Parameters
+    ----------
+    paths : sequence of path-like
+        The directories the command will fill.
+    option : str
+        The command-line option named in errors.
+    overwrite : bool
+        ``--overwrite`` was given.
+    """
+    for d in map(Path, paths):
+        if d.exists() and not d.is_dir():
+            raise InputError(option, f"{d} exists and is not a directory")
+        if d.is_dir() and any(d.iterdir()) and not overwrite:
+            raise InputError(option, f"{d} already holds results; pass --overwrite to replace them, or choose another --out")
+        probe_directory(d, option)
+
+
 def output_directory(path, option: str = "--out") -> Path:
     """Create (if needed) and return a writable output directory.
 

@@ -21,6 +21,7 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
             "controllers and the paper's theta sign, with figures and report.md (well under a minute).")
     p = subparsers.add_parser(name, help=helptext, description=desc)
     p.add_argument("--out", default="out", metavar="DIR", help="output directory (default: ./out)")
+    p.add_argument("--overwrite", action="store_true", help="replace the results of an earlier demo in DIR/manipulator/")
     return p
 
 
@@ -36,8 +37,9 @@ def run(args: argparse.Namespace) -> int:
 
     from ftcontrol.reproduction.manipulator import manipulator
 
-    from ._paths import output_directory
+    from ._paths import fresh_directories, output_directory
 
+    fresh_directories([Path(args.out) / "manipulator"], "--out", args.overwrite)  # before any work
     out = output_directory(Path(args.out))
     t0 = time.perf_counter()
     res = manipulator(out / "manipulator", quick=False, progress_bar=True)

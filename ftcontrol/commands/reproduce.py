@@ -37,6 +37,7 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     p.add_argument("--out", default="out", metavar="DIR", help="output directory (default: ./out); each experiment writes DIR/<experiment>/")
     p.add_argument("--quick", action="store_true", help="shorter horizons and fewer runs (minutes -> seconds; not the paper's setup)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in DIR/<experiment>/")
     return p
 
 
@@ -52,8 +53,10 @@ def run(args: argparse.Namespace) -> int:
 
     from ftcontrol.reproduction import EXPERIMENTS, run_all, run_experiment
 
-    from ._paths import output_directory
+    from ._paths import fresh_directories, output_directory
 
+    names = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
+    fresh_directories([Path(args.out) / EXPERIMENTS[n][2] for n in names], "--out", args.overwrite)  # before any work
     root = output_directory(Path(args.out))
     if args.experiment == "all":
         report = run_all(root, args.quick, not args.no_progress)

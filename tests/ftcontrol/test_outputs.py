@@ -273,3 +273,12 @@ def test_the_table_is_byte_identical_for_any_chunk_size(tmp_path, capsys):
     assert main(argv) == 0
     for name in ("results.npz", "results.csv"):
         assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+@pytest.mark.parametrize("argv", [["demo"], ["reproduce", "manipulator", "--quick"], ["reproduce", "all", "--quick"]])
+def test_reproduction_results_are_not_replaced_without_overwrite(argv, tmp_path, capsys):
+    (tmp_path / "manipulator").mkdir()
+    (tmp_path / "manipulator" / "report.md").write_text("an earlier run")
+    assert main([*argv, "--out", str(tmp_path)]) == 2
+    assert "already holds results; pass --overwrite" in capsys.readouterr().err
+    assert (tmp_path / "manipulator" / "report.md").read_text() == "an earlier run"
