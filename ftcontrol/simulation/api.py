@@ -30,6 +30,7 @@ from .actuator import ActuatorSettings
 from ..controllers import SCHEMES, build_controller, check_controller_name
 from .model import LoopModel
 from .runner import Engine, first_fault
+from .faults import diagnose
 from .runtime import structure_payload
 from .result import SimulationResult
 from ..triggers import TriggerSpec
@@ -316,30 +317,6 @@ def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", 
 
 
 # ---------------------------------------------------------------------------- result
-def _fault_message(problem: Problem, model: LoopModel, rec: dict, j: int, code: int) -> tuple[str, str, float]:
-    dt = model.sample_time
-    t_j = j * dt
-    names = [str(s) for s in problem.plant.states]
-    if code == 1:
-        texts = problem.simulation.disturbance or tuple(str(e) for e in problem.disturbance_exprs)
-        x = rec["x"][:, j]
-        bad = []
-        for tt in np.linspace(t_j, t_j + dt, 2 * model.substeps + 1):
-            d = np.asarray(model.disturbance(tt, x)).reshape(-1)
-            bad += [k for k in np.flatnonzero(~np.isfinite(d)) if k not in bad]
-        which = ", ".join(f"d[{k}] = {texts[k]!r}" if k < len(texts) else f"d[{k}]" for k in bad) or "a disturbance"
-        return "non-finite", f"simulation.disturbance: {which} became NaN or infinite during the sample starting at t = {t_j:.6g} s", t_j
-    if code == 2:
-        return "non-finite", (f"the control law returned a non-finite u* at t = {t_j:.6g} s (a singular law, e.g. "
-                              f"controller.singularity = 'raw' at e1 = 0, or a non-finite input to it)"), t_j
-    if code == 3:
-        return "non-finite", f"the plant state became NaN or infinite during the sample starting at t = {t_j:.6g} s", t_j + dt
-    if code == 4:
-        return "diverged", (f"the plant state left |x| <= simulation.divergence_bound = {model.divergence_bound:g} "
-                            f"at t = {t_j + dt:.6g} s (last finite state {dict(zip(names, np.round(rec['x'][:, j], 6).tolist()))})"), t_j + dt
-    return "non-finite", f"an observer, trigger or filter state became NaN or infinite at t = {t_j + dt:.6g} s", t_j + dt
-
-
 def _verdict(problem: Problem) -> str:
     try:
         from verification.report import check
@@ -392,12 +369,13 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
             names = ", ".join(map(str, parameter_symbols(problem)))
             raise InputError("parameters", f"needs {len(model.p0)} finite numbers ({names})", _ARG)
     rec = eng.run(problem.simulation.x0, p)
-    return make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, info={"hold": hold_name, "compiled": eng.compiled,
+    return make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, parameters=p, info={"hold": hold_name, "compiled": eng.compiled,
                        "verification": _verdict(problem) if opts.get("verify", True) else None,
                        "trigger": dataclasses.asdict(eng.model.trigger.settings)})
 
 
-def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, seed=None, info=None, digest: Optional[str] = None) -> SimulationResult:
+def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, seed=None, info=None, digest: Optional[str] = None,
+                parameters=None) -> SimulationResult:
     """Label an engine record; cut it at the first fault.
 
     Parameters
@@ -412,13 +390,16 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
         Extra metadata.
     digest : str, optional
         `problem_hash` of ``problem``, if already computed.
+    parameters : array_like, optional
+        The plant parameters the run used (default ``model.p0``); a fault is
+        diagnosed by replaying the run (`ftcontrol.simulation.faults.diagnose`).
     """
     N = rec["x"].shape[1]
     j, code = first_fault(rec)
     status, message, when = "ok", "completed", None
     keep = N
     if j is not None:
-        status, message, when = _fault_message(problem, model, rec, j, code)
+        status, message, when = diagnose(problem, model, rec, j, code, parameters)
         keep = j if code == 2 else j + 1
     plant = problem.plant
     cut = {k: v[:, :keep] for k, v in rec.items()}

@@ -46,6 +46,9 @@ class ExplicitRK:
         Common denominator of the weights.
     description : str
         One line for documentation and messages.
+    stability_limit : float
+        Largest ``h |lambda|`` on the negative real axis for which the method is
+        stable on ``x' = lambda x`` (the stiffness hint of a diverged run uses it).
     """
 
     name: str
@@ -55,6 +58,7 @@ class ExplicitRK:
     weights: tuple
     divisor: float
     description: str
+    stability_limit: float = 2.0
 
     @property
     def stages(self) -> int:
@@ -118,7 +122,7 @@ class ExplicitRK:
 #: The registered integrators, by ``simulation.integrator`` name.
 INTEGRATORS = {
     "rk4": ExplicitRK("rk4", 4, (0.0, 0.5, 0.5, 1.0), ((), ((0, 0.5),), ((1, 0.5),), ((2, 1.0),)), (1, 2, 2, 1), 6.0,
-                      "classical fourth-order Runge-Kutta (the default)"),
+                      "classical fourth-order Runge-Kutta (the default)", 2.785293563405282),
     "heun": ExplicitRK("heun", 2, (0.0, 1.0), ((), ((0, 1.0),)), (1, 1), 2.0,
                        "Heun's method, the explicit trapezoidal rule (second order)"),
     "euler": ExplicitRK("euler", 1, (0.0,), ((),), (1,), 1.0, "explicit Euler (first order)"),
