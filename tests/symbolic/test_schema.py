@@ -144,3 +144,12 @@ def test_the_problem_file_reference_documents_every_declared_key_and_choice():
         assert f"`{spec.name}`" in doc, f"{spec.field} is not in docs/problem-file.md"
         for choice in spec.choices:
             assert f'"{choice}"' in doc, f"{spec.field} = {choice!r} is not in docs/problem-file.md"
+
+
+def test_verification_and_the_settings_import_without_sympy_casadi_or_numpy():
+    import subprocess
+    import sys
+    code = ("import sys, verification, symbolic.settings, symbolic.schema, symbolic.validation, symbolic.design; "
+            "print(sorted(m for m in ('sympy', 'casadi', 'numpy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "[]"
