@@ -73,6 +73,10 @@ class Range:
         return bool(ok_lo and ok_hi)
 
     @staticmethod
+    def _show(value: float) -> str:
+        return f"{value:g}"
+
+    @staticmethod
     def _holds(x: float, bound: float, op: str) -> bool:
         # Exact here; `verification.findings.Interval` puts its tie rule in.
         return {">": x > bound, ">=": x >= bound, "<": x < bound, "<=": x <= bound}[op]
@@ -107,14 +111,14 @@ class Range:
         name : str
             The quantity's name, put between the bounds.
         number : callable, optional
-            Formats a bound (default ``format(x, "g")``).
+            Formats a bound (default: the class's ``_show``, ``format(x, "g")`` here).
 
         Returns
         -------
         str
             E.g. ``"0 < gamma1 < 1"`` or ``"0 <= m"``.
         """
-        show = number or (lambda v: f"{v:g}")
+        show = number or self._show
         lo, hi = self._ops()
         left = f"{show(self.left)} {'<=' if lo == '>=' else '<'} " if self.left is not None else ""
         right = f" {'<=' if hi == '<=' else '<'} {show(self.right)}" if self.right is not None else ""

@@ -211,6 +211,11 @@ class Interval(Range):
         # `Range.contains` with the tie rule: at a bound within REL_TOL only a closed side holds.
         return compare(x, bound, op)
 
+    @staticmethod
+    def _show(value: float) -> str:
+        # Bounds in requirements and messages with 6 significant digits, as every finding.
+        return fmt(value)
+
     def margin(self, x: float) -> float:
         """Signed distance to the nearest bound (positive inside).
 
@@ -231,23 +236,6 @@ class Interval(Range):
         if self.right is not None:
             parts.append(self.right - x)
         return min(parts) if parts else math.inf
-
-    def describe(self, name: str, number=None) -> str:
-        """``"0 < gamma1 < 1"`` style text, bounds formatted by `fmt`.
-
-        Parameters
-        ----------
-        name : str
-            The quantity's name, put between the bounds.
-        number : callable, optional
-            Formats a bound (default `fmt`).
-
-        Returns
-        -------
-        str
-            E.g. ``"0 < gamma1 < 1"`` or ``"0 <= m"``.
-        """
-        return super().describe(name, number or fmt)
 
 
 POSITIVE = Interval(0.0, None, "neither")
