@@ -41,5 +41,7 @@ def test_sign_ft_override_is_the_fixed_time_kind(manipulator):
 def test_engine_for_takes_the_public_hold_names_too(manipulator):
     from ftcontrol.simulation.api import engine_for
     short = manipulator.replace(simulation=manipulator.simulation.__class__(**{**manipulator.simulation.__dict__, "duration": 0.01}))
-    assert engine_for(short, "proposed", "channel") is engine_for(short, "proposed", "v")
+    channel, v = engine_for(short, "proposed", "channel"), engine_for(short, "proposed", "v")
+    assert channel.model.actuator.hold == v.model.actuator.hold == "v"
+    assert channel.run_function is v.run_function  # one compiled engine for both spellings
     assert engine_for(short, "proposed", "physical").model.actuator.hold == "u"
