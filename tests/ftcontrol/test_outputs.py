@@ -282,3 +282,35 @@ def test_reproduction_results_are_not_replaced_without_overwrite(argv, tmp_path,
     assert main([*argv, "--out", str(tmp_path)]) == 2
     assert "already holds results; pass --overwrite" in capsys.readouterr().err
     assert (tmp_path / "manipulator" / "report.md").read_text() == "an earlier run"
+
+
+def test_a_real_sigint_exits_130_keeps_done_chunks_and_resume_completes(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "mc"
+    argv = [sys.executable, "-m", "ftcontrol", *_mc(out)]
+    argv[argv.index("--runs") + 1] = "200"
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": os.getcwd()})
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            if json.loads((out / "manifest.json").read_text())["counts"]["done"] >= 2:
+                break
+        except (OSError, ValueError, KeyError):
+            pass
+        time.sleep(0.05)
+    assert proc.poll() is None, "the batch finished before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == EXIT_INTERRUPTED and time.monotonic() - t0 < 30
+    assert err.strip().splitlines()[-1] == "ftcontrol montecarlo: interrupted" and "Traceback" not in err
+    assert not (out / LOCK_NAME).exists()
+    done = json.loads((out / "manifest.json").read_text())["counts"]["done"]
+    assert 2 <= done < 100
+    resume = _mc(out, "--resume")
+    resume[resume.index("--runs") + 1] = "200"
+    assert main(resume) == 0  # in this process: its compiled loop is warm from the tests above
+    assert json.loads((out / "manifest.json").read_text())["counts"]["done"] == 100
