@@ -259,7 +259,8 @@ def _ablation(name: str, controller: str, items: tuple, delay_ms: int = 0) -> di
     common = {"delay": delay_ms * 1e-3} if delay_ms else {}
     if name == "quadrotor":
         common["metrics_from"] = 3.0
-    return ablations.ablate(problem, [v], float(problem.simulation.duration), **common)[v.key]
+    # Uncompiled (CasADi's VM): a 10 s run costs less than compiling its loop.
+    return ablations.ablate(problem, [v], float(problem.simulation.duration), compiled=False, **common)[v.key]
 
 
 def _abl(name, key, controller="proposed", delay_ms=0, **overrides):
@@ -277,7 +278,7 @@ def _search() -> dict:
     from . import observer_search
 
     problem = _problem("manipulator")
-    return observer_search.search(problem, float(problem.simulation.duration))
+    return observer_search.search(problem, float(problem.simulation.duration), compiled=False)
 
 
 def _best(key: str) -> float:
