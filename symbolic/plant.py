@@ -342,7 +342,8 @@ class MultiChannelPlant:
             The channel; its states, input, parameters and time symbol become the
             physical ones.
         disturbance : sympy.Symbol, optional
-            The disturbance symbol; default a new real symbol ``d``.
+            The disturbance symbol; default a new real symbol ``d`` (``d_``, ... if
+            the channel uses the name ``d``).
         **kwargs
             Further fields of `MultiChannelPlant` (``name`` defaults to
             ``plant.name``; ``state_units``, ``input_units``, ``description``).
@@ -352,7 +353,14 @@ class MultiChannelPlant:
         MultiChannelPlant
             A one-channel plant.
         """
-        d = disturbance if disturbance is not None else sp.Symbol("d", real=True)
+        if disturbance is None:  # a fresh name: a parameter or state called d stays the user's
+            taken = {str(v) for v in (*plant.states, plant.input, *plant.parameters, plant.time)}
+            taken |= {str(v) for e in (*plant.f, *plant.g) for v in e.free_symbols}
+            name = "d"
+            while name in taken:
+                name += "_"
+            disturbance = sp.Symbol(name, real=True)
+        d = disturbance
         return cls(
             name=kwargs.pop("name", plant.name),
             channels=(plant,),

@@ -13,7 +13,7 @@ import sympy as sp
 import ftcontrol
 from ftcontrol.cli import main
 from symbolic.errors import InputError
-from symbolic.plant import StrictFeedbackPlant
+from symbolic.plant import MultiChannelPlant, StrictFeedbackPlant
 from symbolic.problem_file import loads_problem
 
 CHAIN = '[plant]\nstates = ["x1", "x2"]\ninput = "u"\nf = [{f}, "0"]\n[reference]\ny = {y}\n[simulation]\nduration = 0.2\nx0 = [0.1, 0.0]\ndisturbance = {d}\n'
@@ -136,3 +136,11 @@ def test_parameters_named_like_sympy_singletons_and_dhat_work_end_to_end(tmp_pat
 
     (law,) = derive_channels(problem)
     assert str(law.dhat) != "Dhat" and sp.Symbol("Dhat", real=True) in problem.plant.parameters
+
+
+def test_a_parameter_named_d_is_not_taken_for_the_disturbance():
+    x1, x2, u, d = sp.symbols("x1 x2 u d", real=True)
+    channel = StrictFeedbackPlant(states=(x1, x2), input=u, f=(0, -d * x2), parameters={d: 0.3})
+    plant = MultiChannelPlant.from_channel(channel)
+    assert plant.disturbances[0] != d and str(plant.disturbances[0]) == "d_"
+    assert plant.rhs[1] == u - d * x2 + plant.disturbances[0]
