@@ -314,3 +314,41 @@ def test_a_real_sigint_exits_130_keeps_done_chunks_and_resume_completes(tmp_path
     resume[resume.index("--runs") + 1] = "200"
     assert main(resume) == 0  # in this process: its compiled loop is warm from the tests above
     assert json.loads((out / "manifest.json").read_text())["counts"]["done"] == 100
+
+
+@pytest.fixture
+def mount(tmp_path):
+    """A tmpfs mounted under tmp_path (root only; skipped where mounting is not allowed)."""
+    mounted = []
+
+    def make(name: str, options: str):
+        point = tmp_path / name
+        point.mkdir()
+        proc = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(point)], capture_output=True, text=True)
+        if proc.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here ({proc.stderr.strip()[:80]})")
+        mounted.append(point)
+        return point
+
+    yield make
+    for point in mounted:
+        subprocess.run(["umount", str(point)], capture_output=True)
+
+
+def test_a_real_read_only_file_system_is_refused_before_any_work(problem_file, mount, monkeypatch, capsys):
+    ro = mount("ro", "ro,size=64k")
+    assert main(_mc(ro / "mc")) == 2
+    assert f"cannot write into {ro}: Read-only file system" in capsys.readouterr().err
+    monkeypatch.chdir(ro)  # --plot without --out writes into the working directory
+    assert main(["simulate", str(problem_file), "--plot"]) == 2
+    err = capsys.readouterr().err
+    assert "--plot" in err and "Read-only file system" in err and "verification" not in err
+
+
+def test_a_real_full_disk_is_one_line_exit_3(problem_file, mount, capsys):
+    full = mount("full", "size=16k")
+    assert main(["simulate", str(problem_file), "--out", str(full / "run")]) == EXIT_ENVIRONMENT
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("ftcontrol simulate: error: ")
+    assert not [p for p in (full / "run").iterdir() if p.name.endswith(".tmp")]  # no temporary file left behind
