@@ -96,24 +96,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from symbolic.errors import InputError
+    from symbolic.problem_file import load_problem
 
-    from ftcontrol.export import check_prefix
+    from ftcontrol.export import check_prefix, export_c
+    from ftcontrol.export.writer import check_output
 
     # Every option is checked before the problem is loaded or anything is derived
     # (argparse has checked --target, --precision and --reference against their choices).
     check_prefix(args.prefix)
-    from pathlib import Path
-
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError("--out", f"{out} exists and is not a directory")
-    if out.exists() and not args.overwrite:
-        raise InputError("--out", f"{out} already exists; pass --overwrite to replace the controller's files in it")
-    from symbolic.problem_file import load_problem
-
-    from ftcontrol.export import export_c
-
+    out = check_output(args.out, args.overwrite)
     problem = load_problem(args.problem)
     written = export_c(problem, out, args.prefix, args.precision, args.reference, args.overwrite)
     if problem.simulation.delay:

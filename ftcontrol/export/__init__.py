@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import tempfile
 from pathlib import Path
-from typing import List, Optional, Union
+from typing import List, Union
 
 from .loader import ExportedController, load
 
@@ -84,25 +84,19 @@ def export_c(problem, out: Union[str, Path], prefix: str, precision: str = "doub
         A bad option (naming it), an existing ``out`` without ``overwrite``, a
         problem the simulator refuses, or ``reference = "input"`` in filter mode.
     """
-    import casadi as ca  # noqa: F401  (fail early if CasADi is missing)
-
     from symbolic.errors import InputError
 
     from .. import __version__
     from ..simulation import build_loop, problem_hash, validate_simulation
     from .tick import build_exported_tick
-    from .writer import render_sources, write_directory
+    from .writer import check_output, render_sources, write_directory
 
     check_prefix(prefix)
     if precision not in PRECISIONS:
         raise InputError("--precision", f"{precision!r} is not allowed; allowed: {', '.join(PRECISIONS)}")
     if reference not in REFERENCES:
         raise InputError("--reference", f"{reference!r} is not allowed; allowed: {', '.join(REFERENCES)}")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError("--out", f"{out} exists and is not a directory")
-    if out.exists() and not overwrite:
-        raise InputError("--out", f"{out} already exists; pass --overwrite to replace the controller's files in it")
+    out = check_output(out, overwrite)
     if reference == "input" and problem.controller.singularity == "filter":
         raise InputError("--reference", "'input' is not available with controller.singularity = 'filter' (its command filter "
                          "is driven by y_r(t) itself); use --reference compiled")

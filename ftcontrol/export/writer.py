@@ -132,6 +132,27 @@ def render_sources(problem, exported: ExportedTick, prefix: str, precision: str,
     }
 
 
+def check_output(out: Path, overwrite: bool) -> Path:
+    """Refuse an ``--out`` that is a file, or that exists without ``overwrite``; return it as a Path.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+    overwrite : bool
+
+    Raises
+    ------
+    InputError
+        Naming ``--out``.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", f"{out} exists and is not a directory")
+    if out.exists() and not overwrite:
+        raise InputError("--out", f"{out} already exists; pass --overwrite to replace the controller's files in it")
+    return out
+
+
 def write_directory(files: dict, out: Path, overwrite: bool) -> List[Path]:
     """Write ``files`` into ``out``; a new directory appears complete or not at all.
 
@@ -158,11 +179,7 @@ def write_directory(files: dict, out: Path, overwrite: bool) -> List[Path]:
     """
     from symbolic.files import atomic_write
 
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError("--out", f"{out} exists and is not a directory")
-    if out.exists() and not overwrite:
-        raise InputError("--out", f"{out} already exists; pass --overwrite to replace the controller's files in it")
+    out = check_output(out, overwrite)  # again: the directory may have appeared meanwhile
     parent = out.parent if str(out.parent) else Path(".")
     try:
         if out.exists():
@@ -186,4 +203,4 @@ def write_directory(files: dict, out: Path, overwrite: bool) -> List[Path]:
     return [out / name for name in files]
 
 
-__all__ = ["TICK_PREAMBLE", "WRAPPER", "render_sources", "write_directory"]
+__all__ = ["TICK_PREAMBLE", "WRAPPER", "check_output", "render_sources", "write_directory"]
