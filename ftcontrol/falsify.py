@@ -213,7 +213,8 @@ def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, contro
     from verification.report import check
 
     from .controllers import check_controller_name
-    from .execution import DEFAULT_LANES, initial_states
+    from .execution import initial_states
+    from .loop_evidence import loop_evidence
     from .simulation import engine_for, validate_simulation
 
     check_controller_name(controller)
@@ -225,40 +226,12 @@ def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, contro
     eng = engine_for(problem, controller)
     x0 = np.asarray(eng.model.x0, dtype=float)
     n = x0.size
-    dt, duration = float(eng.model.sample_time), float(sim.duration)
     # A small population (2n, at least 8) with many generations: measured on the manipulator
     # (R = 0.5 and 2, seeds 0-4) it beat random sampling of equal cost every time; 32 did not.
     P = int(min(max(8, 2 * n), runs))
     init = ball_to_cube((initial_states(x0, radius, seed, 0, P) - x0) / radius)
-    state = {"used": 0, "scores": [], "settling": [], "status": [], "x": [], "history": []}
-
-    def objective(V: np.ndarray) -> np.ndarray:
-        V = np.atleast_2d(V.T) if V.ndim == 2 else np.atleast_2d(V)
-        left = runs - state["used"]
-        out = np.full(V.shape[0], np.inf)
-        k = min(left, V.shape[0])
-        if k <= 0:
-            return out
-        xs = x0 + radius * cube_to_ball(V[:k])
-        summ = eng.summaries(xs, band=float(sim.settle_band), metrics_from=float(sim.metrics_from), lanes=DEFAULT_LANES)
-        score, settling, status = scores_of(summ, dt, duration)
-        state["used"] += k
-        state["scores"] += list(score)
-        state["settling"] += list(settling)
-        state["status"] += status
-        state["x"] += list(xs)
-        best = int(np.argmax(state["scores"]))
-        state["history"].append({"evaluations": state["used"], "best_score": float(state["scores"][best]),
-                                 "settling_time": _opt(state["settling"][best])})
-        if callable(progress):  # e.g. the explorer's progress bar
-            progress(state["used"], runs)
-        elif progress:
-            import sys
-
-            print(f"falsify: {state['used']}/{runs} runs, worst settling {state['history'][-1]['settling_time']} s", file=sys.stderr)
-        out[:k] = -score
-        return out
-
+    objective = _Budget(eng, x0, radius, runs, (float(sim.settle_band), float(sim.metrics_from), float(sim.duration)), progress)
+    state = objective.state
     generations = -(-(runs - P) // P)
     differential_evolution(lambda V: objective(V), [(-1.0, 1.0)] * n, init=init, maxiter=max(generations, 1), popsize=P,
                            tol=0.0, atol=0.0, polish=False, updating="deferred", vectorized=True, seed=np.random.default_rng(seed),
@@ -268,13 +241,56 @@ def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, contro
         objective((ball_to_cube((extra - x0) / radius)).T)
     best = int(np.argmax(state["scores"]))
     worst_x0 = np.asarray(state["x"][best])
-    rep = check(problem, bound=bound)
+    rep = check(problem, bound=bound, sampled=loop_evidence(problem, controller))
     key = "T_star" if bound == "star" else "T_L1"
     bnd = {"name": key, "value": rep.bounds.get(key), "verdict": rep.verdict,
            "note": "controller-phase bound of `ftcontrol check` (T_obs uncertified); a run settling later is a counterexample"}
     replay = problem.replace(simulation=dataclasses.replace(sim, x0=tuple(float(v) for v in worst_x0)))
     return FalsifyResult(worst_x0, _opt(state["settling"][best]), state["status"][best], float(state["scores"][best]), state["used"],
                          state["history"], np.asarray(state["scores"]), bnd, replay)
+
+
+class _Budget:
+    """The objective of the search: simulates a batch on the engine, never more than ``runs`` in total.
+
+    Called with the population as columns (SciPy's ``vectorized=True``); members
+    beyond the budget get ``inf`` (minimised: never accepted) and are not simulated.
+    """
+
+    def __init__(self, eng, x0: np.ndarray, radius: float, runs: int, settings: tuple, progress):
+        self.eng, self.x0, self.radius, self.runs, self.progress = eng, x0, radius, runs, progress
+        self.settings = settings  # (settle_band, metrics_from, duration)
+        self.state = {"used": 0, "scores": [], "settling": [], "status": [], "x": [], "history": []}
+
+    def __call__(self, V: np.ndarray) -> np.ndarray:
+        from .execution import DEFAULT_LANES
+
+        state, sim = self.state, self.eng.model
+        V = np.atleast_2d(V.T) if V.ndim == 2 else np.atleast_2d(V)
+        out = np.full(V.shape[0], np.inf)
+        k = min(self.runs - state["used"], V.shape[0])
+        if k <= 0:
+            return out
+        xs = self.x0 + self.radius * cube_to_ball(V[:k])
+        band, metrics_from, duration = self.settings
+        summ = self.eng.summaries(xs, band=band, metrics_from=metrics_from, lanes=DEFAULT_LANES)
+        score, settling, status = scores_of(summ, float(sim.sample_time), duration)
+        state["used"] += k
+        state["scores"] += list(score)
+        state["settling"] += list(settling)
+        state["status"] += status
+        state["x"] += list(xs)
+        best = int(np.argmax(state["scores"]))
+        state["history"].append({"evaluations": state["used"], "best_score": float(state["scores"][best]),
+                                 "settling_time": _opt(state["settling"][best])})
+        if callable(self.progress):  # e.g. the explorer's progress bar
+            self.progress(state["used"], self.runs)
+        elif self.progress:
+            import sys
+
+            print(f"falsify: {state['used']}/{self.runs} runs, worst settling {state['history'][-1]['settling_time']} s", file=sys.stderr)
+        out[:k] = -score
+        return out
 
 
 def _opt(x) -> Optional[float]:

@@ -205,4 +205,32 @@ def compare_markdown(rep, failures_only: bool = False) -> str:
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["TABLE_WIDTH", "VERDICT_COLOR", "message_text", "wrapped_rows", "painter", "md", "clean", "decisive", "compare_rows", "compare_markdown"]
+def bound_lines(b: dict) -> list[str]:
+    """The bounds of a report as short lines (seconds, residual set, rho).
+
+    Parameters
+    ----------
+    b : dict
+        `GainReport.bounds`.
+
+    Returns
+    -------
+    list of str
+        One line per bound.
+    """
+    out = []
+    for key, label in (("T_L1", "T_L1 (Lemma 1)"), ("T_star", "T* (tight)"), ("T_phi", f"T(phi={fmt(b.get('phi'))})"), ("T_obs", "T_obs")):
+        val = b.get(key)
+        extra = f" [{b.get('T_obs_status')}]" if key == "T_obs" else ""
+        out.append(f"{label}: {fmt(val) + ' s' if val is not None else 'n/a'}{extra}")
+    if "stacked" in b and b["stacked"]:
+        s = b["stacked"]
+        out.append(f"stacked (N={s['N']}): T_L1 {fmt(s['T_L1'])} s, T* {fmt(s['T_star'])} s")
+    if "rho" in b:
+        out.append(f"rho = {fmt(b['rho'])} ({b.get('rho_source')}), rho_D = {fmt(b.get('rho_D'))}")
+    if b.get("residual_level") is not None:
+        out.append(f"residual set: V_e <= {fmt(b['residual_level'])} (|e_i| <= {fmt(b.get('residual_error'))}){' + unknown terms' if b.get('delta_unknown') else ''}")
+    return out
+
+
+__all__ = ["TABLE_WIDTH", "bound_lines", "VERDICT_COLOR", "message_text", "wrapped_rows", "painter", "md", "clean", "decisive", "compare_rows", "compare_markdown"]

@@ -35,7 +35,7 @@ from . import domain, sampling, trigger
 from .findings import Finding, compare, fmt
 from .inputs import Inputs, read_inputs
 from .lemmas import patch_residual, residual_level, t_l1, t_phi, t_star
-from .render import TABLE_WIDTH, VERDICT_COLOR, clean, compare_markdown, compare_rows, decisive, md, message_text, painter, wrapped_rows
+from .render import TABLE_WIDTH, bound_lines, VERDICT_COLOR, clean, compare_markdown, compare_rows, decisive, md, message_text, painter, wrapped_rows
 
 MODES = ("corrected", "paper", "compare")
 
@@ -189,21 +189,6 @@ class GainReport:
         """
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
-    def _bound_lines(self) -> list[str]:
-        b = self.bounds
-        out = []
-        for key, label in (("T_L1", "T_L1 (Lemma 1)"), ("T_star", "T* (tight)"), ("T_phi", f"T(phi={fmt(b.get('phi'))})"), ("T_obs", "T_obs")):
-            val = b.get(key)
-            extra = f" [{b.get('T_obs_status')}]" if key == "T_obs" else ""
-            out.append(f"{label}: {fmt(val) + ' s' if val is not None else 'n/a'}{extra}")
-        if "stacked" in b and b["stacked"]:
-            s = b["stacked"]
-            out.append(f"stacked (N={s['N']}): T_L1 {fmt(s['T_L1'])} s, T* {fmt(s['T_star'])} s")
-        if "rho" in b:
-            out.append(f"rho = {fmt(b['rho'])} ({b.get('rho_source')}), rho_D = {fmt(b.get('rho_D'))}")
-        if b.get("residual_level") is not None:
-            out.append(f"residual set: V_e <= {fmt(b['residual_level'])} (|e_i| <= {fmt(b.get('residual_error'))}){' + unknown terms' if b.get('delta_unknown') else ''}")
-        return out
 
     def to_markdown(self, failures_only: bool = False) -> str:
         """A Markdown table of the findings followed by the bounds.
@@ -224,7 +209,7 @@ class GainReport:
         lines = [f"**{self.verdict.upper()}** (mode: {self.mode})", *[f"- {a}" for a in self.assumptions], "", "| id | status | kind | value | requirement | margin | equation | message |", "|---|---|---|---|---|---|---|---|"]
         for f in self._shown(failures_only):
             lines.append(f"| {f.id} | {f.status} | {f.kind} | {fmt(f.value)} | {md(f.requirement)} | {fmt(f.margin)} | {md(f.equation)} | {md(f.message)} |")
-        lines += ["", *[f"- {s}" for s in self._bound_lines()]]
+        lines += ["", *[f"- {s}" for s in bound_lines(self.bounds)]]
         return "\n".join(lines) + "\n"
 
     def to_table(self, color: Optional[bool] = None, width: int = TABLE_WIDTH, failures_only: bool = False) -> str:
@@ -261,7 +246,7 @@ class GainReport:
         if self.paper is not None:
             head_line = (paint(self.verdict.upper(), VERDICT_COLOR[self.verdict]) + " (corrected) / "
                          + paint(self.paper.verdict.upper(), VERDICT_COLOR[self.paper.verdict]) + " (paper)")
-        out += ["", *self._bound_lines(), "", head_line]
+        out += ["", *bound_lines(self.bounds), "", head_line]
         import textwrap
 
         for a in self.assumptions:

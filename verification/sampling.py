@@ -268,35 +268,8 @@ def sampled_findings(inp: Inputs, evidence) -> list[Finding]:
     out = []
     chans = {ch.name: ch for ch in inp.channels}
     for c in evidence.get("channels", []):
-        ch = chans.get(c["name"])
-        if ch is None:
-            continue
-        for label, key, i in (("e1", "e1", 0), ("en", "en", ch.n - 1)):
-            if label == "en" and ch.n == 1:
-                continue
-            e = c.get(key)
-            rad = contraction_radius(ch.k1[i], ch.k2[i], ch.k3[i], inp.gamma1, inp.gamma2, dt)
-            fid = f"S2.step[{ch.name}].{label}"
-            name = "e_1(0)" if label == "e1" else f"e_{ch.n}(0)"
-            if e is None:
-                out.append(Finding(fid, "fail", None, f"|{name}| finite", None, eq, "necessary", f"{name} is not finite at x0: the control law is undefined there"))
-                continue
-            ok = abs(e) <= rad
-            h = step_rate(abs(e), ch.k1[i], ch.k2[i], ch.k3[i], inp.gamma1, inp.gamma2, dt) if e else 0.0
-            where = (f"no error amplitude contracts at dt = {fmt(dt)} s (one sample over-corrects every |e|)" if rad == 0 else
-                     f"{name} = {fmt(e)} is beyond the contraction radius {fmt(rad)} at dt = {fmt(dt)} s")
-            msg = (f"{name} = {fmt(e)} lies inside the contraction radius {fmt(rad)} of the sampled error dynamics at dt = {fmt(dt)} s" if ok else
-                   f"{where}: the first sample multiplies {'it' if rad else name + ' = ' + fmt(e)} by {fmt(abs(1 - h))} and it grows every step "
-                   "(predicted divergence); reduce sample_time or the gains")
-            out.append(Finding(fid, "pass" if ok else "fail", abs(e), f"|{name}| <= r(dt) = {fmt(rad)}", rad - abs(e) if math.isfinite(rad) else None, eq, "necessary", msg))
-        v, g = c.get("v_star"), c.get("g_n")
-        if v is not None and g is not None:
-            jump = dt * abs(g * v)
-            ok = jump < inp.divergence_bound
-            out.append(Finding(f"S2.jump[{ch.name}]", "pass" if ok else "fail", jump, f"dt |g_n v*(0)| < divergence_bound = {fmt(inp.divergence_bound)}",
-                               inp.divergence_bound - jump, eq, "necessary",
-                               f"the first held command v*(0) = {fmt(v)} moves x_{ch.n} by about {fmt(jump)} in one sample"
-                               + ("" if ok else ", beyond simulation.divergence_bound")))
+        if c["name"] in chans:
+            out += _channel_rows(inp, chans[c["name"]], c, eq)
     run = evidence.get("run")
     if run is None:
         out.append(Finding("S2.run", "conditional", None, "compiled nominal run completes", None, eq, "necessary",
@@ -315,6 +288,39 @@ def sampled_findings(inp: Inputs, evidence) -> list[Finding]:
                            f"the nominal run stays bounded but is outside the settle band {fmt(inp.settle_band)} at the end of the run"))
     if ok:
         out += _limit_findings(run)
+    return out
+
+
+def _channel_rows(inp: Inputs, ch, c: dict, eq: str) -> list[Finding]:
+    """S2.step (e_1, e_n) and S2.jump of one channel from its numbers at x0."""
+    dt = inp.dt
+    out = []
+    for label, key, i in (("e1", "e1", 0), ("en", "en", ch.n - 1)):
+        if label == "en" and ch.n == 1:
+            continue
+        e = c.get(key)
+        rad = contraction_radius(ch.k1[i], ch.k2[i], ch.k3[i], inp.gamma1, inp.gamma2, dt)
+        fid = f"S2.step[{ch.name}].{label}"
+        name = "e_1(0)" if label == "e1" else f"e_{ch.n}(0)"
+        if e is None:
+            out.append(Finding(fid, "fail", None, f"|{name}| finite", None, eq, "necessary", f"{name} is not finite at x0: the control law is undefined there"))
+            continue
+        ok = abs(e) <= rad
+        h = step_rate(abs(e), ch.k1[i], ch.k2[i], ch.k3[i], inp.gamma1, inp.gamma2, dt) if e else 0.0
+        where = (f"no error amplitude contracts at dt = {fmt(dt)} s (one sample over-corrects every |e|)" if rad == 0 else
+                 f"{name} = {fmt(e)} is beyond the contraction radius {fmt(rad)} at dt = {fmt(dt)} s")
+        msg = (f"{name} = {fmt(e)} lies inside the contraction radius {fmt(rad)} of the sampled error dynamics at dt = {fmt(dt)} s" if ok else
+               f"{where}: the first sample multiplies {'it' if rad else name + ' = ' + fmt(e)} by {fmt(abs(1 - h))} and it grows every step "
+               "(predicted divergence); reduce sample_time or the gains")
+        out.append(Finding(fid, "pass" if ok else "fail", abs(e), f"|{name}| <= r(dt) = {fmt(rad)}", rad - abs(e) if math.isfinite(rad) else None, eq, "necessary", msg))
+    v, g = c.get("v_star"), c.get("g_n")
+    if v is not None and g is not None:
+        jump = dt * abs(g * v)
+        ok = jump < inp.divergence_bound
+        out.append(Finding(f"S2.jump[{ch.name}]", "pass" if ok else "fail", jump, f"dt |g_n v*(0)| < divergence_bound = {fmt(inp.divergence_bound)}",
+                           inp.divergence_bound - jump, eq, "necessary",
+                           f"the first held command v*(0) = {fmt(v)} moves x_{ch.n} by about {fmt(jump)} in one sample"
+                           + ("" if ok else ", beyond simulation.divergence_bound")))
     return out
 
 

@@ -124,7 +124,9 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         plan = OutputPlan(overwrite=args.overwrite, inputs=[args.problem])
         out = plan.directory(args.out, "--out", ["worst.toml", "falsify.json"] + (["search-vs-random.png"] if args.compare_random else []))
-    res = falsify(problem, radius=args.radius, runs=args.runs, seed=args.seed, bound=args.bound)
+    import sys
+
+    res = falsify(problem, radius=args.radius, runs=args.runs, seed=args.seed, bound=args.bound, progress=sys.stderr.isatty())
     d = res.to_dict(replay=str(Path(args.out) / "worst.toml") if out is not None else None)
     d["worst"]["found_at_run"] = first_reaching(res.scores, res.score)
     if args.compare_random:

@@ -112,6 +112,13 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         from ._paths import OutputPlan
 
+        from pathlib import Path
+
+        from symbolic.errors import InputError
+
+        parent = Path(args.out).parent
+        if not parent.is_dir():
+            raise InputError("--out", f"the directory {parent} does not exist")
         out = OutputPlan(overwrite=args.overwrite, inputs=[args.problem]).file(args.out, "--out")  # before any work
     lt = evaluate(problem, args.settling_time, bound=args.bound, stacked=args.stacked, radius=args.radius, runs=args.falsify_runs)
     res = lt.result
