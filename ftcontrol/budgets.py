@@ -24,10 +24,12 @@ from symbolic.errors import InputError
 
 #: Estimated peak bytes one recorded run may take (``ftcontrol simulate``).
 MAX_RECORD_BYTES = 4 * 1024**3
-#: Measured peak per recorded value (one row of the record at one sample), engine work
-#: arrays included: the manipulator (21 rows) grew by 1.03 GB from 10^4 to 10^5
-#: samples, about 490 B per value. Re-measure when the engine's record changes.
-BYTES_PER_RECORDED_VALUE = 512
+#: Peak bytes allowed per recorded value (one row of the record at one sample): 3 x the
+#: 8 B it takes. The segmented runner (`ftcontrol.simulation.segments`) writes the
+#: record into one preallocated array: benchmarks/memory.py measured the manipulator
+#: (21 rows) 10^6 samples at 1.09 x the recorded bytes above a 10 s run for the run,
+#: 1.57 x with its metrics. Re-measure when the engine's record changes.
+BYTES_PER_RECORDED_VALUE = 24
 #: Most integrator substeps per sample.
 MAX_SUBSTEPS = 10_000
 #: Most integrator steps (samples x substeps) in one run.

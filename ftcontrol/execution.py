@@ -47,10 +47,10 @@ from symbolic.errors import InputError
 
 #: Runs advanced in lock-step by one compiled group (measured: benchmarks/montecarlo.py).
 DEFAULT_LANES = 4
-#: How a batch evaluates its runs (`BatchConfig.vector_math`): "exact" (default) is
-#: CasADi's scalar C, bit-identical to `ftcontrol.simulate`; "libmvec" is the SIMD
-#: path of `ftcontrol.simd` with glibc's vector sin/cos/pow (about 3x less CPU per
-#: run, within 4 ulp per call, so event-triggered rows may differ from simulate()).
+#: How a batch evaluates its runs (`BatchConfig.vector_math`): "libmvec" (default) is
+#: the SIMD path of `ftcontrol.simulation.simd` with glibc's vector sin/cos/pow, the
+#: arithmetic `ftcontrol.simulate` uses by default too, so every row equals simulate()
+#: bit for bit; "exact" is CasADi's scalar C with scalar libm (= simulate(vector_math="exact")).
 VECTOR_MATH = ("exact", "libmvec")
 #: Seconds to wait for a Dask scheduler before giving up.
 CONNECT_TIMEOUT = 3.0
@@ -107,10 +107,11 @@ class BatchConfig:
     chunk_size : int
     grid : tuple of (str, tuple of float)
         The sweep grid (empty for a Monte Carlo).
-    vector_math : {"exact", "libmvec"}
-        Scalar compiled runs, bit-identical to `ftcontrol.simulate` ("exact"), or
-        SIMD lanes with vector libm ("libmvec"; see `VECTOR_MATH`). Part of the
-        digest, so a resume never mixes chunks of the two paths.
+    vector_math : {"libmvec", "exact"}
+        SIMD lanes with vector libm ("libmvec", default) or scalar compiled runs
+        with scalar libm ("exact"); either way every row equals `ftcontrol.simulate`
+        with the same ``vector_math`` (see `VECTOR_MATH`). Part of the digest, so a
+        resume never mixes chunks of the two paths.
     """
 
     kind: str
@@ -122,7 +123,7 @@ class BatchConfig:
     seed: int
     chunk_size: int
     grid: tuple = ()
-    vector_math: str = "exact"
+    vector_math: str = "libmvec"
 
     def digest(self) -> str:
         """SHA-256 of the configuration (everything that changes a row)."""
@@ -222,9 +223,9 @@ def simd_lanes() -> int:
     runs, but AVX2 and AVX-512 libmvec may round differently: a ``"libmvec"`` batch
     is deterministic per machine type, not across them.
     """
-    from .engine import _cpu_flags
+    from .simulation.simd import resolve_vector_math
 
-    return 8 if "avx512f" in _cpu_flags() else 4
+    return resolve_vector_math("libmvec")[1]
 
 
 def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Optional[int] = None, problem=None) -> dict:
@@ -255,8 +256,11 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
     s = problem.simulation
     eng = engine_for(problem, config.controller)
     x0s = initial_states(eng.model.x0, config.radius, config.seed, chunk.start, chunk.stop)
-    if config.vector_math == "libmvec":
-        vm, lanes = "libmvec", lanes or simd_lanes()
+    from .simulation.simd import resolve_vector_math
+
+    math, width = resolve_vector_math(config.vector_math)  # the same resolution as simulate()
+    if math == "libmvec":
+        vm, lanes = "libmvec", lanes or width
     else:
         # "exact" is CasADi's scalar C, not the SIMD "exact" rewrite: both are
         # bit-identical to simulate(), and the scalar one is as fast (libm-bound).

@@ -33,7 +33,7 @@ def _whole(value, field: str, low: int, source: str) -> int:
 
 
 def check_vector_math(value, source: str = _ARG) -> str:
-    """``None`` or ``"exact"`` -> ``"exact"``; ``"libmvec"`` as is; anything else an `InputError`.
+    """``None`` or ``"libmvec"`` -> ``"libmvec"`` (the default); ``"exact"`` as is; anything else an `InputError`.
 
     Parameters
     ----------
@@ -43,9 +43,9 @@ def check_vector_math(value, source: str = _ARG) -> str:
         Where it came from, for messages.
     """
     if value is None:
-        return "exact"
+        return "libmvec"
     if value not in VECTOR_MATH:
-        raise InputError("vector_math", f"must be one of {', '.join(map(repr, VECTOR_MATH))} (or None for 'exact'), got {value!r}",
+        raise InputError("vector_math", f"must be one of {', '.join(map(repr, VECTOR_MATH))} (or None for 'libmvec'), got {value!r}",
                          source)
     return str(value)
 
@@ -225,14 +225,16 @@ def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: 
     progress : bool
         Show a progress bar (runs/s) on stderr.
     vector_math : {None, "exact", "libmvec"}
-        ``None``/``"exact"`` (default): scalar compiled runs, every row bit-identical
-        to `ftcontrol.simulate` from its ``x0``. ``"libmvec"``: SIMD lanes with
-        glibc's vector sin/cos/pow, about 3x less CPU per run on the manipulator;
-        each call is within 4 ulp, which can tip a trigger decision, so events and
-        settling times may differ slightly from `simulate` (a few events of
-        thousands). Still deterministic for a given machine and seed, and the same
-        for any ``workers``. Falls back to "exact" arithmetic with a
-        `RuntimeWarning` on a CPU without AVX2. Part of the configuration hash.
+        ``None``/``"libmvec"`` (default): SIMD lanes with glibc's vector
+        sin/cos/pow, about 3x less CPU per run on the manipulator than scalar
+        libm. `ftcontrol.simulate` uses the same calls by default, so every row
+        equals `simulate` from its ``x0`` bit for bit (events, settling time,
+        status). ``"exact"``: scalar libm, equal to ``simulate(vector_math="exact")``;
+        the two differ by at most 4 ulp per libmvec call, which can tip a trigger
+        decision (a few events of thousands). Deterministic for a given machine
+        type and seed, and the same for any ``workers``. Falls back to "exact"
+        arithmetic with a `RuntimeWarning` on a CPU without AVX2 (``simulate``
+        too). Part of the configuration hash.
     overwrite : bool
         Replace a batch already in ``out`` (any configuration); without it such a
         directory is refused unless ``resume``. A directory that holds files but

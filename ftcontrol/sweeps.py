@@ -77,8 +77,8 @@ def sweep(problem, grid: Mapping, controller: str = "proposed", runs: int = 1, r
     progress : bool
         Show a progress bar (runs/s).
     vector_math : {None, "exact", "libmvec"}
-        Scalar runs bit-identical to `ftcontrol.simulate` (default) or the faster
-        SIMD lanes with vector libm, as for `ftcontrol.monte_carlo`.
+        SIMD lanes with vector libm (``None``/``"libmvec"``, default) or scalar
+        libm (``"exact"``), as for `ftcontrol.monte_carlo`.
     overwrite : bool
         Replace a batch already in ``out``, as for `ftcontrol.monte_carlo`.
 

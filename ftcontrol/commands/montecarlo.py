@@ -14,11 +14,11 @@ examples:
   ftcontrol montecarlo manipulator --runs 1000 --radius 0.5 --out mc/
   ftcontrol montecarlo manipulator --runs 1000 --radius 0.5 --out mc/ --resume
   ftcontrol montecarlo manipulator --runs 100000 --radius 0.5 --scheduler tcp://127.0.0.1:8786 --out mc/
-  ftcontrol montecarlo manipulator --runs 10000 --radius 0.5 --vector-math libmvec --out mc-fast/
+  ftcontrol montecarlo manipulator --runs 10000 --radius 0.5 --vector-math exact --out mc-libm/
 
 run i starts from SeedSequence(--seed, spawn_key=(i,)): the table does not depend
-on --workers, on the scheduler or on the order chunks finish. With the default
---vector-math exact every row equals 'ftcontrol simulate' from its x0 bit for bit.
+on --workers, on the scheduler or on the order chunks finish. Every row equals
+'ftcontrol simulate' from its x0 bit for bit (both use --vector-math libmvec).
 
 exit codes: 0 every chunk done; 1 a chunk failed (see DIR/manifest.json, rerun
 with --resume); 2 bad input, an unreachable scheduler, or DIR holds another batch.
@@ -70,11 +70,11 @@ def add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true", help="complete the batch in DIR: rerun only missing or failed chunks "
                                                          "(each done chunk is checked against its recorded SHA-256)")
     p.add_argument("--overwrite", action="store_true", help="replace the batch in DIR (a directory with other files is never touched)")
-    p.add_argument("--vector-math", choices=("exact", "libmvec"), default="exact",
-                   help="speed against bit-identity with 'ftcontrol simulate'. exact (default): scalar compiled "
-                        "runs, every row bit-identical to 'simulate' from its x0. libmvec: SIMD lanes with glibc's "
-                        "vector sin/cos/pow, about 3x less CPU per run, but each call is within 4 ulp, so a run's events "
-                        "and settling time may differ slightly from 'simulate' (a few events of thousands). Both are "
+    p.add_argument("--vector-math", choices=("exact", "libmvec"), default="libmvec",
+                   help="how sin/cos/pow are evaluated. libmvec (default): SIMD lanes with glibc's vector "
+                        "functions, the arithmetic 'ftcontrol simulate' uses too, so every row is bit-identical to "
+                        "'simulate' from its x0. exact: scalar libm, about 3x more CPU per run; each libmvec call is "
+                        "within 4 ulp of it, so the two may differ by a few events of thousands. Both are "
                         "deterministic for a given machine and seed and the same for any --workers; the choice is part "
                         "of the batch configuration, so --resume never mixes the two")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

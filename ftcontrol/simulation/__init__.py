@@ -10,6 +10,7 @@ Modules, one job each:
 - `ftcontrol.simulation.integrators`: the registry of plant integrators;
 - `ftcontrol.simulation.actuator`: hold, delay FIFO, saturation;
 - `ftcontrol.simulation.runner`: `Engine`, the compiled run;
+- `ftcontrol.simulation.segments`: long runs in segments, bounded memory, `record=` thinning;
 - `ftcontrol.simulation.lockstep`, `ftcontrol.simulation.simd`: summary lanes;
 - `ftcontrol.simulation.cache`: the one content-hashed cache of compiled loops;
 - `ftcontrol.simulation.result`: `SimulationResult`;

@@ -15,6 +15,7 @@ import hashlib
 import json
 import warnings
 import weakref
+from types import SimpleNamespace
 from typing import Optional
 
 import casadi as ca
@@ -36,7 +37,7 @@ from .result import SimulationResult
 from ..triggers import TriggerSpec
 
 _SECTIONS = {"simulation": SimulationSettings, "trigger": TriggerSettings, "observer": ObserverSettings, "controller": ControllerSettings}
-_ENGINE_OPTIONS = ("hold", "compiled", "parameters", "seed", "verify")
+_ENGINE_OPTIONS = ("hold", "compiled", "parameters", "seed", "verify", "record", "vector_math")
 _ENGINES: dict = {}
 _ARG = "simulate() argument"
 
@@ -145,28 +146,31 @@ def apply_overrides(problem: Problem, overrides: dict) -> tuple[Problem, dict]:
     return revalidate(problem.replace(**sections), _ARG), options
 
 
-def validate_simulation(problem: Problem, source: Optional[str] = None) -> SimulationSettings:
+def validate_simulation(problem: Problem, source: Optional[str] = None, record="all") -> SimulationSettings:
     """Check the simulation settings against the plant; raise `InputError` naming the field.
 
     Every field is checked by its declaration in `symbolic.settings` (types, ranges,
     ``duration >= sample_time``, a delay of whole samples) and its length against the
     plant, exactly as a problem file would be (`symbolic.problem_file.validate_settings`);
-    then the run must record at most `MAX_SAMPLES` samples.
+    then the run must keep at most `MAX_SAMPLES` samples, in the memory available
+    (`ftcontrol.simulation.segments.check_record`, before anything is allocated).
 
     Parameters
     ----------
     problem : Problem
     source : str, optional
         Where the settings came from (default ``problem.source``), for messages.
+    record : {"all", "metrics"} or int
+        What the run keeps (`simulate`).
     """
     src = source or problem.source
     s = validate_settings(problem.simulation, problem.plant, src)
-    dt, T = s.sample_time, s.duration
-    if T / dt > MAX_SAMPLES:
-        # The whole trajectory is recorded in memory (tens of bytes per sample and
-        # state); past this it would exhaust memory inside CasADi instead of failing here.
-        raise InputError("simulation.duration", f"{T!r} s at {dt!r} s is {T / dt:.3g} samples; at most {MAX_SAMPLES:.0e} "
-                         "are recorded in one run (shorten the run, or use monte_carlo for summaries)", src)
+    from .layout import record_sizes
+    from .segments import check_record
+
+    plant = problem.plant  # the record's rows, without building the loop
+    rows = sum(record_sizes(SimpleNamespace(nx=len(plant.states), nu=len(plant.inputs), m=len(plant.channels))).values())
+    check_record(record, s.samples, rows, MAX_SAMPLES, src if record == "all" else _ARG)
     return s
 
 
@@ -342,7 +346,12 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
         See `apply_overrides`: ``duration=``, ``sample_time=``, ``x0=``,
         ``delay=``, ``trigger=TriggerSettings(...)``, ``**{"trigger.eta": 0.1}``,
         ``hold="channel"``, ``compiled=False``, ``parameters=[...]`` (true plant
-        parameters, in the order of `parameter_symbols`), ``seed=``.
+        parameters, in the order of `parameter_symbols`), ``seed=``,
+        ``record="all"`` (default), ``record=k`` (keep ticks ``0, k, 2k, ...``;
+        the metrics still come from every tick) or ``record="metrics"`` (keep
+        no samples), ``vector_math="libmvec"`` (default: glibc's vector ``sin``,
+        ``cos``, ``pow``, the arithmetic of `monte_carlo`, so a run equals its
+        Monte Carlo row bit for bit) or ``"exact"`` (scalar libm).
 
     Returns
     -------
@@ -357,7 +366,11 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
     """
     check_controller_name(controller)
     problem, opts = apply_overrides(problem, overrides)
-    validate_simulation(problem)
+    record = opts.get("record", "all")
+    validate_simulation(problem, record=record)
+    vector_math = opts.get("vector_math", "libmvec")
+    if vector_math not in ("libmvec", "exact"):
+        raise InputError("vector_math", f"must be 'libmvec' (default) or 'exact' (scalar libm), got {vector_math!r}", _ARG)
     hold_name, hold = hold_mode(opts.get("hold", "physical"))
     digest = problem_hash(problem)
     eng = engine_for(problem, controller, hold, bool(opts.get("compiled", True)), digest)
@@ -368,14 +381,22 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
         if p.size != len(model.p0) or not np.all(np.isfinite(p)):
             names = ", ".join(map(str, parameter_symbols(problem)))
             raise InputError("parameters", f"needs {len(model.p0)} finite numbers ({names})", _ARG)
-    rec = eng.run(problem.simulation.x0, p)
+    from .layout import record_slices
+    from .segments import StreamSummary, first_tick_at, record_every
+
+    s = problem.simulation
+    summary = None if record == "all" else StreamSummary(record_slices(model), float(s.settle_band),
+                                                         first_tick_at(s.metrics_from, model.sample_time))
+    rec = eng.run(s.x0, p, record=record, vector_math=vector_math, summary=summary)
+    math = eng.kernel(vector_math).math
     return make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, parameters=p, info={"hold": hold_name, "compiled": eng.compiled,
                        "verification": _verdict(problem) if opts.get("verify", True) else None,
-                       "trigger": dataclasses.asdict(eng.model.trigger.settings)})
+                       "trigger": dataclasses.asdict(eng.model.trigger.settings), "vector_math": math},
+                       summary=summary, every=record_every(record))
 
 
 def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, seed=None, info=None, digest: Optional[str] = None,
-                parameters=None) -> SimulationResult:
+                parameters=None, summary=None, every: int = 1) -> SimulationResult:
     """Label an engine record; cut it at the first fault.
 
     Parameters
@@ -393,17 +414,39 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
     parameters : array_like, optional
         The plant parameters the run used (default ``model.p0``); a fault is
         diagnosed by replaying the run (`ftcontrol.simulation.faults.diagnose`).
+    summary : StreamSummary, optional
+        Every tick's summary, for a record thinned to every ``every``-th tick (or
+        dropped, ``every = 0``); its metrics go to ``info["metrics"]``.
+    every : int
+        Ticks per kept sample (1: the whole record).
     """
-    N = rec["x"].shape[1]
-    j, code = first_fault(rec)
+    from .segments import stream_metrics
+
+    slices = None
+    if every == 1:
+        N = rec["x"].shape[1]
+        j, code = first_fault(rec)
+        first = rec
+    else:
+        N, j, code = summary.samples, summary.fault_index, summary.fault_code
+        j = None if j < 0 else j
+        from .layout import record_slices
+
+        slices = record_slices(model)
+        first = {"x": summary.first_row[slices["x"]][:, None]}  # the diagnosis replays from x0
     status, message, when = "ok", "completed", None
     keep = N
     if j is not None:
-        status, message, when = diagnose(problem, model, rec, j, code, parameters)
+        status, message, when = diagnose(problem, model, first, j, code, parameters)
         keep = j if code == 2 else j + 1
+    info = dict(info or {})
+    step = max(every, 1)
+    kept = 0 if every == 0 else -(-keep // step)
+    if slices is not None:
+        info["metrics"] = stream_metrics(summary, model.sample_time, status, every)
     plant = problem.plant
-    cut = {k: v[:, :keep] for k, v in rec.items()}
-    time = np.arange(keep) * model.sample_time
+    cut = {k: v[:, :kept] for k, v in rec.items()}
+    time = np.arange(kept) * step * model.sample_time
     out_units = [plant.state_units[idx[0]] if plant.state_units else "" for idx in plant.channel_state_index]
     return SimulationResult(
         time=time, states=cut["x"], inputs=cut["u"], u_star=cut["u_star"], dhat=cut["dhat"], disturbance=cut["D"],
@@ -412,7 +455,7 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
         channel_labels=[ch.name for ch in plant.channels], state_units=list(plant.state_units), input_units=list(plant.input_units),
         output_units=out_units, status=status, message=message, status_time=when, sample_time=model.sample_time,
         settle_band=problem.simulation.settle_band, metrics_from=problem.simulation.metrics_from, planned_samples=N,
-        name=problem.name, controller=controller, problem_hash=digest or problem_hash(problem), seed=seed, info=dict(info or {}),
+        name=problem.name, controller=controller, problem_hash=digest or problem_hash(problem), seed=seed, info=info,
     )
 
 

@@ -102,7 +102,15 @@ class SimulationResult:
         return [self.time[np.asarray(row, dtype=bool)] for row in self.events]
 
     def metrics(self) -> dict:
-        """All metrics of `ftcontrol.metrics.compute_metrics` for this run."""
+        """All metrics of `ftcontrol.metrics.compute_metrics` for this run.
+
+        A run simulated with ``record=k`` or ``record="metrics"`` keeps only every
+        ``k``-th sample (or none): its metrics are those computed from every tick
+        while it ran (`ftcontrol.simulation.segments.stream_metrics`), not from the
+        thinned arrays.
+        """
+        if "metrics" in self.info:
+            return dict(self.info["metrics"])
         return _metrics.compute_metrics(self.time, self.inputs, self.events, self.e1, self.dhat, self.disturbance,
                                         self.sample_time, self.settle_band, self.metrics_from, self.status)
 

@@ -1,10 +1,12 @@
 """`Engine`: a loop model compiled into a run of ``samples`` ticks, and its entry points.
 
-The whole run is ``step.mapaccum(N)`` of the sample step of
-`ftcontrol.simulation.tick.build_step` (the pattern of CasADi's ``sysid.py``
-example), compiled to C once per loop (`ftcontrol.simulation.cache.compile_loop`,
-cached by the content hash of the generated C) or run on the CasADi VM when no
-compiler exists. There is no per-step Python on this path.
+A single run is the one-tick sample step of `ftcontrol.simulation.tick.build_step`
+compiled once per loop into a segment kernel and called segment by segment
+(`ftcontrol.simulation.segments`: bounded memory, ``record=`` thinning, Ctrl-C
+answered between segments); batches of summaries are lock-step lanes
+(`ftcontrol.simulation.lockstep`, `ftcontrol.simulation.simd`). Both use the same
+arithmetic (`ftcontrol.simulation.simd.resolve_vector_math`). There is no per-step
+Python on either path.
 """
 from __future__ import annotations
 
@@ -94,7 +96,6 @@ class Engine:
     samples: int
     compiled: bool = True
     step: ca.Function = field(init=False)
-    run_function: ca.Function = field(init=False)
     _summary: dict = field(init=False, default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
@@ -102,8 +103,8 @@ class Engine:
             raise ValueError("an engine needs at least one sample")
         self.layout = StateLayout.of(self.model)
         self.step = build_step(self.model)
-        run = build_run(self.step, self.samples, self.layout.size)
-        self.run_function = compile_loop(run, self.compiled)
+        # The run is compiled lazily, per arithmetic, as a segment kernel that does not
+        # depend on `samples` (`kernel`); a whole-run mapaccum is never built here.
 
     def rebind(self, model: LoopModel) -> "Engine":
         """This engine's compiled functions run with ``model``'s runtime gains and initial ``theta``.
@@ -253,8 +254,28 @@ class Engine:
             k += n
         return out
 
-    def run(self, x0: Optional[Sequence[float]] = None, p: Optional[Sequence[float]] = None) -> dict:
-        """Simulate once.
+    def kernel(self, vector_math: str = "libmvec"):
+        """The compiled segment kernel for ``vector_math`` (`ftcontrol.simulation.segments`), cached.
+
+        Parameters
+        ----------
+        vector_math : {"libmvec", "exact"}
+            Resolved by `ftcontrol.simulation.simd.resolve_vector_math`, as the batch
+            path is, so a run equals its Monte Carlo row.
+        """
+        from .segments import compile_segment_kernel
+        from .simd import resolve_vector_math
+
+        math, lanes = resolve_vector_math(vector_math) if self.compiled else ("exact", 4)
+        key = ("segment", math, lanes)
+        kern = self._summary.get(key)
+        if kern is None:
+            kern = self._summary[key] = compile_segment_kernel(self.step, math, lanes, self.compiled)
+        return kern
+
+    def run(self, x0: Optional[Sequence[float]] = None, p: Optional[Sequence[float]] = None, *, record="all",
+            vector_math: str = "libmvec", summary=None) -> dict:
+        """Simulate once, in segments (`ftcontrol.simulation.segments.run_segments`).
 
         Parameters
         ----------
@@ -262,25 +283,30 @@ class Engine:
             Physical initial state (default ``model.x0``).
         p : sequence of float, optional
             True plant parameters (default ``model.p0``).
+        record : {"all", "metrics"} or int
+            Keep every tick, every ``k``-th tick (``0, k, 2k, ...``) or none.
+        vector_math : {"libmvec", "exact"}
+            Arithmetic of ``sin``, ``cos``, ``pow`` (`Engine.kernel`).
+        summary : StreamSummary, optional
+            Fed every tick (needed to thin or drop the record and still know the
+            events, settling and first fault).
 
         Returns
         -------
         dict
-            The per-sample record, arrays shaped ``(rows, N)`` (see `RECORD`).
+            The per-sample record, arrays shaped ``(rows, kept)`` (see `RECORD`).
         """
+        from .segments import record_every, run_segments
+
+        every = record_every(record)
+        if every != 1 and summary is None:
+            raise ValueError("a thinned record needs a StreamSummary to keep the run's events and faults")
         z0 = np.ascontiguousarray(initial_state(self.model, x0, p), dtype=float)
-        # CasADi's buffer interface writes the result straight into a NumPy array
-        # (column-major (ny, N) = row-major (N, ny)); converting the returned DM would
-        # cost about half as much again as the simulation itself.
-        buf, evaluate = self.run_function.buffer()
-        out = np.empty((self.samples, self.run_function.size1_out(0)))
-        buf.set_arg(0, memoryview(z0))
-        buf.set_res(0, memoryview(out))
-        evaluate()
+        out = run_segments(self.kernel(vector_math), z0, self.samples, every, summary)
         return self._unpack(out.T)
 
-    def run_batch(self, x0s: np.ndarray, ps: Optional[np.ndarray] = None) -> list:
-        """Simulate a batch of initial states and parameters with CasADi ``map``.
+    def run_batch(self, x0s: np.ndarray, ps: Optional[np.ndarray] = None, vector_math: str = "libmvec") -> list:
+        """Simulate a batch of initial states and parameters, one `run` each.
 
         Parameters
         ----------
@@ -288,6 +314,7 @@ class Engine:
             One initial state per row.
         ps : array_like, shape (B, np), optional
             One parameter vector per row (default ``model.p0`` for all).
+        vector_math : {"libmvec", "exact"}
 
         Returns
         -------
@@ -298,12 +325,7 @@ class Engine:
         B = x0s.shape[0]
         if ps is None:
             ps = np.tile(np.asarray(self.model.p0, dtype=float), (B, 1))
-        Z0 = np.column_stack([initial_state(self.model, x0s[b], ps[b]) for b in range(B)])
-        batched = self.run_function.map(B)
-        Y = np.asarray(batched(Z0))
-        N = self.samples
-        return [self._unpack(Y[:, b * N : (b + 1) * N]) for b in range(B)]
-
+        return [self.run(x0s[b], ps[b], vector_math=vector_math) for b in range(B)]
 
 
 def first_fault(record: dict) -> tuple:

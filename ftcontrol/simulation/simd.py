@@ -34,7 +34,8 @@ from typing import Literal
 
 import casadi as ca
 
-__all__ = ["Unsupported", "vector_summary_source", "LIBMVEC", "cpu_flags", "compile_simd"]
+__all__ = ["Unsupported", "vector_summary_source", "LIBMVEC", "cpu_flags", "compile_simd", "lane_math_prelude",
+           "resolve_vector_math"]
 
 
 class Unsupported(ValueError):
@@ -144,7 +145,10 @@ def _hoist(stmts: list, mvec: dict) -> list:
             if "arg[1]" in line:
                 out.append(f"{target.replace('a', 't')}=jt;")
             else:
-                out.append(_VAR.sub(lambda m: m.group(0).replace("a", "t"), line))
+                line = _VAR.sub(lambda m: m.group(0).replace("a", "t"), line)
+                # Time-only sin/cos/pow use the same libmvec call as the lanes (on a
+                # broadcast argument, `lane_math_prelude`): one arithmetic for every path.
+                out.append(_LANE_MATH.sub(r"ft_\1(", line) if mvec else line)
             scalar.add(target)
             continue
         # Scalar operands of a lane instruction are broadcast; the target stays a lane value.
@@ -231,7 +235,7 @@ def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: i
     return f"""{head}
 /* ---- lane-vector rewrite (ftcontrol.simd): {W} lanes, math = {math} ---- */
 #define W {W}
-{_helpers(W, protos)}
+{_helpers(W, protos)}{lane_math_prelude(W) if mvec else ""}
 static void lane_step(const vd* zin, double jt, vd* zout, vd* sout) {{
 {declared}
 {body}
@@ -249,6 +253,35 @@ static int lane_run(const casadi_real* z0, casadi_real* s) {{
   return 0;
 }}
 {api}
+"""
+
+
+_LANE_MATH = re.compile(r"\b(sin|cos|pow)\(")
+
+
+def lane_math_prelude(lanes: int) -> str:
+    """C of ``ft_sin``, ``ft_cos``, ``ft_pow``: one libmvec call of ``lanes`` lanes on a broadcast argument.
+
+    Every lane of libmvec computes its own value with the same instructions, so the
+    first lane of a call on ``(x, x, ...)`` is the value a SIMD lane holding ``x``
+    gets. Scalar code that calls these (the time-only part of the SIMD tick,
+    `ftcontrol.simulation.segments`) therefore agrees with the SIMD lanes bit for bit.
+
+    Parameters
+    ----------
+    lanes : int
+        4 (AVX2) or 8 (AVX-512).
+    """
+    sym = LIBMVEC[int(lanes)]
+    return f"""
+typedef double ft_vd __attribute__((vector_size({8 * int(lanes)})));
+extern ft_vd {sym["sin"]}(ft_vd);
+extern ft_vd {sym["cos"]}(ft_vd);
+extern ft_vd {sym["pow"]}(ft_vd, ft_vd);
+static inline ft_vd ft_bc(double x) {{ ft_vd r; for (int i = 0; i < {int(lanes)}; ++i) r[i] = x; return r; }}
+static inline double ft_sin(double x) {{ return {sym["sin"]}(ft_bc(x))[0]; }}
+static inline double ft_cos(double x) {{ return {sym["cos"]}(ft_bc(x))[0]; }}
+static inline double ft_pow(double x, double y) {{ return {sym["pow"]}(ft_bc(x), ft_bc(y))[0]; }}
 """
 
 
@@ -317,6 +350,41 @@ def cpu_flags() -> frozenset:
 
 #: Vector width -> (CPU flag it needs, gcc ISA flag); the x86-64 vector-ABI variants of libmvec.
 SIMD_ISA = {4: ("avx2", "-mavx2"), 8: ("avx512f", "-mavx512f")}
+
+
+def resolve_vector_math(vector_math: str = "libmvec") -> tuple:
+    """``(math, lanes)`` this machine runs for ``vector_math``: the widest libmvec variant, or exact.
+
+    Parameters
+    ----------
+    vector_math : {"libmvec", "exact"}
+
+    Returns
+    -------
+    tuple
+        ``("libmvec", 8)`` with AVX-512, ``("libmvec", 4)`` with AVX2, else
+        ``("exact", 4)`` (a `RuntimeWarning` says why); ``("exact", 4)`` for "exact".
+        `Engine.run` and `Engine.summaries` both ask here, so a single run and a
+        batch always use the same arithmetic.
+    """
+    if vector_math == "exact":
+        return "exact", 4
+    if vector_math != "libmvec":
+        raise ValueError(f"vector_math must be 'libmvec' or 'exact', not {vector_math!r}")
+    from symbolic import compiler as cc
+
+    from .cache import cache_directory
+
+    flags = cpu_flags()
+    lanes = 8 if "avx512f" in flags else 4 if "avx2" in flags else 0
+    why = ("the CPU has neither AVX2 nor AVX-512" if not lanes else "no C compiler" if cc.find_compiler() is None
+           else "no trusted cache directory" if cache_directory() is None else None)
+    if why is None:
+        return "libmvec", lanes
+    import warnings
+
+    warnings.warn(f"vector_math='libmvec' unavailable ({why}); using exact scalar libm", RuntimeWarning, stacklevel=3)
+    return "exact", 4
 
 
 def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int, math: str) -> ca.Function:

@@ -27,10 +27,10 @@ def _file(tmp_path, extra: str):
 
 def test_a_record_beyond_the_memory_budget_is_refused_before_simulating(tmp_path, capsys):
     t0 = time.perf_counter()
-    assert main(["simulate", _file(tmp_path, "duration = 10000.0\n")]) == 2  # 10^7 samples
+    assert main(["simulate", _file(tmp_path, "duration = 100000.0\nsubsteps = 1\n")]) == 2  # 10^8 samples, 10^8 steps
     err = capsys.readouterr().err
     assert time.perf_counter() - t0 < 30
-    assert "simulation.duration: records 1e+07 samples x" in err and "the limit is 4.29 GB" in err
+    assert "simulation.duration: records 1e+08 samples x" in err and "the limit is 4.29 GB" in err
     assert "verification" not in err  # refused before the check and the simulation
 
 
@@ -39,7 +39,7 @@ def test_the_memory_estimate_scales_with_samples_and_record_width():
     assert budgets.record_rows(p) == 21  # 4 states + 7 x 2 channels + 3 flags (ftcontrol.engine.RECORD)
     from ftcontrol.simulation import engine_for
 
-    assert engine_for(p, "proposed").run_function.size1_out(0) == budgets.record_rows(p)
+    assert engine_for(p, "proposed").kernel().rows == budgets.record_rows(p)
     assert budgets.check_recorded_run(p) == budgets.samples_of(p) * 21 * budgets.BYTES_PER_RECORDED_VALUE
 
 

@@ -1,9 +1,8 @@
-"""Monte Carlo and sweeps with ``vector_math="libmvec"`` (SIMD lanes, vector libm).
+"""Monte Carlo and sweeps with ``vector_math="libmvec"`` (SIMD lanes, vector libm; the default).
 
-The fast path gives up bit-identity with `simulate()` (each libmvec call is within
-4 ulp, which can tip a trigger decision) but must keep everything else: the same
-rows for 1 or 2 workers and any chunking, statistically the same rows as
-`simulate()`, and a configuration hash that keeps it apart from the exact path.
+`simulate()` uses the same libmvec calls by default, so a row equals `simulate()`
+from its x0 bit for bit; the batch keeps the same rows for 1 or 2 workers and any
+chunking, and a configuration hash that keeps it apart from the exact path.
 """
 from __future__ import annotations
 
@@ -58,36 +57,49 @@ def test_libmvec_one_or_two_workers_byte_identical(problem, tmp_path):
         np.testing.assert_array_equal(c[name], a[name], err_msg=name)
 
 
-def test_libmvec_rows_agree_with_simulate_statistically():
-    """The full 10 s manipulator (about 4000 events per run), where ulps do tip triggers."""
+@pytest.mark.parametrize("vector_math", [None, "exact"])
+def test_rows_equal_simulate_bit_for_bit(vector_math):
+    """The full 10 s manipulator (about 4000 events per run, where one ulp tips a trigger):
+    each row equals simulate() from its x0 with the same vector_math, the default included."""
     problem = ftcontrol.load_problem("manipulator")
-    res = ftcontrol.monte_carlo(problem, runs=8, radius=0.5, seed=3, chunk_size=8, vector_math="libmvec")
-    assert res.complete and res.meta["vector_math"] == "libmvec"
-    dt = problem.simulation.sample_time
+    res = ftcontrol.monte_carlo(problem, runs=8, radius=0.5, seed=3, chunk_size=8, vector_math=vector_math)
+    assert res.complete and res.meta["vector_math"] == (vector_math or "libmvec")
     settled = 0
     for i in range(8):
-        m = ftcontrol.simulate(problem, x0=tuple(res["x0"][i]), verify=False)
+        m = ftcontrol.simulate(problem, x0=tuple(res["x0"][i]), verify=False, vector_math=vector_math or "libmvec")
+        assert m.info["vector_math"] == (vector_math or "libmvec")
         mm = m.metrics()
         assert res["status"][i] == m.status == "ok"
-        assert abs(res["events"][i] - mm["events"]) <= 0.02 * mm["events"] + 2
+        assert res["events"][i] == mm["events"]
         if mm["settling_time"] is None:
             assert np.isnan(res["settling_time"][i])
         else:
             settled += 1
-            assert abs(res["settling_time"][i] - mm["settling_time"]) <= 3 * dt + 1e-12
-        np.testing.assert_allclose(res["rms_after"][i], mm["rms_error_after"], rtol=0.02)
+            assert res["settling_time"][i] == mm["settling_time"]
+        # the RMS sums run in another order (per lane vs per run): equal to rounding
+        np.testing.assert_allclose(res["rms_after"][i], mm["rms_error_after"], rtol=1e-12)
     assert settled >= 6  # the settling comparison is not vacuous
+
+
+def test_the_two_arithmetics_differ_only_by_ulps():
+    """libmvec and scalar libm are both kept: the same run differs by ulps per call, not more."""
+    problem = ftcontrol.load_problem("manipulator")
+    a = ftcontrol.simulate(problem, verify=False, duration=1.0)
+    b = ftcontrol.simulate(problem, verify=False, duration=1.0, vector_math="exact")
+    assert a.info["vector_math"] == "libmvec" and b.info["vector_math"] == "exact"
+    assert not np.array_equal(a.states, b.states)  # the option does change the arithmetic
+    np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-6)
 
 
 def test_vector_math_is_part_of_the_configuration(problem, tmp_path):
     out = tmp_path / "mc"
     ftcontrol.monte_carlo(problem, runs=2, radius=0.1, seed=1, out=out)
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["config"]["vector_math"] == "exact"
+    assert manifest["config"]["vector_math"] == "libmvec"
     with pytest.raises(InputError, match="holds another batch"):  # a resume must not mix the two paths
-        ftcontrol.monte_carlo(problem, runs=2, radius=0.1, seed=1, out=out, resume=True, vector_math="libmvec")
-    # None and "exact" are the same configuration (same hash): the resume is accepted
-    ftcontrol.monte_carlo(problem, runs=2, radius=0.1, seed=1, out=out, resume=True, vector_math=None)
+        ftcontrol.monte_carlo(problem, runs=2, radius=0.1, seed=1, out=out, resume=True, vector_math="exact")
+    # None and "libmvec" are the same configuration (same hash): the resume is accepted
+    ftcontrol.monte_carlo(problem, runs=2, radius=0.1, seed=1, out=out, resume=True, vector_math="libmvec")
 
 
 @pytest.mark.parametrize("bad", ["fast", 1, "LIBMVEC"])
@@ -108,6 +120,7 @@ def test_cli_vector_math_flag(problem, tmp_path, capsys):
     assert exc.value.code == 0
     text = " ".join(capsys.readouterr().out.split()).replace("- ", "-")  # argparse wraps at hyphens
     assert "--vector-math {exact,libmvec}" in text and "bit-identical" in text and "deterministic" in text
+    assert "libmvec (default)" in text
     out = tmp_path / "sw"
     assert main(["sweep", str(toml), "--set", "trigger.eta=0.2,0.3", "--vector-math", "libmvec", "--out", str(out),
                  "--no-progress"]) == 0
