@@ -54,7 +54,7 @@ def opensmc_run(samples: int, dt: float):
         return None
 
     class JointFixedTime(Controller):
-        """Computed torque M(q) v + C + G with v from a FixedTimeSMC per joint."""
+        """Computed torque M(q) (qdd_r + v) + C(q, qdot) qdot + G(q), v from a FixedTimeSMC per joint."""
 
         def __init__(self):
             super().__init__()
@@ -62,15 +62,19 @@ def opensmc_run(samples: int, dt: float):
 
         def compute(self, t, x, xref, plant=None, **kw):
             v = np.array([self.joint[i].compute(t, x[2 * i : 2 * i + 2], xref[2 * i : 2 * i + 2])[0] for i in range(2)])
-            acc = -v  # FixedTimeSMC's convention: eddot = -u
-            q1, q2 = x[0], x[2]
-            tau = plant.mass_matrix(q1, q2) @ acc
-            return -tau, {"s": 0.0}
+            q1, q1d, q2, q2d = x
+            acc = np.array([-np.sin(t), -np.cos(t)]) + v  # the law's acceleration command on top of the reference's
+            tau = plant.mass_matrix(q1, q2) @ acc + plant.coriolis_vector(q1, q2, q1d, q2d) + plant.gravity_vector(q1, q2)
+            return tau, {"s": 0.0}
 
     arm = TwoLinkArm()
     sim = Simulator(dt=dt, T=samples * dt, method="rk4")
     ref = lambda t: np.array([np.sin(t), np.cos(t), np.cos(t), -np.sin(t)])  # noqa: E731
-    return lambda: sim.run(JointFixedTime(), arm, ref_fn=ref, x0=np.array([0.2, 0.0, 0.8, 0.0]))
+    run = lambda: sim.run(JointFixedTime(), arm, ref_fn=ref, x0=np.array([0.2, 0.0, 0.8, 0.0]))  # noqa: E731
+    out = run()
+    e = out["x"][:, [0, 2]] - np.c_[np.sin(out["t"]), np.cos(out["t"])]
+    assert np.abs(e[out["t"] > 3.0]).max() < 1e-3, "the opensmc loop must track (a comparison with a broken loop says nothing)"
+    return run
 
 
 def main(argv=None) -> int:
