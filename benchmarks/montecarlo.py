@@ -11,8 +11,8 @@ run is the figure that does not depend on what else runs):
    with scalar lock-step lanes (``vector_math=None``);
 3. the **SIMD floor**, estimated as follows: the instructions of one tick of the
    SIMD lane code (`ftcontrol.simulation.simd`) are counted by kind (libmvec calls,
-   vector ``+ - *``, vector ``/``, lane helpers, per-lane scalar calls, the scalar
-   time-only part), each kind's cost is measured by a C micro-benchmark compiled
+   vector ``+ - *``, vector ``/``, lane helpers, per-lane scalar calls; the
+   time-only block, vectorised over ``W`` ticks, counts ``1/W`` per tick), each kind's cost is measured by a C micro-benchmark compiled
    with the same flags (throughput: independent operations, no dependency chain),
    and ``floor = N / W * sum(count * cost)`` per run (``W`` lanes per instruction,
    ``N`` ticks). Loads, stores and latency are ignored, so it is a lower bound;
@@ -62,23 +62,23 @@ def memory_child(runs: int, duration: float) -> None:
     print(f"{runs} runs of {duration} s streamed to disk in {wall:.1f} s: peak RSS {hwm:.0f} MB (VmHWM), getrusage {peak:.0f} MB")
 
 
-def tick_profile(code: str) -> Counter:
-    """Instructions of one tick of the SIMD lane code, by kind."""
-    body = code.split("static void lane_step(")[1].split("static int lane_run")[0]
+def tick_profile(code: str, W: int) -> Counter:
+    """Instructions of one tick of the SIMD lane code, by kind (the time-only block counts 1/W per tick)."""
     c: Counter = Counter()
-    for line in (raw.strip() for raw in body.splitlines()):
-        if not line or line.startswith(("vd ", "double ", "{", "}")):
-            continue
-        if line.startswith("t"):
-            c["scalar libmvec call" if "ft_" in line else "scalar op"] += 1
-        elif "_ZGV" in line:
-            c["libmvec call"] += 1
-        elif line.startswith("LANES"):
-            c["per-lane scalar call"] += 1
-        elif re.match(r"a\d+=\(\w+/\w+\);", line):
-            c["vector /"] += 1
-        elif re.match(r"a\d+=\(\w+[-+*]\w+\);", line) or re.match(r"a\d+=(b2d|sel|vfabs|vsign)\(", line):
-            c["vector op"] += 1  # + - * and the bit-operation helpers
+    block = code.split("static void time_block(")[1].split("static void lane_step(")[0]
+    lanes = code.split("static void lane_step(")[1].split("static int lane_run")[0]
+    for body, weight in ((lanes, 1.0), (block, 1.0 / W)):
+        for line in (raw.strip() for raw in body.splitlines()):
+            if not line or line.startswith(("vd ", "double ", "{", "}", "for ")):
+                continue
+            if "_ZGV" in line:
+                c["libmvec call"] += weight
+            elif line.startswith("LANES"):
+                c["per-lane scalar call"] += weight
+            elif re.match(r"(a\d+|H\[\d+\])=\([\w\[\]]+/[\w\[\]]+\);", line):
+                c["vector /"] += weight
+            elif re.match(r"(a\d+|H\[\d+\])=\([\w\[\]]+[-+*][\w\[\]]+\);", line) or re.match(r"(a\d+|H\[\d+\])=(b2d|sel|vfabs|vsign)\(", line):
+                c["vector op"] += weight  # + - * and the bit-operation helpers
     return c
 
 
@@ -98,10 +98,6 @@ double m_div(long n) { vd a[8], b = bcv(1.0000001);
   for (int i = 0; i < 8; ++i) a[i] = bcv(1.0 + i);
   for (long k = 0; k < n; ++k) for (int i = 0; i < 8; ++i) a[i] = a[i] / b;
   vd s = bcv(0.0); for (int i = 0; i < 8; ++i) s += a[i]; return s[0]; }
-double m_sop(long n) { double a[8], b = 1.0000001, c = 1e-9;
-  for (int i = 0; i < 8; ++i) a[i] = 1.0 + i;
-  for (long k = 0; k < n; ++k) for (int i = 0; i < 8; ++i) a[i] = a[i] * b + c;
-  double s = 0; for (int i = 0; i < 8; ++i) s += a[i]; return s; }
 double m_fmin(long n) { volatile double x = 0.3; double s = 0; for (long k = 0; k < n; ++k) s += fmin(x, 0.5); return s; }
 """
 
@@ -131,8 +127,7 @@ def micro_costs(W: int) -> dict:
             return best / (n * ops)
 
         call = (per("m_sin", 200_000, 1) + per("m_cos", 200_000, 1) + per("m_pow", 200_000, 1)) / 3
-        return {"libmvec call": call, "scalar libmvec call": call, "vector op": per("m_op", 200_000, 16),
-                "vector /": per("m_div", 200_000, 8), "scalar op": per("m_sop", 200_000, 16),
+        return {"libmvec call": call, "vector op": per("m_op", 200_000, 16), "vector /": per("m_div", 200_000, 8),
                 "per-lane scalar call": W * per("m_fmin", 2_000_000, 1)}
 
 
@@ -202,13 +197,13 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         scalar = cc.generate_c(build_lockstep(eng.step, model, 1, s.settle_band), Path(tmp), "lane").read_text()
     code = vector_summary_source(scalar, W, eng.step.size1_in(0), model.m + 3, N, math="libmvec")
-    counts = tick_profile(code)
+    counts = tick_profile(code, W)
     costs = micro_costs(W)
     per_tick = sum(counts[k] * costs[k] for k in counts)
     floor = per_tick * N / W
     print(f"\nSIMD floor: one tick of {W} lanes =")
     for k in sorted(counts):
-        print(f"  {counts[k]:5d} x {k:22s} {costs[k] * 1e9:6.2f} ns = {counts[k] * costs[k] * 1e6:6.2f} us")
+        print(f"  {counts[k]:7.1f} x {k:22s} {costs[k] * 1e9:6.2f} ns = {counts[k] * costs[k] * 1e6:6.2f} us")
     print(f"  per run: {per_tick * 1e6:.2f} us x {N} ticks / {W} lanes = {floor * 1e3:.2f} ms CPU "
           f"-> {args.workers / floor:.0f} runs/s on {args.workers} cores")
 

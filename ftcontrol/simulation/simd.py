@@ -121,47 +121,56 @@ def _translate(line: str, mvec: dict) -> str:
 _VAR = re.compile(_A)
 
 
-def _hoist(stmts: list, mvec: dict) -> list:
-    """Translate ``stmts``, keeping time-only instructions scalar (computed once per tick).
+def _hoist(stmts: list, mvec: dict) -> tuple:
+    """Split ``stmts`` into the time-only part, vectorised across ticks, and the lane part.
 
     An instruction is time-only when every operand is a constant, the tick index or
     another time-only value: the references, their derivatives and time-only
-    disturbances. Those run as CasADi's own scalar C (bit for bit the scalar engine's
-    values) in ``tNNN`` variables, once for all lanes; a lane instruction that reads
-    one gets it broadcast. CasADi reuses its ``aNNN`` names, so which kind a name holds
-    is tracked statement by statement.
+    disturbances. They do not depend on the run, so instead of once per tick for all
+    lanes they are computed once per block of ``W`` consecutive ticks, one vector
+    instruction for the ``W`` ticks (``time_block``): each gets its own slot ``H[K]``
+    (CasADi reuses its ``aNNN`` names, so which value a name holds is tracked
+    statement by statement). A lane instruction that reads one reads
+    ``bc(H[K][kk])``, tick ``kk`` of the block, broadcast to the lanes. Every vector
+    operation and libmvec call acts lane by lane, so the values are those of the
+    scalar code (and of `lane_math_prelude` for sin/cos/pow).
+
+    Returns
+    -------
+    tuple
+        ``(block statements, lane statements, number of slots)``.
     """
-    scalar: set = set()
-    out = []
+    slot: dict = {}  # aNNN -> K of the time-only value it holds now
+    block, lanes = [], []
     for line in stmts:
         if line.startswith("if (res["):
             target, reads = None, _VAR.findall(line.split("=", 1)[1])
         else:
             target, rhs = line.split("=", 1)
             reads = _VAR.findall(rhs)
-        vec = _translate(line, mvec)  # also refuses an unknown instruction, scalar or not
-        lane_load = "arg[0]" in line
-        if target is not None and not lane_load and all(r in scalar for r in reads):
+        vec = _translate(line, mvec)  # also refuses an unknown instruction, time-only or not
+        if target is not None and "arg[0]" not in line and all(r in slot for r in reads):
+            K = len(block)
             if "arg[1]" in line:
-                out.append(f"{target.replace('a', 't')}=jt;")
+                block.append(f"H[{K}]=jv;")
             else:
-                line = _VAR.sub(lambda m: m.group(0).replace("a", "t"), line)
-                # Time-only sin/cos/pow use the same libmvec call as the lanes (on a
-                # broadcast argument, `lane_math_prelude`): one arithmetic for every path.
-                out.append(_LANE_MATH.sub(r"ft_\1(", line) if mvec else line)
-            scalar.add(target)
+                head, tail = vec.split(",", 1) if vec.startswith("LANES") else vec.split("=", 1)
+                sep = "," if vec.startswith("LANES") else "="
+                head = head.replace(target, f"H[{K}]") if vec.startswith("LANES") else f"H[{K}]"
+                block.append(head + sep + _VAR.sub(lambda m: f"H[{slot[m.group(0)]}]", tail))
+            slot[target] = K
             continue
-        # Scalar operands of a lane instruction are broadcast; the target stays a lane value.
-        broadcast = lambda m: f"bc({m.group(0).replace('a', 't')})" if m.group(0) in scalar else m.group(0)  # noqa: E731
+        # Time-only operands of a lane instruction: this tick's value, broadcast.
+        broadcast = lambda m: f"bc(H[{slot[m.group(0)]}][kk])" if m.group(0) in slot else m.group(0)  # noqa: E731
         if vec.startswith("LANES"):  # LANES1(target, f, x...)
             head, args = vec.split(",", 1)
-            out.append(head + "," + _VAR.sub(broadcast, args))
+            lanes.append(head + "," + _VAR.sub(broadcast, args))
         else:
             lhs, rhs = vec.split("=", 1)
-            out.append(f"{lhs}={_VAR.sub(broadcast, rhs)}")
+            lanes.append(f"{lhs}={_VAR.sub(broadcast, rhs)}")
         if target is not None:
-            scalar.discard(target)
-    return out
+            slot.pop(target, None)
+    return block, lanes, len(block)
 
 
 def _body(source: str) -> tuple:
@@ -226,8 +235,10 @@ def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: i
     else:
         raise ValueError(f"math must be 'exact' or 'libmvec', not {math!r}")
     head, decls, stmts = _body(scalar_c)
-    body = "\n".join("  " + line for line in _hoist(stmts, mvec))
-    declared = "\n".join(f"  vd {d}" for d in decls) + "\n" + "\n".join(f"  double {d.replace('a', 't')}" for d in decls)
+    block, lanes, slots = _hoist(stmts, mvec)
+    body = "\n".join("  " + line for line in lanes)
+    timed = "\n".join("  " + line for line in block)
+    declared = "\n".join(f"  vd {d}" for d in decls)
     protos = "\n".join(
         f"extern vd {sym}(vd{', vd' if fn == 'pow' else ''});" for fn, sym in sorted(mvec.items())
     )
@@ -235,18 +246,27 @@ def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: i
     return f"""{head}
 /* ---- lane-vector rewrite (ftcontrol.simd): {W} lanes, math = {math} ---- */
 #define W {W}
-{_helpers(W, protos)}{lane_math_prelude(W) if mvec else ""}
-static void lane_step(const vd* zin, double jt, vd* zout, vd* sout) {{
+{_helpers(W, protos)}
+/* the time-only values of ticks j0 .. j0 + W - 1, one tick per vector element */
+static void time_block(double j0, vd* H) {{
+  vd jv;
+  for (int i = 0; i < W; ++i) jv[i] = j0 + (double)i;
+{timed}
+}}
+
+static void lane_step(const vd* zin, const vd* H, int kk, vd* zout, vd* sout) {{
 {declared}
 {body}
 }}
 
 static int lane_run(const casadi_real* z0, casadi_real* s) {{
-  vd za[{nz}], zb[{nz}], so[{k}];
+  vd za[{nz}], zb[{nz}], so[{k}], H[{max(1, slots)}];
   vd *zin = za, *zout = zb, *tmp;
   for (int i = 0; i < {nz}; ++i) for (int b = 0; b < W; ++b) za[i][b] = z0 ? z0[b * {nz} + i] : 0.0;
   for (long n = 0; n < {samples}; ++n) {{
-    lane_step(zin, (double)n, zout, so);
+    int kk = (int)(n % W);
+    if (kk == 0) time_block((double)n, H);
+    lane_step(zin, H, kk, zout, so);
     if (s) for (int b = 0; b < W; ++b) for (int r = 0; r < {k}; ++r) s[(n * W + b) * {k} + r] = so[r][b];
     tmp = zin; zin = zout; zout = tmp;
   }}
@@ -256,15 +276,12 @@ static int lane_run(const casadi_real* z0, casadi_real* s) {{
 """
 
 
-_LANE_MATH = re.compile(r"\b(sin|cos|pow)\(")
-
-
 def lane_math_prelude(lanes: int) -> str:
     """C of ``ft_sin``, ``ft_cos``, ``ft_pow``: one libmvec call of ``lanes`` lanes on a broadcast argument.
 
     Every lane of libmvec computes its own value with the same instructions, so the
     first lane of a call on ``(x, x, ...)`` is the value a SIMD lane holding ``x``
-    gets. Scalar code that calls these (the time-only part of the SIMD tick,
+    gets. Scalar code that calls these (the segment kernel of a single run,
     `ftcontrol.simulation.segments`) therefore agrees with the SIMD lanes bit for bit.
 
     Parameters
