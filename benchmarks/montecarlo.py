@@ -15,7 +15,9 @@ run is the figure that does not depend on what else runs):
    time-only block, vectorised over ``W`` ticks, counts ``1/W`` per tick), each kind's cost is measured by a C micro-benchmark compiled
    with the same flags (throughput: independent operations, no dependency chain),
    and ``floor = N / W * sum(count * cost)`` per run (``W`` lanes per instruction,
-   ``N`` ticks). Loads, stores and latency are ignored, so it is a lower bound;
+   ``N`` ticks). It is an estimate, not a strict bound: loads, stores and latency
+   are left out (which would raise it), and the sum leaves out that the divider,
+   the vector ALUs and the libmvec calls overlap in the core (which lowers it);
 4. peak RSS of a --memory-runs Monte Carlo of short runs streamed to disk.
 
 Run: ``.venv/bin/python benchmarks/montecarlo.py``.
@@ -87,9 +89,15 @@ typedef double vd __attribute__((vector_size(%(bytes)d)));
 extern vd %(sin)s(vd); extern vd %(cos)s(vd); extern vd %(pow)s(vd, vd);
 #include <math.h>
 static vd bcv(double x) { vd r; for (int i = 0; i < %(W)d; ++i) r[i] = x; return r; }
-double m_sin(long n) { vd x = bcv(0.3), s = bcv(0.0); for (long k = 0; k < n; ++k) { s += %(sin)s(x); x += 1e-3; } return s[0]; }
-double m_cos(long n) { vd x = bcv(0.3), s = bcv(0.0); for (long k = 0; k < n; ++k) { s += %(cos)s(x); x += 1e-3; } return s[0]; }
-double m_pow(long n) { vd x = bcv(0.3), s = bcv(0.0); for (long k = 0; k < n; ++k) { s += %(pow)s(x, bcv(0.7)); x += 1e-6; } return s[0]; }
+/* four independent calls per iteration: throughput, as in the tick, where calls do not wait on each other */
+#define CALLS(name, call) double name(long n) { vd x0 = bcv(0.3), x1 = bcv(0.5), x2 = bcv(0.7), x3 = bcv(0.9), \
+  s0 = bcv(0.0), s1 = s0, s2 = s0, s3 = s0; \
+  for (long k = 0; k < n; ++k) { s0 += call(x0); s1 += call(x1); s2 += call(x2); s3 += call(x3); \
+    x0 += 1e-6; x1 += 1e-6; x2 += 1e-6; x3 += 1e-6; } return (s0 + s1 + s2 + s3)[0]; }
+#define POW07(x) %(pow)s(x, bcv(0.7))
+CALLS(m_sin, %(sin)s)
+CALLS(m_cos, %(cos)s)
+CALLS(m_pow, POW07)
 double m_op(long n) { vd a[8], b = bcv(1.0000001), c = bcv(1e-9);
   for (int i = 0; i < 8; ++i) a[i] = bcv(1.0 + i);
   for (long k = 0; k < n; ++k) for (int i = 0; i < 8; ++i) a[i] = a[i] * b + c;  /* 16 ops */
@@ -126,7 +134,7 @@ def micro_costs(W: int) -> dict:
                 best = min(best, time.process_time() - c)
             return best / (n * ops)
 
-        call = (per("m_sin", 200_000, 1) + per("m_cos", 200_000, 1) + per("m_pow", 200_000, 1)) / 3
+        call = (per("m_sin", 50_000, 4) + per("m_cos", 50_000, 4) + per("m_pow", 50_000, 4)) / 3
         return {"libmvec call": call, "vector op": per("m_op", 200_000, 16), "vector /": per("m_div", 200_000, 8),
                 "per-lane scalar call": W * per("m_fmin", 2_000_000, 1)}
 
@@ -201,7 +209,7 @@ def main(argv=None) -> int:
     costs = micro_costs(W)
     per_tick = sum(counts[k] * costs[k] for k in counts)
     floor = per_tick * N / W
-    print(f"\nSIMD floor: one tick of {W} lanes =")
+    print(f"\nestimated SIMD floor: one tick of {W} lanes =")
     for k in sorted(counts):
         print(f"  {counts[k]:7.1f} x {k:22s} {costs[k] * 1e9:6.2f} ns = {counts[k] * costs[k] * 1e6:6.2f} us")
     print(f"  per run: {per_tick * 1e6:.2f} us x {N} ticks / {W} lanes = {floor * 1e3:.2f} ms CPU "
@@ -211,7 +219,7 @@ def main(argv=None) -> int:
     print("\nratios (CPU time, same run):")
     print(f"  monte_carlo default, runs/s on {args.workers} free cores   {rate:7.0f}     (goal >= 500, stretch 700; "
           f"wall measured {args.runs / mc[None][0]:.0f} on this machine's load)")
-    print(f"  monte_carlo default / SIMD floor (runs/s)     {rate / (args.workers / floor):7.2f}")
+    print(f"  monte_carlo default / estimated SIMD floor (runs/s) {rate / (args.workers / floor):5.2f}")
     print(f"  monte_carlo exact / default (CPU per run)     {mc['exact'][1] / mc[None][1]:7.2f} x")
     print(f"  monte_carlo default / SIMD kernel alone (CPU) {mc[None][1] / args.runs / kern['SIMD libmvec']:7.2f} x")
 

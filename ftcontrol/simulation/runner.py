@@ -133,7 +133,7 @@ class Engine:
         return other
 
     def summary_function(self, lanes: int, band: float, groups: int = 1, threads: int = 1,
-                         vector_math: Optional[str] = None) -> ca.Function:
+                         vector_math: Optional[str] = None, reduce_from: Optional[int] = None) -> ca.Function:
         """The compiled lock-step summary run, mapped over ``groups`` groups.
 
         Parameters
@@ -155,19 +155,24 @@ class Engine:
             the manipulator; event-triggered runs then differ from `run` wherever
             an ulp tips a trigger decision). Falls back to None, with a
             `RuntimeWarning`, where the CPU or compiler cannot take it.
+        reduce_from : int, optional
+            SIMD lanes only: reduce the run summaries in the kernel (RMS window
+            from this tick; `ftcontrol.simulation.simd.reduced_summary`), so the
+            output is ``(m + 4, lanes)`` per group instead of every tick's signals.
 
         The compiled group function is cached per ``(lanes, band, vector_math)`` (and
         its C on disk by content hash); the maps around it cost nothing to build.
         """
         if vector_math not in (None, "exact", "libmvec"):
             raise ValueError(f"vector_math must be None, 'exact' or 'libmvec', not {vector_math!r}")
-        key = (int(lanes), float(band)) + ((vector_math,) if vector_math else ())
+        key = (int(lanes), float(band)) + ((vector_math, reduce_from) if vector_math else ())
         base = self._summary.get(key)
         if base is None and vector_math and self.compiled:
             from .simd import Unsupported, compile_simd
 
             try:
-                base = self._summary[key] = compile_simd(self.step, self.model, int(lanes), float(band), self.samples, vector_math)
+                base = self._summary[key] = compile_simd(self.step, self.model, int(lanes), float(band), self.samples, vector_math,
+                                                         reduce_from)
             except Unsupported as exc:
                 import warnings
 
@@ -182,7 +187,7 @@ class Engine:
         if mapped is None:
             mapped = base.map(int(groups), "thread", int(threads)) if threads > 1 else base.map(int(groups))
             if len(self._summary) > 64:  # chunk sizes vary at most at the tail; keep the cache small anyway
-                self._summary = {k: v for k, v in self._summary.items() if len(k) <= 3}
+                self._summary = {k: v for k, v in self._summary.items() if len(k) <= 4}
             self._summary[mkey] = mapped
         return mapped
 
@@ -234,14 +239,22 @@ class Engine:
         for b in range(B):
             Z0[b] = initial_state(self.model, x0s[b], ps[b] if ps.shape[1] else None)
         Z0[B:] = Z0[B - 1]
-        fn = self.summary_function(L, band, G, max(1, min(int(threads), G)), vector_math)
-        k = self.model.m + 3
-        out = np.empty((G, self.samples, L, k))
+        from .segments import first_tick_at
+        from .simd import reduced_summary
+
+        m, N, first = self.model.m, self.samples, first_tick_at(metrics_from, self.model.sample_time)
+        # SIMD lanes reduce the summaries in the kernel (no per-tick output); the scalar
+        # lanes (and a SIMD fallback to them) return every tick's signals for `summarise`.
+        fn = self.summary_function(L, band, G, max(1, min(int(threads), G)), vector_math, first if vector_math else None)
+        reduced = fn.size1_out(0) == m + 4
+        out = np.empty((G * L, m + 4)) if reduced else np.empty((G, N, L, m + 3))
         buf, evaluate = fn.buffer()
         buf.set_arg(0, memoryview(Z0))
         buf.set_res(0, memoryview(out))
         evaluate()
         del buf, evaluate
+        if reduced:
+            return reduced_summary(out[:B], N, first, m)
         parts = [summarise(out[g], self.model.sample_time, metrics_from, self.model.m) for g in range(G)]
         merged = {name: np.concatenate([p[name] for p in parts])[:B] for name in parts[0] if name != "ticks_after"}
         merged["ticks_after"] = parts[0]["ticks_after"]

@@ -30,12 +30,13 @@ import shutil
 import subprocess
 import tempfile
 from pathlib import Path
-from typing import Literal
+from typing import Literal, Optional
 
 import casadi as ca
+import numpy as np
 
 __all__ = ["Unsupported", "vector_summary_source", "LIBMVEC", "cpu_flags", "compile_simd", "lane_math_prelude",
-           "resolve_vector_math"]
+           "resolve_vector_math", "reduced_summary"]
 
 
 class Unsupported(ValueError):
@@ -194,7 +195,8 @@ def _body(source: str) -> tuple:
 
 
 def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: int,
-                          math: Literal["exact", "libmvec"] = "libmvec", name: str = "summary_run") -> str:
+                          math: Literal["exact", "libmvec"] = "libmvec", name: str = "summary_run",
+                          reduce_from: Optional[int] = None) -> str:
     """C source of a ``name(Z0) -> S`` external advancing ``lanes`` runs per instruction.
 
     Parameters
@@ -213,12 +215,18 @@ def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: i
         How ``sin``, ``cos`` and ``pow`` are evaluated (see the module docstring).
     name : str
         Exported Function name.
+    reduce_from : int, optional
+        Reduce the per-tick signals in the kernel, with the RMS window from this
+        tick on: the output is then ``(k + 1, W)``, per lane ``fault_index`` (-1:
+        none), ``fault_code``, ``last_outside`` (-1: never), ``events`` (before the
+        fault) and ``sum_sq_after`` (``k - 3`` channels) (`reduced_summary`).
 
     Returns
     -------
     str
         The C file; input ``Z0`` dense ``(nz, W)``, output ``S`` dense ``(k, W * N)``
-        (column ``n * W + b`` is lane ``b`` at tick ``n``), as `build_summary_run`.
+        (column ``n * W + b`` is lane ``b`` at tick ``n``), as `build_summary_run`,
+        or the reduced ``(k + 1, W)``.
 
     Raises
     ------
@@ -242,7 +250,10 @@ def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: i
     protos = "\n".join(
         f"extern vd {sym}(vd{', vd' if fn == 'pow' else ''});" for fn, sym in sorted(mvec.items())
     )
-    api = _api(name, nz, k, W, samples)
+    api = _api(name, nz, k + 1 if reduce_from is not None else k, W, 1 if reduce_from is not None else samples)
+    record = _REDUCE.format(m=k - 3, k=k, first=int(reduce_from)) if reduce_from is not None else _RECORD.format(k=k)
+    init = _REDUCE_INIT.format(m=k - 3) if reduce_from is not None else ""
+    done = _REDUCE_DONE.format(m=k - 3, k=k) if reduce_from is not None else ""
     return f"""{head}
 /* ---- lane-vector rewrite (ftcontrol.simd): {W} lanes, math = {math} ---- */
 #define W {W}
@@ -263,14 +274,13 @@ static int lane_run(const casadi_real* z0, casadi_real* s) {{
   vd za[{nz}], zb[{nz}], so[{k}], H[{max(1, slots)}];
   vd *zin = za, *zout = zb, *tmp;
   for (int i = 0; i < {nz}; ++i) for (int b = 0; b < W; ++b) za[i][b] = z0 ? z0[b * {nz} + i] : 0.0;
-  for (long n = 0; n < {samples}; ++n) {{
+{init}  for (long n = 0; n < {samples}; ++n) {{
     int kk = (int)(n % W);
     if (kk == 0) time_block((double)n, H);
     lane_step(zin, H, kk, zout, so);
-    if (s) for (int b = 0; b < W; ++b) for (int r = 0; r < {k}; ++r) s[(n * W + b) * {k} + r] = so[r][b];
-    tmp = zin; zin = zout; zout = tmp;
+{record}    tmp = zin; zin = zout; zout = tmp;
   }}
-  return 0;
+{done}  return 0;
 }}
 {api}
 """
@@ -320,6 +330,50 @@ static inline vd vsign(vd x) {{ return sel(x < 0.0, bc(-1.0), sel(x > 0.0, bc(1.
 #define LANES1(r, f, x) do {{ for (int i_ = 0; i_ < W; ++i_) r[i_] = f(x[i_]); }} while (0)
 #define LANES2(r, f, x, y) do {{ for (int i_ = 0; i_ < W; ++i_) r[i_] = f(x[i_], y[i_]); }} while (0)
 """
+
+
+#: The per-tick output of `vector_summary_source`: every signal of every lane.
+_RECORD = """    if (s) for (int b = 0; b < W; ++b) for (int r = 0; r < {k}; ++r) s[(n * W + b) * {k} + r] = so[r][b];
+"""
+#: The reduction in the kernel (`reduce_from`): as `ftcontrol.simulation.lockstep.summarise`.
+_REDUCE_INIT = """  double fi[W], fc[W], lo[W], ev[W], ss[{m}][W];
+  for (int b = 0; b < W; ++b) {{ fi[b] = -1.0; fc[b] = 0.0; lo[b] = -1.0; ev[b] = 0.0; for (int r = 0; r < {m}; ++r) ss[r][b] = 0.0; }}
+"""
+_REDUCE = """    for (int b = 0; b < W; ++b) {{
+      if (fi[b] < 0.0 && so[{k} - 1][b] != 0.0) {{ fi[b] = (double)n; fc[b] = so[{k} - 1][b]; }}
+      if (so[0][b] > 0.5) lo[b] = (double)n;
+      if (fi[b] < 0.0 && so[{k} - 2][b] > 0.5) ev[b] += 1.0;
+      if (n >= {first}) for (int r = 0; r < {m}; ++r) ss[r][b] += so[1 + r][b] * so[1 + r][b];
+    }}
+"""
+_REDUCE_DONE = """  if (s) for (int b = 0; b < W; ++b) {{
+    double* o = s + b * ({k} + 1);
+    o[0] = fi[b]; o[1] = fc[b]; o[2] = lo[b]; o[3] = ev[b];
+    for (int r = 0; r < {m}; ++r) o[4 + r] = ss[r][b];
+  }}
+"""
+
+
+def reduced_summary(R: np.ndarray, samples: int, first: int, m: int) -> dict:
+    """The dict of `ftcontrol.simulation.lockstep.summarise` from the kernel's reduction.
+
+    Parameters
+    ----------
+    R : ndarray, shape (B, m + 4)
+        Per run: ``fault_index, fault_code, last_outside, events, sum_sq_after (m)``.
+    samples : int
+        Ticks ``N``.
+    first : int
+        First tick of the RMS window.
+    m : int
+        Channels.
+    """
+    last = R[:, 2].astype(np.int64)
+    # settle index as `ftcontrol.metrics.settle_index` defines it: 0 if never outside,
+    # -1 if outside at the last tick, else the tick after the last one outside
+    settle = np.where(last == samples - 1, -1, last + 1)
+    return {"fault_index": R[:, 0].astype(np.int64), "fault_code": R[:, 1].astype(np.int64), "settle_index": settle,
+            "events": R[:, 3].astype(np.int64), "sum_sq_after": R[:, 4 : 4 + m].copy(), "ticks_after": samples - first}
 
 
 def _api(name: str, nz: int, k: int, W: int, samples: int) -> str:
@@ -404,7 +458,8 @@ def resolve_vector_math(vector_math: str = "libmvec") -> tuple:
     return "exact", 4
 
 
-def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int, math: str) -> ca.Function:
+def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int, math: str,
+                 reduce_from: Optional[int] = None) -> ca.Function:
     """The SIMD summary run for ``lanes`` lanes, compiled and cached on disk.
 
     Parameters
@@ -420,6 +475,8 @@ def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int
         Ticks ``N``.
     math : {"exact", "libmvec"}
         See `vector_summary_source`.
+    reduce_from : int, optional
+        Reduce in the kernel, RMS window from this tick (see `vector_summary_source`).
 
     Raises
     ------
@@ -445,7 +502,7 @@ def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int
         scalar = cc.generate_c(one, scratch, "lane").read_text()
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
-    code = vector_summary_source(scalar, lanes, step.size1_in(0), model.m + 3, samples, math=math)
+    code = vector_summary_source(scalar, lanes, step.size1_in(0), model.m + 3, samples, math=math, reduce_from=reduce_from)
     flags = [OPT, isa[1], *cc.MATH_FLAGS]
 
     def build(target) -> None:
