@@ -122,32 +122,39 @@ def test_too_long_a_record_is_refused_before_allocation(monkeypatch):
 
 
 @needs_gcc
-def test_ctrl_c_interrupts_a_long_run_promptly(tmp_path):
-    """SIGINT during a 2000 s run (2e6 ticks, seconds of native code) ends the CLI with 130 within ~1 s."""
-    from symbolic.problem_file import write_problem
+def test_ctrl_c_interrupts_a_long_run_promptly():
+    """SIGINT during a 2000 s run (2e6 ticks, seconds of native code) is answered within one segment.
 
-    problem, _ = apply_overrides(ftcontrol.load_problem("manipulator"), {"duration": 2000.0})
-    toml = tmp_path / "long.toml"
-    write_problem(toml, problem)
-    driver = textwrap.dedent(f"""
-        import sys
+    The child builds and compiles the loop first, then says "ready" and starts the run, so
+    the signal lands inside it; KeyboardInterrupt then exits 130 as the CLI does.
+    """
+    driver = textwrap.dedent("""
+        import sys, time
         import ftcontrol
-        from ftcontrol.cli import main
         from ftcontrol.simulation import engine_for
-        engine_for(ftcontrol.load_problem({str(toml)!r})).kernel()  # built and compiled before the signal
+        from ftcontrol.simulation.api import apply_overrides
+        problem, _ = apply_overrides(ftcontrol.load_problem("manipulator"), {"duration": 2000.0})
+        engine_for(problem).kernel()  # built and compiled before the signal
         print("ready", flush=True)
-        sys.exit(main(["simulate", {str(toml)!r}]))
+        t0 = time.monotonic()
+        try:
+            ftcontrol.simulate(problem, verify=False, record="metrics")
+        except KeyboardInterrupt:
+            print(f"interrupted after {time.monotonic() - t0:.3f} s", flush=True)
+            sys.exit(130)
+        print("completed", flush=True)
     """)
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([os.getcwd(), os.environ.get("PYTHONPATH", "")])}
     proc = subprocess.Popen([sys.executable, "-c", driver], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         assert proc.stdout.readline().strip() == "ready", proc.stderr.read()
-        time.sleep(0.5)  # the CLI is now loading the problem or inside the run
+        time.sleep(0.5)  # inside the run: it takes > 2 s of CPU
         sent = time.monotonic()
         proc.send_signal(signal.SIGINT)
         rc = proc.wait(timeout=60)
         waited = time.monotonic() - sent
+        out = proc.stdout.read()
     finally:
         proc.kill()
-    assert rc == 130, proc.stderr.read()
-    assert waited < 10.0  # a hang guard: measured 0.0x s; the uninterrupted run takes > 2 s of CPU
+    assert rc == 130 and out.startswith("interrupted after"), (rc, out, proc.stderr.read())
+    assert waited < 10.0  # a hang guard: measured about 0.6 s including the interpreter's exit
