@@ -108,7 +108,7 @@ def main(argv=None) -> int:
     from symbolic.problem_file import load_problem
 
     problem = load_problem("manipulator")
-    result = simulate(problem, verify=False)
+    result = simulate(problem, verify=False, vector_math="exact")  # the exported C calls scalar libm
     states = result.states
     dt = problem.simulation.sample_time
     exported = build_exported_tick(problem, build_loop(problem, "proposed"), "compiled", "arm")

@@ -64,7 +64,8 @@ def store(tmp_path_factory):
 
     def reference_run(key):
         if ("sim", key) not in cache:
-            cache[("sim", key)] = simulate(problem(key), verify=False)
+            # the exported C calls scalar libm: its reference is simulate() with the same arithmetic
+            cache[("sim", key)] = simulate(problem(key), verify=False, vector_math="exact")
         return cache[("sim", key)]
 
     def exported(key, precision="double", reference="compiled"):
