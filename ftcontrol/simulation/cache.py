@@ -20,8 +20,10 @@ from typing import Callable, Optional
 
 import casadi as ca
 
-#: Loops requested by `compile_loop` in this process: ``"loop"`` (C generated and
-#: compiled or loaded from disk), ``"vm"`` (CasADi VM, no compiler asked).
+#: Compiled code requested in this process, by kind: the `cached_library` prefix
+#: (``"loop"``, ``"segment"``, ``"simd"``: built, or loaded from the disk cache),
+#: ``"loop"`` also for a `compile_loop` without a trusted cache, ``"vm"`` for a CasADi
+#: VM Function (no compiler asked).
 COMPILE_COUNTS: Counter = Counter()
 
 OPT = "-O2"  # measured on the manipulator run: 17 ms vs 31 ms at -O1, ~0.7 s of gcc either way
@@ -83,6 +85,7 @@ def cached_library(prefix: str, source: bytes, flags: str, build: Callable[[Path
     """
     from symbolic import compiler as cc
 
+    COMPILE_COUNTS[prefix] += 1
     cache = cache_directory()
     digest = hashlib.sha256(source + flags.encode() + ca.__version__.encode()).hexdigest()[:32]
     library = cache / f"{prefix}_{digest}.so"
@@ -114,12 +117,13 @@ def compile_loop(fn: ca.Function, compiled: bool) -> ca.Function:
     fn : casadi.Function
     compiled : bool
     """
-    COMPILE_COUNTS["loop" if compiled else "vm"] += 1
     if not compiled:
+        COMPILE_COUNTS["vm"] += 1
         return fn
     from symbolic import compiler as cc
 
     if cc.find_compiler() is None or cache_directory() is None:
+        COMPILE_COUNTS["loop"] += 1
         return cc.compile_function(fn, OPT)
     scratch = Path(tempfile.mkdtemp(dir=cc.private_directory()))
     try:

@@ -59,19 +59,19 @@ def test_a_three_point_eta_sweep_compiles_as_many_loops_as_one_point(problem, tm
 
 def test_observer_and_trigger_gains_share_one_engine_and_match_a_fresh_build(problem):
     _fresh()
-    engine_for(problem)
-    base_loops = COMPILE_COUNTS["loop"]
+    engine_for(problem).run()
+    base_loops = sum(COMPILE_COUNTS.values())
     tuned = {"trigger.eta": 0.9, "trigger.sigma": 0.4, "trigger.mu": 3.0, "trigger.theta0": 2.0, "trigger.m": 1e-3,
              "observer.l1": 12.0, "observer.l3": 20.0}
     warm = simulate(problem, verify=False, **tuned)
-    assert COMPILE_COUNTS["loop"] == base_loops  # nothing compiled for the new gains
+    assert sum(COMPILE_COUNTS.values()) == base_loops  # nothing compiled for the new gains
     eng = engine_for(api.apply_overrides(problem, tuned)[0])
-    assert eng.run_function is engine_for(problem).run_function
+    assert eng.kernel() is engine_for(problem).kernel()
     values = dict(zip(gain_names(eng.model), gain_values(eng.model)))
     assert values["trigger.eta"] == 0.9 and values["observer.l1"] == 12.0
     _fresh()
     cold = simulate(problem, verify=False, **tuned)  # built and compiled for these gains alone
-    assert COMPILE_COUNTS["loop"] == base_loops
+    assert sum(COMPILE_COUNTS.values()) == base_loops
     for name in ("states", "inputs", "dhat", "theta", "events"):
         np.testing.assert_array_equal(getattr(warm, name), getattr(cold, name), err_msg=name)
     assert warm.theta[0, 0] == 2.0  # theta0 is the initial state of this point, not the cached one's
@@ -81,8 +81,8 @@ def test_observer_and_trigger_gains_share_one_engine_and_match_a_fresh_build(pro
 
 def test_structure_changes_still_compile_a_new_loop(problem):
     _fresh()
-    engine_for(problem)
-    n = COMPILE_COUNTS["loop"]
-    engine_for(dataclasses.replace(problem, trigger=dataclasses.replace(problem.trigger, kind="static")))
-    engine_for(api.apply_overrides(problem, {"observer.alpha2": 0.7})[0])  # an exponent shapes the graph
-    assert COMPILE_COUNTS["loop"] == n + 2
+    engine_for(problem).run()
+    n = sum(COMPILE_COUNTS.values())
+    engine_for(dataclasses.replace(problem, trigger=dataclasses.replace(problem.trigger, kind="static"))).run()
+    engine_for(api.apply_overrides(problem, {"observer.alpha2": 0.7})[0]).run()  # an exponent shapes the graph
+    assert sum(COMPILE_COUNTS.values()) == n + 2
