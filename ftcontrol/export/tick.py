@@ -32,7 +32,7 @@ from ftcontrol.simulation import LoopModel, controller_tick
 BLOCK_DOCS = {
     "xi": "observer state xi per channel (Eq. 8); z = x_n - xi",
     "dhat": "disturbance estimate Dhat per channel (Eq. 9), in units of x_n per second (it enters x_n')",
-    "theta": "dynamic-trigger state theta per channel (Eq. 28; 0 for other triggers)",
+    "theta": "trigger state theta per channel (Eq. 28 for the dynamic rule; the integral for the integral rule; 0 if none)",
     "v_held": "channel command v held since each channel's last event",
     "u_cmd": "physical command held (before saturation), in input units",
     "k_last": "tick index round(t / dt) of each channel's last event (-1e9 before the first)",
