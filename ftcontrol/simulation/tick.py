@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ..triggers import theta_step, wants_event
 from .actuator import all_finite, delay_fifo
 from .integrators import get_integrator
 from .layout import StateLayout, any_of, record_sizes
@@ -99,7 +98,7 @@ def trigger_error(model, t, x, v, u_star):
 def _decide(model, j, eps, e_n, theta, k_last, started):
     """Which channels transmit at tick ``j`` (trigger, dwell, first tick, scope)."""
     trig = model.trigger
-    want = wants_event(trig, eps, e_n, theta)
+    want = trig.rule.event(trig, eps, e_n, theta)  # the registered rule (ftcontrol.triggers)
     if trig.dwell_samples > 0:
         want = ca.logic_and(want, (j - k_last) >= trig.dwell_samples)
     fire = ca.logic_or(want, started == 0)  # t = 0 always transmits
@@ -172,7 +171,7 @@ def build_controller_tick(model, runtime_gains: bool = True) -> ca.Function:
     xi_new, dhat_new = model.observer.step(dt, xi, dhat, x_n, v_obs, f_n, g_n)
     c_new = c + dt * c_dot
     # 9. theta, with the post-reset eps.
-    theta_new, clipped = theta_step(model.trigger, dt, theta, e_n, eps_post, fire)
+    theta_new, clipped = model.trigger.rule.update(model.trigger, dt, theta, e_n, eps_post, fire)
     k_last_new = ca.if_else(fire, j, a["k_last"])
     internal_ok = all_finite(ca.vertcat(xi_new, dhat_new, theta_new, c_new))
     fault = ca.if_else(all_finite(u_star) == 0, 2, ca.if_else(internal_ok == 0, 5, 0))

@@ -22,8 +22,6 @@ from __future__ import annotations
 import importlib
 import pkgutil
 
-from symbolic.settings import TriggerSettings
-
 from .base import REGISTRY, TriggerRule, TriggerSpec, register, rule_for
 
 for _info in pkgutil.iter_modules(__path__):
@@ -31,56 +29,4 @@ for _info in pkgutil.iter_modules(__path__):
         importlib.import_module(f"{__name__}.{_info.name}")
 
 
-def wants_event(spec: TriggerSpec, eps, e_n, theta):
-    """The per-channel event test of the spec's rule (without dwell and scope).
-
-    Parameters
-    ----------
-    spec : TriggerSpec
-    eps, e_n, theta : casadi.SX
-        Pre-reset hold error, last backstepping error, rule state.
-
-    Returns
-    -------
-    casadi.SX
-        1 for "transmit", per channel.
-    """
-    return spec.rule.event(spec, eps, e_n, theta)
-
-
-def theta_step(spec: TriggerSpec, dt: float, theta, e_n, eps_post, fire=None):
-    """One step of the rule's state ``theta`` over a sample.
-
-    Parameters
-    ----------
-    spec : TriggerSpec
-    dt : float
-        Sample time.
-    theta, e_n, eps_post : casadi.SX
-        Current ``theta``, the last backstepping error, the post-reset hold error.
-    fire : casadi.SX, optional
-        1 where the channel transmitted at this tick (rules that reset at events need it).
-
-    Returns
-    -------
-    theta_next, clipped : casadi.SX
-        ``clipped`` is 1 where a projection ``theta <- max(theta, 0)`` was active.
-    """
-    return spec.rule.update(spec, dt, theta, e_n, eps_post, theta * 0 if fire is None else fire)
-
-
-def euler_positivity_limit(settings: TriggerSettings) -> float:
-    """Largest sample time for which Euler keeps a Girard ``theta`` nonnegative: ``1/(mu+sigma)``.
-
-    Parameters
-    ----------
-    settings : TriggerSettings
-
-    Returns
-    -------
-    float
-    """
-    return 1.0 / (settings.mu + settings.sigma)
-
-
-__all__ = ["REGISTRY", "TriggerRule", "TriggerSpec", "register", "rule_for", "wants_event", "theta_step", "euler_positivity_limit"]
+__all__ = ["REGISTRY", "TriggerRule", "TriggerSpec", "register", "rule_for"]
