@@ -25,6 +25,11 @@ GainStatus = Literal["nonzero", "vanishes", "unknown"]
 
 #: The time symbol shared by every plant and reference expression.
 TIME = sp.Symbol("t", real=True)
+#: Largest ``depth x derivatives`` of a term: the derivation differentiates ``f_i``, ``g_i``
+#: ``n - 1 - i`` times and its work grows like ``depth^derivatives``. Measured on nested
+#: ``sin`` in ``f_1`` (2 loaded cores): n = 2, depth 100: 3 s; n = 3, depth 60: 8 s;
+#: n = 4, depth 25: 18 s, depth 35: 52 s, depth 50: 140 s.
+MAX_DEPTH_TIMES_DERIVATIVES = 100
 
 
 @dataclass(frozen=True)
@@ -147,9 +152,32 @@ class StrictFeedbackPlant:
                 unknown = sorted(str(s) for s in free - allowed)
                 if unknown:
                     raise PlantStructureError(term, f"uses unknown name(s) {', '.join(unknown)}; declared: states, parameters and t")
+        self._check_derivation_work()
         for i, gi in enumerate(self.g):
             if sp.simplify(gi) == 0:
                 raise PlantStructureError(f"g[{i}]", "is identically zero, so the chain is not controllable through this step")
+
+    def _check_derivation_work(self) -> None:
+        """Refuse terms the derivation would differentiate too deeply (see `MAX_DEPTH_TIMES_DERIVATIVES`).
+
+        Backstepping differentiates ``f_i`` and ``g_i`` ``n - 1 - i`` times (0-based
+        ``i``) on the way to ``u*``, and each derivative of a nested expression
+        multiplies its size by about its depth, so the work grows like
+        ``depth^(n-1-i)``.
+        """
+        from .expressions import expression_depth
+
+        for kind, exprs in (("f", self.f), ("g", self.g)):
+            for i, expr in enumerate(exprs):
+                times = self.n - 1 - i
+                depth = expression_depth(expr)
+                if times >= 1 and depth * times > MAX_DEPTH_TIMES_DERIVATIVES:
+                    raise PlantStructureError(
+                        f"{kind}[{i}]",
+                        f"is nested {depth} levels deep and the derivation differentiates it {times} time(s); depth x "
+                        f"derivatives may be at most {MAX_DEPTH_TIMES_DERIVATIVES} (here {depth * times}): flatten it, or "
+                        "move the nesting to a later step of the chain",
+                    )
 
     # ------------------------------------------------------------------ gains
     def gain_proofs(self, samples: int = 256, seed: int = 0) -> tuple[GainProof, ...]:

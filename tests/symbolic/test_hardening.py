@@ -80,3 +80,21 @@ def test_the_deepest_accepted_expression_derives_checks_and_simulates(tmp_path, 
         assert "RecursionError" not in capsys.readouterr().err
     with pytest.raises(InputError, match=f"nested {MAX_EXPRESSION_DEPTH + 1} levels deep.*at most {MAX_EXPRESSION_DEPTH}"):
         loads_problem(CHAIN.format(f=_nested(MAX_EXPRESSION_DEPTH + 1)))
+
+
+def _chain(n: int, f1: str) -> str:
+    states = ", ".join(f'"x{i + 1}"' for i in range(n))
+    f = ", ".join([f'"{f1}"'] + ['"0"'] * (n - 1))
+    return f'[plant]\nstates = [{states}]\ninput = "u"\nf = [{f}]\n'
+
+
+def test_derivation_work_is_bounded_by_depth_times_derivatives():
+    """f_1 of a third-order chain is differentiated twice: depth 50 derives, 51 is refused naming the budget."""
+    from symbolic.backstepping import derive_channels
+    from symbolic.plant import MAX_DEPTH_TIMES_DERIVATIVES
+
+    limit = MAX_DEPTH_TIMES_DERIVATIVES // 2
+    (law,) = derive_channels(loads_problem(_chain(3, _nested(limit))))
+    assert law.u_star.free_symbols
+    with pytest.raises(InputError, match=rf"plant.f\[0\]: is nested {limit + 1} levels deep .* 2 time\(s\)"):
+        loads_problem(_chain(3, _nested(limit + 1)))
