@@ -65,7 +65,7 @@ def browser():
 
 @pytest.fixture(scope="module")
 def page(server, browser):
-    pg = browser.new_page(viewport={"width": 1300, "height": 1000})
+    pg = browser.new_page(viewport={"width": 1300, "height": 1000}, permissions=["clipboard-read", "clipboard-write"])
     problems = []
     pg.on("pageerror", lambda e: problems.append(f"page error: {e}"))
     pg.on("console", lambda m: problems.append(f"console {m.type}: {m.text}") if m.type == "error" else None)
@@ -117,6 +117,12 @@ def settle(pg, quiet: float = 1.5, timeout: float = 90.0) -> None:
     raise AssertionError(f"the page did not settle: {last}")
 
 
+def computed_ms(pg) -> float:
+    """The server's own time for the shown result (validate, simulate, check), from the status line."""
+    text = pg.locator(".ftx-status").inner_text()
+    return 1e3 * float(text.split("updated in ")[1].split(" s")[0])
+
+
 def slider_step(pg, key: str, presses: int = 1) -> float:
     """Press ArrowRight on a field's slider handle; return the ms until the error plot's data changed."""
     pg.evaluate("window.__old = Bokeh.documents[0].get_model_by_name('ftx-e1-0').data.v")
@@ -146,20 +152,27 @@ def test_the_page_loads_with_the_verdict_bounds_law_and_plots(page, base):
 
 
 def test_a_slider_change_updates_the_verdict_and_the_plot(page, base, capsys):
-    latencies = []
+    latencies, server_side = [], []
     for _ in range(4):
         before = data(page, "ftx-e1-0")
         latencies.append(slider_step(page, "controller.k1"))
         settle(page, quiet=0.5)
         assert not np.array_equal(data(page, "ftx-e1-0"), before)
+        server_side.append(computed_ms(page))
     texts = texts_on_screen(page, base)
     assert float(texts["controller.k1"]) == pytest.approx(float(base.controller.k1[0]) + 0.4)
     expected = evaluate.check_view(build(base, texts).problem).bounds
     assert page.locator(".ftx-T_star").inner_text() == f"{expected['T_star']:.3g} s"
     assert expected["T_star"] != evaluate.check_view(base).bounds["T_star"]  # the bound moved with the gain
+    runtime = []  # trigger and observer gains are runtime inputs of the loop: no rebuild
+    for key in ("trigger.eta", "observer.l1"):
+        runtime.append(slider_step(page, key))
+        settle(page, quiet=0.5)
+        server_side.append(computed_ms(page))
     with capsys.disabled():
-        print(f"\nexplore: slider change -> updated plot in the browser: {', '.join(f'{x:.0f}' for x in latencies)} ms "
-              f"(median {statistics.median(latencies):.0f} ms)")
+        print(f"\nexplore: slider change -> updated plot in the browser: k1 (loop rebuilt) {', '.join(f'{x:.0f}' for x in latencies)} ms "
+              f"(median {statistics.median(latencies):.0f} ms); eta, l1 (runtime gains) {', '.join(f'{x:.0f}' for x in runtime)} ms; "
+              f"of which the server computed {', '.join(f'{x:.0f}' for x in server_side)} ms")
     # a gain that breaks a necessary condition: verdict and failing row
     field = page.locator(".ftx-text-controller-gamma1 input")
     field.fill("1.2")
@@ -205,3 +218,22 @@ def test_fifty_rapid_changes_end_on_the_newest_plot(page, base, server, capsys):
     with capsys.disabled():
         print(f"explore: server memory (RSS) after 50 rapid changes: {rss:.0f} MiB")
     assert rss < 4096  # a leak guard, not a goal
+
+
+def test_save_never_overwrites_and_the_command_is_copied(page, base, tmp_path):
+    page.get_by_text("Save / CLI").click()
+    target = tmp_path / "explored.toml"
+    path = page.locator(".ftx-save-path input")
+    path.fill(str(target))
+    path.press("Enter")
+    page.locator(".ftx-save button").click()
+    page.locator(".ftx-saved").wait_for(timeout=30_000)
+    saved = load_problem(target)
+    assert saved.controller.k3 == build(base, texts_on_screen(page, base)).problem.controller.k3
+    before = target.read_bytes()
+    page.locator(".ftx-save button").click()
+    page.locator(".ftx-save-error").get_by_text("exists; tick 'overwrite'").wait_for(timeout=30_000)
+    assert target.read_bytes() == before
+    page.locator(".ftx-copy button").click()
+    copied = page.evaluate("navigator.clipboard.readText()")
+    assert copied == f"ftcontrol check {target}\nftcontrol simulate {target} --plot\n"  # the file now holds the screen
