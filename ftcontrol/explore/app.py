@@ -287,7 +287,7 @@ class ExplorerApp:
         self.cli.value = cli_command(self.problem, self.saved_path or result["origin"], self.save_path.value.strip() or "explored.toml")
         state = "ready" if latest else "overtaken"
         note = f"run {run.status} ({html.escape(run.message)}), updated in {result['seconds']:.2f} s" if latest else "a newer change is computing ..."
-        self.status.object = (f"<span class='ftx-state' data-state='{state}' data-gen='{generation}' "
+        self.status.object = (f"<span class='ftx-state' data-state='{state}' data-gen='{generation}' data-seconds='{result['seconds']:.4f}' "
                               f"data-settling='{run.settling_time if run.settling_time is not None else ''}'>{note}</span>")
 
     def _show_check(self, check, generation: int) -> None:

@@ -17,10 +17,11 @@ from symbolic.problem import Problem
 #: At most this many points per line are sent to the browser (the run has ~10^4).
 PLOT_POINTS = 2000
 
-#: CasADi VM (True would compile C): on the manipulator a changed gain costs about
-#: 0.4 s to build and run on the VM against about 1.9 s with the C compile, while a
-#: run of an already built loop is 0.03-0.1 s either way; the explorer rebuilds the
-#: loop on nearly every change, so the VM is faster to the screen.
+#: CasADi VM (True would compile C). A changed controller gain, sample time or initial
+#: state rebuilds the loop: on the manipulator about 0.4 s on the VM against about 1.9 s
+#: with the C compile (idle machine). Trigger and observer gains are runtime inputs of
+#: the loop (`ftcontrol.simulation.runtime`), so those changes reuse the built engine
+#: and only run it (0.1-0.2 s on the VM).
 COMPILED = False
 
 #: One computation at a time across browser sessions (the engine caches are per process).

@@ -119,8 +119,8 @@ def settle(pg, quiet: float = 1.5, timeout: float = 90.0) -> None:
 
 def computed_ms(pg) -> float:
     """The server's own time for the shown result (validate, simulate, check), from the status line."""
-    text = pg.locator(".ftx-status").inner_text()
-    return 1e3 * float(text.split("updated in ")[1].split(" s")[0])
+    seconds = pg.locator(".ftx-status [data-state]").first.get_attribute("data-seconds")
+    return 1e3 * float(seconds) if seconds else float("nan")
 
 
 def slider_step(pg, key: str, presses: int = 1) -> float:
