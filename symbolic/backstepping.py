@@ -12,8 +12,8 @@ so that along the nominal plant (``D = Dhat``)
 
 and with ``V = sum e_i^2 / 2``, ``V' = -sum e_i K_i(e_i) + (1 - c) sum g_i e_i e_{i+1}``:
 ``c = 1`` (``coupling = "standard"``) cancels the cross terms exactly; ``c = 0``
-(``"paper"``) is the paper's law, whose cross terms must be dominated (math-audit C1).
-The ``sgn`` compensation of Eq. (23) is not used (audit C6/C8); the channel has no
+(``"paper"``) is the paper's law, whose cross terms must be dominated (errata C1).
+The ``sgn`` compensation of Eq. (23) is not used (errata C6/C8); the channel has no
 ``Delta f_i``.
 
 ``alpha_{i-1}'`` is the exact total derivative along the known dynamics,
@@ -413,7 +413,7 @@ def derive(
     if mode == "raw":
         msg = (
             f"singularity='raw' (paper-literal): for n >= 2 alpha_1' contains |e_1|^{float(g1) - 1:g}, so u* is "
-            "unbounded near e_1 = 0 (math-audit section 3); use 'patched' or 'filter' for a bounded law"
+            "unbounded near e_1 = 0 (errata R5); use 'patched' or 'filter' for a bounded law"
         )
         if n >= 2:
             _warnings.warn(msg, SingularityWarning, stacklevel=2)
@@ -569,7 +569,7 @@ def _derive_filtered(plant, yr, settings, refs, ref_derivs, dhat, c, K, taken, n
         ac0.append(val)
     notes.append(
         f"singularity='filter': alpha_i' is replaced by the command filter (tau = {float(tau):g}); the tracking "
-        "error carries an O(tau sup|alpha_i^0'|) residual (math-audit section 3, remedy 2)"
+        "error carries an O(tau sup|alpha_i^0'|) residual (errata R5, remedy 2)"
     )
     return DerivedLaw(
         plant=plant,

@@ -355,7 +355,7 @@ def patch_coefficients_hermite(a: float, w: float, smoothness: int) -> tuple:
     """Coefficients ``c_j`` of the odd patch ``s(e) = sum_{j<=m} c_j e^(2j+1)``.
 
     Solved as a Hermite interpolation problem: ``s^(d)(w) = sig^(d)(w, a)`` for
-    ``d = 0..m`` (math-audit section 3; ``m = 1`` is the audit's cubic, ``m = 2`` its
+    ``d = 0..m`` (errata R5; ``m = 1`` is the errata's cubic, ``m = 2`` its
     quintic). Written with ``c_j = b_j w^(a - 2j - 1)``, the system for ``b`` is
     ``sum_j (2j+1)_d b_j = (a)_d`` with falling factorials, independent of ``w``.
     This is a separate construction from `symbolic.sig.patch_coefficients` (a Taylor

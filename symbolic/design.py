@@ -36,7 +36,7 @@ def lyapunov_exponents(gamma1: float, gamma2: float) -> tuple[float, float]:
 def default_patch_smoothness(n: int) -> int:
     """``m`` of the patch: C1 cubic for ``n <= 2``, ``C^(n-1)`` for ``n >= 3`` (quintic at ``n = 3``).
 
-    ``alpha_1`` is differentiated ``n - 1`` times on the way to ``u*`` (audit section 2.3:
+    ``alpha_1`` is differentiated ``n - 1`` times on the way to ``u*`` (errata R3:
     ``alpha_i`` must be ``C^(n-i)``), so ``u*`` is continuous only with ``m >= n - 1``.
 
     Parameters
@@ -57,9 +57,9 @@ def patch_plan(n: int, gamma1: float, gamma2: float, smoothness: Optional[int] =
 
     The one place the patch rule lives (both derivation routes and the checker read
     it). ``None`` means "not patched": ``gamma1 < 1`` is patched in every step, ``u*``
-    included (audit section 3: a Lipschitz ``u*`` for the trigger); for ``n >= 3``,
-    ``gamma2`` is patched in step ``i < n`` when ``gamma2 < n - i + 1`` (audit section
-    2.3: ``alpha_i`` must be ``C^(n-i)``) unless it is an odd integer (then
+    included (errata R5: a Lipschitz ``u*`` for the trigger); for ``n >= 3``,
+    ``gamma2`` is patched in step ``i < n`` when ``gamma2 < n - i + 1`` (errata R3:
+    ``alpha_i`` must be ``C^(n-i)``) unless it is an odd integer (then
     ``sig(e, gamma2) = e^gamma2`` is a polynomial).
 
     Parameters

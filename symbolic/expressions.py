@@ -16,7 +16,7 @@ Grammar accepted (everything else is rejected with a message naming the field):
 Exponents of ``**`` must be numeric literals with ``|p| <= 64``, and the product of
 nested exponents is capped too, so that ``((9**9)**9)**9`` cannot expand into a
 huge number. A non-integer power of a base that SymPy cannot prove ``>= 0`` is
-rejected: write ``sig(x, a)`` or ``abs(x)**a`` (the audit's rule that no fractional
+rejected: write ``sig(x, a)`` or ``abs(x)**a`` (the errata's rule that no fractional
 power of a negative number is ever taken).
 
 Float literals become `sympy.Float`; float *exponents* become exact `sympy.Rational`

@@ -12,7 +12,7 @@ only fixes the product ``C q'``, which is checked against Lagrange's equations.
 `computed_torque_plant` then splits the system into one double-integrator channel
 per joint by computed-torque pre-compensation ``tau = M v + C q' + G``, so that
 ``q_j'' = v_j + D_j`` with the lumped disturbance ``D = M^{-1}(q) d``
-(math-audit F8). See ``docs/models.md`` for why a held or saturated torque adds
+(errata F8). See ``docs/models.md`` for why a held or saturated torque adds
 nothing to ``D``.
 """
 from __future__ import annotations
@@ -284,7 +284,7 @@ def computed_torque_plant(model: EulerLagrangeModel, name: Optional[str] = None)
     Pre-compensation ``tau = Phi(x, v) = M(q) v + C(q, qd) qd + G(q)`` turns Eq. 44
     into ``q_j'' = v_j + D_j`` for every joint ``j``, with
 
-        D = M^{-1}(q) d                                    (math-audit F8).
+        D = M^{-1}(q) d                                    (errata F8).
 
     Channel ``j`` has states ``(q_j, qd_j)``, input ``v_j``, ``f = (0, 0)`` and
     ``g = (1, 1)``. The physical state is interleaved,

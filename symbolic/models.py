@@ -291,7 +291,7 @@ def two_link_manipulator(values: Mapping[str, float]) -> MultiChannelPlant:
     """The paper's two-link manipulator (Eqs. 44-47) as two computed-torque channels.
 
     ``x = (q1, q1', q2, q2')``; channel ``j`` is ``q_j'' = v_j + D_j`` with
-    ``D = M(q)^{-1} d`` (math-audit F8). See `computed_torque_plant`.
+    ``D = M(q)^{-1} d`` (errata F8). See `computed_torque_plant`.
 
     Parameters
     ----------

@@ -10,7 +10,7 @@ A *multi-channel plant* couples several channels to one physical model
 computed-torque pre-compensation of an Euler-Lagrange system, where each channel
 sees ``q_j'' = v_j + D_j``). The map's inverse recovers the channel inputs actually
 applied from the physical inputs actually applied, which is what the observer needs
-(math-audit section 5: the FTDO is driven by the *applied* input).
+(errata R6: the FTDO is driven by the *applied* input).
 """
 from __future__ import annotations
 

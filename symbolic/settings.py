@@ -44,9 +44,9 @@ class ControllerSettings:
         Exponents, ``0 < gamma1 < 1 < gamma2`` for the fixed-time form.
     coupling : {"standard", "paper"}
         ``"standard"`` adds ``-g_{i-1} e_{i-1}`` to each step (cancels cross terms,
-        math-audit C1); ``"paper"`` is Eqs. (21)-(25) literally.
+        errata C1); ``"paper"`` is Eqs. (21)-(25) literally.
     singularity : {"patched", "raw", "filter"}
-        How ``sig(e, gamma)`` with ``gamma < 1`` is made differentiable (audit section 3).
+        How ``sig(e, gamma)`` with ``gamma < 1`` is made differentiable (errata R5).
     patch_width : float
         Half-width ``varpi`` of the polynomial patch around ``e = 0``.
     filter_time_constant : float
@@ -58,11 +58,11 @@ class ControllerSettings:
     k1: tuple[float, ...] = setting((5.0,), per="steps", equation="(21)-(25)", condition=Condition("C2", POSITIVE))
     k2: tuple[float, ...] = setting((3.0,), per="steps", equation="(21)-(25)", condition=Condition("C2", POSITIVE))
     k3: tuple[float, ...] = setting((4.0,), per="steps", equation="(21)-(25)", condition=Condition("C2", NONNEGATIVE))
-    gamma1: float = setting(0.6, equation="(21); audit 2.3", condition=Condition("C1", Range(0.0, 1.0)))
-    gamma2: float = setting(1.4, equation="(21); audit 2.3", condition=Condition("C1", Range(1.0, None)))
+    gamma1: float = setting(0.6, equation="(21); errata R3", condition=Condition("C1", Range(0.0, 1.0)))
+    gamma2: float = setting(1.4, equation="(21); errata R3", condition=Condition("C1", Range(1.0, None)))
     coupling: Coupling = setting("standard", equation="(21)-(25)")
-    singularity: Singularity = setting("patched", equation="audit 3")
-    patch_width: float = setting(0.02, range=POSITIVE, equation="audit 3")
+    singularity: Singularity = setting("patched", equation="errata R5")
+    patch_width: float = setting(0.02, range=POSITIVE, equation="errata R5")
     filter_time_constant: float = setting(0.01, unit="s", range=POSITIVE)
 
     @property
@@ -140,9 +140,9 @@ class ObserverSettings:
     l2: float = setting(5.0, equation="(8)-(9)", condition=Condition("O1", POSITIVE))
     l3: float = setting(10.0, equation="(8)-(9)", condition=Condition("O1", POSITIVE))
     l4: float = setting(6.0, equation="(8)-(9)", condition=Condition("O1", POSITIVE))
-    alpha2: float = setting(0.6, equation="Thm 1; audit 2.2, B9",
+    alpha2: float = setting(0.6, equation="Thm 1; errata R2, B9",
                             condition=Condition("O2", Range(0.0, 1.0), paper=Range(0.5, 1.0), paper_equation="Thm 1"))
-    beta2: float = setting(1.4, equation="Thm 1; audit 2.2, B9",
+    beta2: float = setting(1.4, equation="Thm 1; errata R2, B9",
                            condition=Condition("O3", Range(1.0, None), paper=Range(1.0, 1.5), paper_equation="Thm 1"))
     alpha1: Optional[float] = setting(None, equation="(8)")
     beta1: Optional[float] = setting(None, equation="(8)")
@@ -176,7 +176,7 @@ TRIGGER_KINDS = {
         Variant("dynamic", "transmit when eps^2 > sigma theta + eta e_n^2 + m, theta by Eq. (28)",
                 uses=(*_THETA_FIELDS, "sign", "projection"), findings=("D1", "D2", "D3", "D4"), equation="(26)-(28)", theta=True),
         Variant("fixed_time", "the dynamic trigger with -mu1 theta^p - mu2 theta^q in theta' (FT-DETM), Girard's sign, projected",
-                uses=(*_THETA_FIELDS, "mu1", "mu2"), findings=("D1", "D2", "D3", "D4", "D6"), equation="audit 2.4", theta=True),
+                uses=(*_THETA_FIELDS, "mu1", "mu2"), findings=("D1", "D2", "D3", "D4", "D6"), equation="errata R4", theta=True),
         Variant("integral", "transmit when the integral of eps^2 - eta e_n^2 - m since the last event exceeds 0",
                 uses=("eta", "m", "dwell", "scope", "rho"), findings=("D1", "D4", "D7"),
                 equation="Mousavi, Ghodrat and Marquez, IET Control Theory Appl. 2015",
@@ -188,7 +188,7 @@ TRIGGER_KINDS = {
 
 @dataclass(frozen=True)
 class TriggerSettings:
-    """Event-triggering mechanism, Eqs. (26)-(28) and math-audit section 2.4.
+    """Event-triggering mechanism, Eqs. (26)-(28) and errata R4.
 
     Trigger when ``eps^2 > sigma*theta + eta*e_n^2 + m`` (``kind = "dynamic"``) or
     ``eps^2 > eta*e_n^2 + m`` (``"static"``); ``"periodic"`` transmits every sample;
@@ -210,9 +210,9 @@ class TriggerSettings:
         ``theta' = -mu theta + eta e_n^2 + m - eps^2`` (default); ``"paper"``:
         Eq. (28) literally, ``theta' = -mu theta + eps^2 - eta e_n^2``.
     projection : bool
-        Clip ``theta`` at 0 after each update (audit D2, "P+proj").
+        Clip ``theta`` at 0 after each update (errata D2, "P+proj").
     m : float
-        Absolute threshold ``m >= 0`` (audit D3/D4).
+        Absolute threshold ``m >= 0`` (errata D3/D4).
     dwell : float
         Minimum time between two events, in seconds (0 = none).
     scope : {"channel", "vector"}
@@ -236,15 +236,15 @@ class TriggerSettings:
     sigma: float = setting(0.1, equation="(27)", condition=Condition("D1", POSITIVE))
     mu: float = setting(2.0, unit="1/s", equation="(28)", condition=Condition("D1", POSITIVE))
     theta0: float = setting(1.0, equation="(28)", condition=Condition("D1", NONNEGATIVE))
-    sign: TriggerSign = setting("girard", equation="(28); audit D1, D2")
-    projection: bool = setting(False, equation="audit D2")
-    m: float = setting(0.0, equation="audit 2.4", condition=Condition("D1", NONNEGATIVE))
-    dwell: float = setting(0.0, unit="s", range=NONNEGATIVE, equation="audit 2.4", condition=Condition("D1", NONNEGATIVE))
+    sign: TriggerSign = setting("girard", equation="(28); errata D1, D2")
+    projection: bool = setting(False, equation="errata D2")
+    m: float = setting(0.0, equation="errata R4", condition=Condition("D1", NONNEGATIVE))
+    dwell: float = setting(0.0, unit="s", range=NONNEGATIVE, equation="errata R4", condition=Condition("D1", NONNEGATIVE))
     scope: TriggerScope = setting("channel")
     error_units: ErrorUnits = setting("channel", equation="(26)")
-    rho: Optional[float] = setting(None, range=POSITIVE, equation="audit 2.3")
-    mu1: float = setting(0.0, unit="1/s", equation="audit 2.4")
-    mu2: float = setting(0.0, unit="1/s", equation="audit 2.4")
+    rho: Optional[float] = setting(None, range=POSITIVE, equation="errata R3")
+    mu1: float = setting(0.0, unit="1/s", equation="errata R4")
+    mu2: float = setting(0.0, unit="1/s", equation="errata R4")
 
     def __post_init__(self) -> None:
         # TriggerSettings(sign="ft") built in Python: the same rewrite as in a file.

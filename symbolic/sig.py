@@ -7,7 +7,7 @@ no derivative of a derived control law ever contains ``DiracDelta`` or ``sign'``
   with ``d/dx sig(x, a) = a abspow(x, a - 1)``;
 * `abspow` ``(x, b) = |x|^b``, with ``d/dx abspow(x, b) = b sig(x, b - 1)``;
 * `PatchedSig` ``(x, a, w, m, d)``: the ``d``-th derivative of the ``C^m`` odd
-  polynomial patch of ``sig(x, a)`` on ``|x| < w`` (math-audit section 3), equal to
+  polynomial patch of ``sig(x, a)`` on ``|x| < w`` (errata R5), equal to
   the ``d``-th derivative of ``sig(x, a)`` for ``|x| >= w``.
 
 Numerically all three are real for negative ``x``: they evaluate (``evalf``,
@@ -22,7 +22,7 @@ near ``w > 0``), so ``p`` is the degree-``m`` Taylor polynomial of ``h`` at ``z0
 
     p(z) = sum_{k=0}^{m} binom(c, k) z0^(c - k) (z - z0)^k.
 
-``m = 1`` gives the audit's cubic and ``m = 2`` its quintic (both checked in the
+``m = 1`` gives the errata's cubic and ``m = 2`` its quintic (both checked in the
 tests). For ``a < 1`` every term of ``p`` and ``-p'`` is positive on ``[0, z0]``,
 so ``s(e)/e`` decreases in ``|e|`` and ``e s(e) >= w^(a-1) e^2``, which gives the
 residual bound `patch_residual_bound` for every ``m``.
@@ -262,7 +262,7 @@ def patch_coefficients(a: Number, width: Number, smoothness: int) -> tuple:
     -------
     tuple of sympy.Expr
         ``(c_0, ..., c_m)``. For ``m = 1``: ``((3-a)/2 w^(a-1), -(1-a)/2 w^(a-3))``
-        (math-audit section 3, cubic); for ``m = 2`` the audit's quintic.
+        (errata R5, cubic); for ``m = 2`` the errata's quintic.
     """
     m = int(smoothness)
     if m < 1:
@@ -286,7 +286,7 @@ def _falling(a: sp.Expr, d: int) -> sp.Expr:
 
 
 class PatchedSig(sp.Function):
-    """``d``-th derivative of the ``C^m`` patched signed power (math-audit section 3).
+    """``d``-th derivative of the ``C^m`` patched signed power (errata R5).
 
     ``PatchedSig(x, a, w, m, 0)`` is ``s(x)`` for ``|x| < w`` (the odd polynomial of
     `patch_coefficients`) and ``sig(x, a)`` for ``|x| >= w``; ``PatchedSig(x, a, w, m, d)``
@@ -440,7 +440,7 @@ class PatchedSig(sp.Function):
 
 
 def patched_sig(x: sp.Expr, a: Number, width: Number, smoothness: int = 1, *, piecewise: bool = False) -> sp.Expr:
-    """Singularity-free replacement of ``sig(x, a)`` on ``|x| < width`` (math-audit section 3).
+    """Singularity-free replacement of ``sig(x, a)`` on ``|x| < width`` (errata R5).
 
     Parameters
     ----------
@@ -469,7 +469,7 @@ def patched_sig(x: sp.Expr, a: Number, width: Number, smoothness: int = 1, *, pi
 
 
 def patch_residual_bound(a: float, width: float) -> float:
-    """Residual bound ``g(w) = (1-a)/2 ((1+a)/2)^((1+a)/(1-a)) w^(1+a)`` (math-audit section 3).
+    """Residual bound ``g(w) = (1-a)/2 ((1+a)/2)^((1+a)/(1-a)) w^(1+a)`` (errata R5).
 
     ``|e|^(1+a) - e s(e) <= g(w)`` for every ``e`` and every patch ``s`` with
     ``e s(e) >= w^(a-1) e^2`` on ``|e| < w`` (equality outside the band): it is the

@@ -1,8 +1,8 @@
 """Backstepping conditions C1-C8 and the controller-phase settling-time bounds.
 
-Corrected conditions are those of math-audit section 2.3; the paper's literal
+Corrected conditions are those of errata R3; the paper's literal
 Eq. (30) constants are computed by `paper_bounds`. Channels are checked one by one
-with ``N = n_j`` and the headline bound is the channel maximum (audit section 2,
+with ``N = n_j`` and the headline bound is the channel maximum (errata R3,
 checklist T1); the stacked variant uses one Lyapunov function with ``N = sum n_j``.
 """
 from __future__ import annotations
@@ -20,7 +20,7 @@ from .lemmas import aggregation_constants, patch_residual, t_l1, t_phi, t_star, 
 
 
 def detm_bracket(inp: Inputs) -> float:
-    """Quadratic cost of ``e_n eps`` in ``c_n``: ``rho/2 + eta/(2 rho)`` (audit 2.3, 2.4).
+    """Quadratic cost of ``e_n eps`` in ``c_n``: ``rho/2 + eta/(2 rho)`` (errata R3, R4).
 
     From ``e_n eps <= rho/2 e_n^2 + eps^2/(2 rho)`` and, between events,
     ``eps^2 <= sigma theta + eta e_n^2 + m``. Periodic transmission has no hold
@@ -43,7 +43,7 @@ def detm_bracket(inp: Inputs) -> float:
 
 
 def coupling_costs(ch: Channel, coupling: str, bracket: float, rho_D: float) -> tuple[tuple[float, ...], bool]:
-    """The quadratic costs ``c_1..c_n`` of audit section 2.3 for one channel.
+    """The quadratic costs ``c_1..c_n`` of errata R3 for one channel.
 
     Paper structure: the cross terms ``g_i e_i e_{i+1}`` (i < n) are dominated by
     ``|g_i|/2 (e_i^2 + e_{i+1}^2)``, i.e. ``c = (1/2, 1, ..., 1, 1/2)`` for unit gains.
@@ -97,13 +97,13 @@ class ChannelBound:
     k1_tilde, k2_tilde : tuple of float
         Effective gains after deficit absorption (`absorb`).
     a1, a2 : float
-        Aggregated decay constants of ``V' <= -a1 V^p - a2 V^q`` (audit C5).
+        Aggregated decay constants of ``V' <= -a1 V^p - a2 V^q`` (errata C5).
     T_L1 : float
         Lemma 1 bound, Eq. (2), in seconds.
     T_star : float
-        Least bound ``T*`` (audit A2), in seconds.
+        Least bound ``T*`` (errata A2), in seconds.
     T_phi : float
-        Practical bound ``T(phi)`` (audit A1, 2.1), in seconds.
+        Practical bound ``T(phi)`` (errata A1, R1), in seconds.
     """
 
     name: str
@@ -173,7 +173,7 @@ def gain_sign_findings(inp: Inputs) -> list[Finding]:
 
 
 def absorb(ch: Channel, costs: tuple, label: str) -> tuple[list[Finding], Optional[tuple], Optional[tuple]]:
-    """C3 with deficit absorption (audit 2.3) for one channel.
+    """C3 with deficit absorption (errata R3) for one channel.
 
     ``k_i3 >= c_i`` passes. Otherwise the deficit ``Delta_i = c_i - k_i3`` is absorbed
     through ``e^2 <= |e|^(1+gamma1) + |e|^(1+gamma2)``, which needs ``k_i1 > Delta_i``
@@ -200,7 +200,7 @@ def absorb(ch: Channel, costs: tuple, label: str) -> tuple[list[Finding], Option
     ok_all = True
     for i in range(ch.n):
         c, k3 = costs[i], ch.k3[i]
-        eq = "(37)-(38) corrected; audit 2.3"
+        eq = "(37)-(38) corrected; errata R3"
         req = f"k3[{i}] >= c_{i + 1} = {fmt(c)}"
         if compare(k3, c, ">="):
             out.append(Finding(f"C3[{label}].{i + 1}", "pass", k3, req, k3 - c, eq, "sufficient", f"linear gain k3[{i}] = {fmt(k3)} covers the quadratic cost {fmt(c)}"))
@@ -227,7 +227,7 @@ def absorb(ch: Channel, costs: tuple, label: str) -> tuple[list[Finding], Option
 def channel_bound(name: str, N: int, k1t: tuple, k2t: tuple, inp: Inputs, phi: float) -> ChannelBound:
     """Corrected C4/C5 constants: ``a1 = 2^p min k~_i1``, ``a2 = 2^q N^(1-q) min k~_i2``.
 
-    ``p = (1 + gamma1)/2``, ``q = (1 + gamma2)/2`` (`aggregation_constants`, audit
+    ``p = (1 + gamma1)/2``, ``q = (1 + gamma2)/2`` (`aggregation_constants`, errata
     A3/C5); the bounds are `t_l1`, `t_star` and `t_phi` of these constants.
 
     Parameters
@@ -262,7 +262,7 @@ def paper_bounds(inp: Inputs) -> dict:
     """Eq. (30) with the paper's constants: ``a1 = 2^p min k_i1``, ``a2 = 2^q min k_i2`` (no N).
 
     Gains are the minima over all channels and steps, without deficit absorption
-    (the paper-style constants audit C5 corrects).
+    (the paper-style constants errata C5 corrects).
 
     Parameters
     ----------
@@ -287,11 +287,11 @@ def paper_bounds(inp: Inputs) -> dict:
 
 
 def smoothness_findings(inp: Inputs) -> list[Finding]:
-    """C7 (well-posedness of the alpha_i derivatives, audit section 3) and C8 (no Delta f, no sgn).
+    """C7 (well-posedness of the alpha_i derivatives, errata R5) and C8 (no Delta f, no sgn).
 
     C7 fails for ``singularity = "raw"`` and for a patch width ``<= 0``; the patched
     message reports the residual `patch_residual` per unit ``k_i1``. C8 always
-    passes: the plant classes carry no unknown ``Delta f_i`` (audit C6).
+    passes: the plant classes carry no unknown ``Delta f_i`` (errata C6).
 
     Parameters
     ----------
@@ -306,13 +306,13 @@ def smoothness_findings(inp: Inputs) -> list[Finding]:
     out = []
     n_max = max(inp.orders)
     if inp.singularity == "raw":
-        out.append(Finding("C7", "fail", None, "sig(e, gamma1) patched or command-filtered", None, "(21)-(25); audit 3, C7", "necessary",
+        out.append(Finding("C7", "fail", None, "sig(e, gamma1) patched or command-filtered", None, "(21)-(25); errata R5, C7", "necessary",
                            "d/dt sig(e1, gamma1) is unbounded at e1 = 0, so u* is infinite there; use singularity = \"patched\" or \"filter\""))
     elif inp.singularity == "patched":
         g = patch_residual(inp.patch_width, inp.gamma1) if 0 < inp.gamma1 < 1 and inp.patch_width >= 0 else math.nan
         ok = inp.patch_width > 0
         note = ""
-        # The derivation's own patch plan (audit 2.3): alpha_i must be C^(n-i), so
+        # The derivation's own patch plan (errata R3): alpha_i must be C^(n-i), so
         # sig(e, gamma2) is patched in the steps i < n with gamma2 < n - i + 1.
         try:
             gamma2_patched = any(m2 is not None for _, m2 in patch_plan(n_max, inp.gamma1, inp.gamma2))
@@ -321,13 +321,13 @@ def smoothness_findings(inp: Inputs) -> list[Finding]:
         if gamma2_patched:
             note = f"; for n = {n_max} sig(e, gamma2) is patched too in the steps i < n with gamma2 = {fmt(inp.gamma2)} < n - i + 1"
         resid = f"; residual g(w) = {fmt(g)} per unit k_i1" if math.isfinite(g) else " (its residual is defined once 0 < gamma1 < 1, see C1)"
-        out.append(Finding("C7", "pass" if ok else "fail", inp.patch_width, "patch_width > 0", inp.patch_width, "(21)-(25); audit 3", "necessary",
+        out.append(Finding("C7", "pass" if ok else "fail", inp.patch_width, "patch_width > 0", inp.patch_width, "(21)-(25); errata R5", "necessary",
                            (f"polynomial patch of half-width {fmt(inp.patch_width)} makes alpha_i smooth{resid}{note}" if ok
                             else "patch_width must be > 0 for the patch to remove the singularity")))
     else:
-        out.append(Finding("C7", "pass", None, "command filter (audit 3, remedy 2)", None, "(21)-(25); audit 3", "necessary",
+        out.append(Finding("C7", "pass", None, "command filter (errata R5, remedy 2)", None, "(21)-(25); errata R5", "necessary",
                            "command-filtered backstepping: guarantees hold for the compensated errors, the true error carries an O(tau) residual"))
-    out.append(Finding("C8", "pass", None, "Delta f_i = 0 for i < n; no sgn in alpha_i", None, "(23); audit C6", "necessary",
+    out.append(Finding("C8", "pass", None, "Delta f_i = 0 for i < n; no sgn in alpha_i", None, "(23); errata C6", "necessary",
                        "the plant's drift terms are known (no unknown Delta f_i), so alpha_i needs no discontinuous robust term"))
     return out
 

@@ -1,6 +1,6 @@
 """Findings of the gain checker, and constraints declared as data.
 
-A `Finding` is one row of the checklist of math-audit section 6 (ids O1-O7, C1-C8,
+A `Finding` is one row of the checklist of errata R8 (ids O1-O7, C1-C8,
 D1-D6, S1, T1) evaluated on numbers. Admissible ranges are declared as data in the
 style of scikit-learn's ``_parameter_constraints`` (an `Interval` per dotted
 field), and evaluated by one function, `interval_finding`, so that every range
@@ -49,7 +49,7 @@ class Finding:
         ``"C3[q2].2"`` names channel ``q2``, step 2).
     status : {"pass", "fail", "unknown", "uncertified", "info", "conditional", "warn"}
         The verdict; ``"uncertified"`` marks a quantity no proof covers
-        (e.g. ``T_obs``, audit 2.2), ``"info"`` a value reported without a verdict,
+        (e.g. ``T_obs``, errata R2), ``"info"`` a value reported without a verdict,
         ``"conditional"`` a condition that holds only under a named assumption (it
         makes the report's verdict ``conditional``), ``"warn"`` a report-only or
         estimate condition that is not met (it never blocks, so it never says "fail").
@@ -60,7 +60,7 @@ class Finding:
     margin : float or None
         ``value - threshold`` (positive is good), or None when not a comparison.
     equation : str
-        Where the condition comes from (paper equation and/or audit section).
+        Where the condition comes from (paper equation and/or errata item).
     kind : {"necessary", "sufficient", "report-only", "estimate"}
         What the condition means for the proof; only ``"necessary"`` and
         ``"sufficient"`` findings can block (see `blocking`).
@@ -269,7 +269,7 @@ def interval_finding(fid: str, name: str, value: float, interval: Interval, equa
     interval : Interval
         The admissible range.
     equation : str
-        Source of the constraint (paper equation, audit item).
+        Source of the constraint (paper equation, errata item).
     kind : {"necessary", "sufficient", "report-only", "estimate"}
         Kind of the finding.
     why : str

@@ -185,7 +185,7 @@ def read_inputs(problem) -> Inputs:
     chans = []
     for j, ch in enumerate(problem.plant.channels):
         chans.append(Channel(str(getattr(ch, "name", f"channel{j}")), ch.n, *ctrl.gains_for(ch.n, src), _g_abs(ch)))
-    # sqrt(eta) minimises rho/2 + eta/(2 rho) (audit 2.3); eta <= 0 is reported by D1.
+    # sqrt(eta) minimises rho/2 + eta/(2 rho) (errata R3); eta <= 0 is reported by D1.
     rho = trig.rho if trig.rho is not None else (math.sqrt(trig.eta) if trig.eta > 0 else 1.0)
     return Inputs(
         source=src,

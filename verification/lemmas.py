@@ -43,7 +43,7 @@ def t_l1(a: float, b: float, p: float, q: float) -> float:
 
 
 def t_star(a: float, b: float, p: float, q: float) -> float:
-    """Least settling-time bound implied by ``V' <= -a V^p - b V^q`` (audit A2).
+    """Least settling-time bound implied by ``V' <= -a V^p - b V^q`` (errata A2).
 
     ``T* = int_0^inf dV/(a V^p + b V^q) = pi/sin(pi m) (a/b)^m / (a (q-p))`` with
     ``m = (1-p)/(q-p)`` (Aldana-Lopez et al., IJRNC 2019). Always ``T* <= T_L1``.
@@ -71,7 +71,7 @@ def t_star(a: float, b: float, p: float, q: float) -> float:
 
 
 def t_phi(a: float, b: float, p: float, q: float, phi: float) -> float:
-    """Practical bound ``T(phi) = T_L1(phi a, phi b)`` (audit A1, 2.1), ``0 < phi < 1``.
+    """Practical bound ``T(phi) = T_L1(phi a, phi b)`` (errata A1, R1), ``0 < phi < 1``.
 
     For ``V' <= -a V^p - b V^q + delta``: the time to reach `residual_level`.
 
@@ -102,7 +102,7 @@ def t_phi(a: float, b: float, p: float, q: float, phi: float) -> float:
 def residual_level(a: float, b: float, p: float, q: float, phi: float, delta: float) -> float:
     """Level of ``Omega_phi = {V <= min[(delta/((1-phi)a))^(1/p), (delta/((1-phi)b))^(1/q)]}``.
 
-    Outside this set ``(1-phi)(a V^p + b V^q) >= delta`` (audit 2.1), so
+    Outside this set ``(1-phi)(a V^p + b V^q) >= delta`` (errata R1), so
     ``V' <= -phi(a V^p + b V^q)`` and the set is reached within `t_phi`.
 
     Parameters
@@ -135,7 +135,7 @@ def residual_level(a: float, b: float, p: float, q: float, phi: float, delta: fl
 
 
 def patch_residual(width: float, gamma: float) -> float:
-    """``g(w) = (1-g)/2 ((1+g)/2)^((1+g)/(1-g)) w^(1+g)`` (audit section 3).
+    """``g(w) = (1-g)/2 ((1+g)/2)^((1+g)/(1-g)) w^(1+g)`` (errata R5).
 
     Bounds ``|e|^(1+gamma) - e s(e)`` for the odd polynomial patch ``s`` of
     ``sig(e, gamma)`` on ``|e| < w``; each step contributes ``k_i1 g(w)`` to delta.
@@ -163,7 +163,7 @@ def patch_residual(width: float, gamma: float) -> float:
 
 
 def aggregation_constants(k1_min: float, k2_min: float, gamma1: float, gamma2: float, N: int) -> tuple[float, float, float, float]:
-    """Return ``(p, q, a1, a2)`` of the corrected Eq. (40) (audit A3, C5).
+    """Return ``(p, q, a1, a2)`` of the corrected Eq. (40) (errata A3, C5).
 
     ``p = (1+gamma1)/2``, ``q = (1+gamma2)/2``, ``a1 = 2^p min k~_i1`` and
     ``a2 = 2^q N^(1-q) min k~_i2``: for ``r = q > 1`` the power-mean inequality

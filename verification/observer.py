@@ -1,6 +1,6 @@
-"""FTDO conditions O1-O7 (Theorem 1 as the audit corrects it, section 2.2).
+"""FTDO conditions O1-O7 (Theorem 1 as errata R2 corrects it).
 
-The paper's proof of Theorem 1 fails (audit B2-B4): no closed-form ``T_obs`` is
+The paper's proof of Theorem 1 fails (errata B2-B4): no closed-form ``T_obs`` is
 certified. What is checked is structural (O1-O3, necessary for the homogeneity
 argument with ``W = l3|e_z|^(1+a2)/(1+a2) + l4|e_z|^(1+b2)/(1+b2) + e_D^2/2``);
 the paper-literal window (O4) and the paper-intended formula (O6) are reported
@@ -18,7 +18,7 @@ from .inputs import Inputs
 def theorem1_window(l: tuple, alpha2: float, beta2: float) -> tuple[float, float]:
     """Paper-literal Theorem 1 interval of ``D_bar``: ``((l2/l4)^(1/(b2-1)), (l3/l1)^(1/(1-a2)))``.
 
-    From ``l3 > l1 D^(1-a2)`` and ``l4 > l2 D^(1-b2)`` (audit B6).
+    From ``l3 > l1 D^(1-a2)`` and ``l4 > l2 D^(1-b2)`` (errata B6).
 
     Parameters
     ----------
@@ -39,7 +39,7 @@ def theorem1_window(l: tuple, alpha2: float, beta2: float) -> tuple[float, float
 
 
 def positivity_window(l: tuple, alpha2: float, beta2: float) -> tuple[float, float]:
-    """Interval of ``D_bar`` where the paper's ``c_1, c_2 > 0`` (audit B6).
+    """Interval of ``D_bar`` where the paper's ``c_1, c_2 > 0`` (errata B6).
 
     ``((2 l2/l4)^(-1/(b2-1)), (2 l1/l3)^(1/(1-a2)))``, from ``l1 > l3/2 D^(1-a2)``
     and ``l2 > l4/2 D^(1-b2)`` in Eq. (17).
@@ -70,8 +70,8 @@ def paper_observer_time(l: tuple, alpha1: float, alpha2: float, beta1: float, be
     """``T_obs^pap(D_bar)`` of Eq. (12) with the constants of Eq. (17): NOT a bound.
 
     ``c1 = 2^p1 min{l1 - l3/2 D^(1-a2), l3/2}``, ``c2 = 2 min{l2 - l4/2 D^(1-b2), l4/2}``
-    (the 2 is ``2^q1 2^(1-q1)``, audit 2.2). ``literal=True`` uses the printed
-    exponents ``p1 = a1 + 1/2``, ``q1 = b1 + 1/2`` (audit B1) and the printed
+    (the 2 is ``2^q1 2^(1-q1)``, errata R2). ``literal=True`` uses the printed
+    exponents ``p1 = a1 + 1/2``, ``q1 = b1 + 1/2`` (errata B1) and the printed
     ``c2 = 2^((b1+1)/2) min{...}``; the corrected ones are ``(1 + a1)/2`` and ``(1 + b1)/2``.
     Returns ``nan`` when a constant is not positive.
 
@@ -84,7 +84,7 @@ def paper_observer_time(l: tuple, alpha1: float, alpha2: float, beta1: float, be
     dbar : float
         The disturbance bound ``D_bar > 0`` plugged into ``c1, c2``.
     literal : bool
-        Use the exponents and ``c2`` factor as printed (audit B1) instead of the
+        Use the exponents and ``c2`` factor as printed (errata B1) instead of the
         corrected ones.
 
     Returns
@@ -132,8 +132,8 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
 
     O1-O3 are structural (gains positive, exponent ranges, ``alpha1 = (1 +
     alpha2)/2``, ``beta1 = (1 + beta2)/2``); if any fails, nothing else is reported.
-    Then O4 (paper window, audit B6), and in corrected mode O5 (``T_obs``
-    uncertified, audit B2-B4), O6 (paper-intended formula, not a bound) and O7
+    Then O4 (paper window, errata B6), and in corrected mode O5 (``T_obs``
+    uncertified, errata B2-B4), O6 (paper-intended formula, not a bound) and O7
     (residual, estimate only); in paper mode O6 is Eq. (12) as printed. With the
     observer disabled there is one ``info`` finding.
 
@@ -181,12 +181,12 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
     req = f"{fmt(lo)} < D_bar < {fmt(hi)}"
     bounds["observer_window"] = [lo, hi]
     if dbar is None:
-        out.append(Finding("O4", "info", None, req, None, "Thm 1 (paper-literal); audit B6", o4_kind,
+        out.append(Finding("O4", "info", None, req, None, "Thm 1 (paper-literal); errata B6", o4_kind,
                            f"Theorem 1 needs sup|D| < {fmt(hi)} (the lower limit {fmt(lo)} is vacuous: a bound may be inflated); give observer.disturbance_bound to test it"))
     else:
         iv = Interval(lo, hi, "neither")
         ok = iv.contains(dbar)
-        out.append(Finding("O4", "pass" if ok else "fail", dbar, req, iv.margin(dbar), "Thm 1 (paper-literal); audit B6", o4_kind,
+        out.append(Finding("O4", "pass" if ok else "fail", dbar, req, iv.margin(dbar), "Thm 1 (paper-literal); errata B6", o4_kind,
                            f"D_bar = {fmt(dbar)} is {'inside' if ok else 'outside'} the paper's window" + ("" if mode == "paper" else "; this does not certify the observer (its proof fails)") + tag))
     if mode == "paper":
         if dbar is not None:
@@ -196,11 +196,11 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
             bounds["T_obs_status"] = "paper-literal (not a bound)"
             out.append(Finding("O6", "pass" if ok else "fail", t, "T_obs of Eq. (12) with p1 = alpha1 + 1/2 > 0", t if math.isfinite(t) else None, "(12), (17)", "sufficient",
                                (f"Eq. (12) as printed gives T_obs = {fmt(t)} s" if math.isfinite(t) else f"Eq. (12) as printed is undefined at D_bar = {fmt(dbar)} (a constant c1, c2 is not positive)")
-                               + ("" if ok or not math.isfinite(t) else ": p1 = alpha1 + 1/2 > 1 makes the 'time' negative (audit B1)")))
+                               + ("" if ok or not math.isfinite(t) else ": p1 = alpha1 + 1/2 > 1 makes the 'time' negative (errata B1)")))
         else:
             bounds["T_obs_status"] = "paper-literal: needs observer.disturbance_bound"
         return out, bounds
-    out.append(Finding("O5", "uncertified", None, "no closed-form T_obs (the proof of Theorem 1 fails)", None, "(12); audit 2.2, B2-B4", "estimate",
+    out.append(Finding("O5", "uncertified", None, "no closed-form T_obs (the proof of Theorem 1 fails)", None, "(12); errata R2, B2-B4", "estimate",
                        "the observer converges in fixed time for all l_i > 0, but no bound on T_obs is proven; see the optional empirical estimate"))
     plo, phi_ = positivity_window(inp.l, inp.alpha2, inp.beta2)
     f = lambda d: paper_observer_time(inp.l, inp.alpha1, inp.alpha2, inp.beta1, inp.beta2, d)  # noqa: E731
@@ -211,13 +211,13 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
         else:
             text = (f"the paper-intended formula is undefined at D_bar = {fmt(dbar)}: its constants c1, c2 are positive only for "
                     f"D_bar in ({fmt(plo)}, {fmt(phi_)}){tag}")
-        out.append(Finding("O6", "info", t if math.isfinite(t) else None, f"T_obs^pap(D_bar = {fmt(dbar)})", None, "(12), (17) corrected exponents; audit 2.2", "estimate", text))
+        out.append(Finding("O6", "info", t if math.isfinite(t) else None, f"T_obs^pap(D_bar = {fmt(dbar)})", None, "(12), (17) corrected exponents; errata R2", "estimate", text))
     elif plo < phi_:
         dmin, tmin = _golden_min(lambda d: f(d) if math.isfinite(f(d)) else math.inf, plo * (1 + 1e-9), phi_ * (1 - 1e-9))
-        out.append(Finding("O6", "info", tmin, f"min over D_bar in ({fmt(plo)}, {fmt(phi_)}) of T_obs^pap", None, "(12), (17) corrected exponents; audit 2.2", "estimate",
+        out.append(Finding("O6", "info", tmin, f"min over D_bar in ({fmt(plo)}, {fmt(phi_)}) of T_obs^pap", None, "(12), (17) corrected exponents; errata R2", "estimate",
                            f"the paper-intended formula is at least {fmt(tmin)} s (at D_bar = {fmt(dmin)}); NOT a bound (refuted by simulation)"))
     rate = inp.disturbance_rate_bound
-    out.append(Finding("O7", "info", rate, "residual e_D_bar from sup|dD/dt| (simulation only)", None, "audit 2.2", "estimate",
+    out.append(Finding("O7", "info", rate, "residual e_D_bar from sup|dD/dt| (simulation only)", None, "errata R2", "estimate",
                        "with |dD/dt| <= L the observer error is ultimately bounded, not convergent; |e_D| scales like L^(alpha1/alpha2) for small L"
                        + ("" if rate is None else f" (L = {fmt(rate)}{', estimated' if tag else ''})")))
     return out, bounds
@@ -229,7 +229,7 @@ def empirical_observer_time(inp: Inputs, radii=(1.0, 1e2, 1e4), angles: int = 12
     Integrates ``e_z' = e_D - l1 sig(e_z, a1) - l2 sig(e_z, b1)``,
     ``e_D' = -l3 sig(e_z, a2) - l4 sig(e_z, b2)`` from initial conditions on circles of
     the given radii until ``||e|| <= eps`` (SciPy ``solve_ivp`` with a terminal event).
-    An ESTIMATE (audit O5), never a bound; returns None if a run does not settle.
+    An ESTIMATE (checker item O5), never a bound; returns None if a run does not settle.
 
     Parameters
     ----------
@@ -309,7 +309,7 @@ def disturbance_rows(inp: Inputs, run: Optional[dict]):
     if not run or run.get("sup_D") is None or not inp.observer_enabled:
         return inp, []
     d_est, r_est = max(run["sup_D"]), max(run["sup_dD"])
-    eq = "Thm 1 (D bounded, dD/dt bounded); audit 2.2"
+    eq = "Thm 1 (D bounded, dD/dt bounded); errata R2"
     declared_d, declared_r = inp.disturbance_bound, inp.disturbance_rate_bound
     bad = [f"{name} = {fmt(dec)} < {fmt(est)} on the nominal run" for name, dec, est in
            (("observer.disturbance_bound", declared_d, d_est), ("observer.disturbance_rate_bound", declared_r, r_est)) if dec is not None and dec < est]

@@ -3,7 +3,7 @@
 Modes
 -----
 ``"corrected"`` (default)
-    The conditions of math-audit section 2 (checklist section 6).
+    The conditions of errata R3 (checklist section 6).
 ``"paper"``
     The paper's literal conditions: Eqs. (38), (39), ``eta < k_n3``, Theorem 1's
     window and ranges, Eq. (12) as printed, Eq. (30) with the paper's constants.
@@ -41,7 +41,7 @@ MODES = ("corrected", "paper", "compare")
 
 #: Options of `check` with their defaults (documented in docs/verification.md).
 DEFAULT_OPTIONS = {
-    "phi": 0.9,  # factor of the practical bound T(phi), audit 2.1
+    "phi": 0.9,  # factor of the practical bound T(phi), errata R1
     "rho_D": 1.0,  # Young weight of e_n e_D
     "theta_bar": None,  # sup of theta after T_obs (Girard sign); unknown by default
     "observer_error_bound": None,  # e_D_bar after T_obs; unknown by default (O7)
@@ -254,7 +254,7 @@ class GainReport:
         return "\n".join(out) + "\n"
 
 
-#: What ``ignore`` may name: a checklist id (math-audit section 6), optionally with
+#: What ``ignore`` may name: a checklist id (errata R8), optionally with
 #: its channel/part suffix (``C3[q1]``, ``D3.39``). A typo must not ignore nothing silently.
 _IGNORABLE = re.compile(r"(O[1-8]|C[1-8]|D[1-7]|S[1-3]|T1|G[01])([.\[].*)?")
 
@@ -362,7 +362,7 @@ def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), **option
 
 # ---------------------------------------------------------------------- corrected
 def _delta_terms(inp: Inputs, opts: dict, ch) -> tuple[dict, list]:
-    """The residual delta of audit 2.3 for one channel: known terms, and names of unknown ones."""
+    """The residual delta of errata R3 for one channel: known terms, and names of unknown ones."""
     terms, unknown = {}, []
     if inp.singularity == "patched" and 0 < inp.gamma1 < 1 and inp.patch_width > 0:
         terms["patch"] = sum(ch.k1) * patch_residual(inp.patch_width, inp.gamma1)
@@ -393,7 +393,7 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
     if opts["observer_estimate"] and all(f.status == "pass" for f in findings if f.id.startswith(("O1", "O2", "O3"))):
         est = obs.empirical_observer_time(inp)
         bounds["T_obs_estimate"] = est
-        findings.append(Finding("O5.estimate", "info", est, "sup over simulated circles of time to ||e|| <= 1e-3", None, "audit 2.2", "estimate",
+        findings.append(Finding("O5.estimate", "info", est, "sup over simulated circles of time to ||e|| <= 1e-3", None, "errata R2", "estimate",
                                 f"empirical observer settling time {fmt(est)} s (radii up to 1e4): an ESTIMATE, not a bound"))
     c1 = ctl.exponent_findings(inp)
     c2 = ctl.gain_sign_findings(inp)
@@ -417,7 +417,7 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
             k2_all += k2t
             cb = ctl.channel_bound(ch.name, ch.n, k1t, k2t, inp, phi)
             channel_bounds.append(cb)
-            findings.append(Finding(f"C4[{ch.name}]", "info", cb.a2, f"a1 = 2^p min k~1 = {fmt(cb.a1)}, a2 = 2^q N^(1-q) min k~2 = {fmt(cb.a2)} (N = {cb.N})", None, "(40) corrected; audit A3, C5", "report-only",
+            findings.append(Finding(f"C4[{ch.name}]", "info", cb.a2, f"a1 = 2^p min k~1 = {fmt(cb.a1)}, a2 = 2^q N^(1-q) min k~2 = {fmt(cb.a2)} (N = {cb.N})", None, "(40) corrected; errata A3, C5", "report-only",
                                     f"aggregation constants a1 = {fmt(cb.a1)}, a2 = {fmt(cb.a2)} for {cb.N} errors"))
             terms, unknown = _delta_terms(inp, opts, ch)
             p, q = lyapunov_exponents(inp.gamma1, inp.gamma2)
@@ -439,7 +439,7 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
             a1, a2 = (trigger.ft_detm(cb.a1, cb.a2, p, q, inp.rho, inp.mu1, inp.mu2) if use_ft else (cb.a1, cb.a2))
             rows.append((t_l1(a1, a2, p, q), t_star(a1, a2, p, q), t_phi(a1, a2, p, q, phi), a1, a2))
             if use_ft:
-                findings.append(Finding(f"D6[{cb.name}]", "info", a2, f"A1 = min(a1, w^(1-p) mu1) = {fmt(a1)}, A2 = 2^(1-q) min(a2, w^(1-q) mu2) = {fmt(a2)}", None, "audit 2.4", "report-only",
+                findings.append(Finding(f"D6[{cb.name}]", "info", a2, f"A1 = min(a1, w^(1-p) mu1) = {fmt(a1)}, A2 = 2^(1-q) min(a2, w^(1-q) mu2) = {fmt(a2)}", None, "errata R4", "report-only",
                                         f"FT-DETM constants for W = V_e + theta/(2 rho): A1 = {fmt(a1)}, A2 = {fmt(a2)}"))
         bounds["T_L1"] = max(r[0] for r in rows)
         bounds["T_star"] = max(r[1] for r in rows)
@@ -453,17 +453,17 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
         budget = opts["settling_time"]
         label = "T*" if opts["bound"] == "star" else "T_L1"
         if budget is None:
-            findings.append(Finding("C5", "pass", chosen, f"T_L1 = {fmt(bounds['T_L1'])} s, T* = {fmt(bounds['T_star'])} s, T(phi={fmt(phi)}) = {fmt(bounds['T_phi'])} s", None, "(30), Lemma 1; audit A1, A2", "sufficient",
+            findings.append(Finding("C5", "pass", chosen, f"T_L1 = {fmt(bounds['T_L1'])} s, T* = {fmt(bounds['T_star'])} s, T(phi={fmt(phi)}) = {fmt(bounds['T_phi'])} s", None, "(30), Lemma 1; errata A1, A2", "sufficient",
                                     f"controller phase settles within T* = {fmt(bounds['T_star'])} s (conditional on |e_D| <= e_D_bar after T_obs)"))
         else:
             ok = compare(chosen, float(budget), "<=")
-            findings.append(Finding("C5", "pass" if ok else "fail", chosen, f"{label} <= settling_time = {fmt(budget)}", float(budget) - chosen, "(30), Lemma 1; audit A1, A2", "sufficient",
+            findings.append(Finding("C5", "pass" if ok else "fail", chosen, f"{label} <= settling_time = {fmt(budget)}", float(budget) - chosen, "(30), Lemma 1; errata A1, A2", "sufficient",
                                     f"{label} = {fmt(chosen)} s {'meets' if ok else 'exceeds'} the budget {fmt(budget)} s"))
         level, delta, terms, unknown = max(residuals, key=lambda r: r[0])
         bounds.update(delta=delta, delta_terms=terms, delta_unknown=unknown, residual_level=level, residual_error=math.sqrt(2 * level))
-        findings.append(Finding("C6", "info", level, f"V_e <= min[(delta/((1-phi) a1))^(1/p), (delta/((1-phi) a2))^(1/q)], delta = {fmt(delta)}" + (" + unknown terms" if unknown else ""), None, "(41) corrected; audit 2.1, 2.3", "report-only",
+        findings.append(Finding("C6", "info", level, f"V_e <= min[(delta/((1-phi) a1))^(1/p), (delta/((1-phi) a2))^(1/q)], delta = {fmt(delta)}" + (" + unknown terms" if unknown else ""), None, "(41) corrected; errata R1, R3", "report-only",
                                 f"residual set V_e <= {fmt(level)} (|e_i| <= {fmt(math.sqrt(2 * level))}) from the known terms" + (f"; not included: {', '.join(unknown)}" if unknown else "")))
-        findings.append(Finding("T1", "uncertified", bounds["T_phi"], f"T_tot <= T_obs + T(phi) = T_obs + {fmt(bounds['T_phi'])} s (channel max)", None, "audit 2.3", "sufficient",
+        findings.append(Finding("T1", "uncertified", bounds["T_phi"], f"T_tot <= T_obs + T(phi) = T_obs + {fmt(bounds['T_phi'])} s (channel max)", None, "errata R3", "sufficient",
                                 "total settling time inherits the observer's uncertified T_obs"))
     elif precond:
         findings.append(Finding("C5", "fail", None, "C3 must hold (or its deficit be absorbable)", None, "(30)", "sufficient", "no settling-time bound: a linear-gain deficit cannot be absorbed"))
@@ -486,7 +486,7 @@ def _paper(inp: Inputs, opts: dict) -> tuple[list, dict]:
         pb = ctl.paper_bounds(inp)
         bounds.update(p=pb["p"], q=pb["q"], a1=pb["a1"], a2=pb["a2"], T_L1=pb["T_L1"], T_star=pb["T_star"])
         findings.append(Finding("C4", "info", pb["a2"], f"a1 = 2^p min k1 = {fmt(pb['a1'])}, a2 = 2^q min k2 = {fmt(pb['a2'])}", None, "(40)", "report-only",
-                                "the paper's constants (a2 lacks the factor N^(1-q), audit C5)"))
+                                "the paper's constants (a2 lacks the factor N^(1-q), errata C5)"))
         findings.append(Finding("C5", "pass", pb["T_L1"], f"T_max = 1/(a1(1-p)) + 1/(a2(q-1)) = {fmt(pb['T_L1'])} s", None, "(30)", "sufficient",
                                 f"the paper's Eq. (30) gives T_max = {fmt(pb['T_L1'])} s"))
     findings += trigger.parameter_findings(inp) + trigger.paper_findings(inp, "paper")

@@ -1,6 +1,6 @@
 """Sampled-data warnings: S1 (explicit Euler bands) and D5 (discrete theta positivity).
 
-Math-audit section 5. For ``x' = -k sig(x, b)`` one explicit Euler step of size
+Errata R6. For ``x' = -k sig(x, b)`` one explicit Euler step of size
 ``dt`` overshoots zero (and diverges for ``b > 1``) when ``k |x|^(b-1) dt > 2``:
 ``|x| > (2/(k dt))^(1/(b-1))`` for ``b > 1``, and it chatters inside
 ``|x| < (k dt/2)^(1/(1-b))`` for ``b < 1``.
@@ -60,7 +60,7 @@ def euler_chatter_band(k: float, g: float, dt: float) -> float:
 def theta_step_bounds(mu: float, sigma: float) -> tuple[float, float]:
     """Largest ``dt`` keeping theta >= 0 (Girard sign): Euler ``1/(mu+sigma)``, exact ``ln(1+mu/sigma)/mu``.
 
-    Between events ``theta' >= -(mu + sigma) theta`` at the sample (audit 2.4, 5);
+    Between events ``theta' >= -(mu + sigma) theta`` at the sample (errata R4, 5);
     "exact" integrates ``theta`` over a step with the sampled right-hand side.
 
     Parameters
@@ -116,13 +116,13 @@ def euler_findings(inp: Inputs) -> list[Finding]:
         name, k, b = min(fast, key=lambda t: euler_divergence_radius(t[1], t[2], dt))
         r = euler_divergence_radius(k, b, dt)
         ok = compare(r, inp.divergence_bound, ">=")
-        out.append(Finding("S1.diverge", "pass" if ok else "fail", r, f"(2/(k dt))^(1/(b-1)) >= divergence_bound = {fmt(inp.divergence_bound)}", r - inp.divergence_bound, "audit 5", "report-only",
+        out.append(Finding("S1.diverge", "pass" if ok else "fail", r, f"(2/(k dt))^(1/(b-1)) >= divergence_bound = {fmt(inp.divergence_bound)}", r - inp.divergence_bound, "errata R6", "report-only",
                            f"{name}: an Euler step diverges only beyond |e| = {fmt(r)}" + ("" if ok else "; reduce sample_time or the gain")))
     if slow:
         name, k, g = max(slow, key=lambda t: euler_chatter_band(t[1], t[2], dt))
         w = euler_chatter_band(k, g, dt)
         ok = compare(w, inp.settle_band, "<=")
-        out.append(Finding("S1.chatter", "pass" if ok else "fail", w, f"(k dt/2)^(1/(1-g)) <= settle_band = {fmt(inp.settle_band)}", inp.settle_band - w, "audit 5", "report-only",
+        out.append(Finding("S1.chatter", "pass" if ok else "fail", w, f"(k dt/2)^(1/(1-g)) <= settle_band = {fmt(inp.settle_band)}", inp.settle_band - w, "errata R6", "report-only",
                            f"{name}: Euler chatters inside |e| < {fmt(w)}" + ("" if ok else ", wider than the settle band")))
     return out
 
@@ -148,7 +148,7 @@ def theta_findings(inp: Inputs, update: str = "euler") -> list[Finding]:
     euler, exact = theta_step_bounds(inp.mu, inp.sigma)
     bound = euler if update == "euler" else exact
     ok = compare(inp.dt, bound, "<")
-    return [Finding("D5", "pass" if ok else "fail", inp.dt, f"dt < {'1/(mu+sigma)' if update == 'euler' else 'ln(1+mu/sigma)/mu'} = {fmt(bound)} ({update} update)", bound - inp.dt, "Alg. 1; audit 5", "sufficient",
+    return [Finding("D5", "pass" if ok else "fail", inp.dt, f"dt < {'1/(mu+sigma)' if update == 'euler' else 'ln(1+mu/sigma)/mu'} = {fmt(bound)} ({update} update)", bound - inp.dt, "Alg. 1; errata R6", "sufficient",
                     f"sample_time {fmt(inp.dt)} s {'keeps' if ok else 'may not keep'} theta >= 0 (Euler bound {fmt(euler)} s, exact {fmt(exact)} s)")]
 
 
@@ -261,7 +261,7 @@ def sampled_findings(inp: Inputs, evidence) -> list[Finding]:
         The S2 and S3 rows.
     """
     dt = inp.dt
-    eq = "Alg. 1 (ZOH); audit 5"
+    eq = "Alg. 1 (ZOH); errata R6"
     if evidence is None:
         return [Finding("S2", "conditional", None, "sampled loop examined at sample_time", None, eq, "necessary",
                         f"the sampled loop at dt = {fmt(dt)} s was not examined (no nominal-run numbers); `ftcontrol check` examines it")]
@@ -325,7 +325,7 @@ def _channel_rows(inp: Inputs, ch, c: dict, eq: str) -> list[Finding]:
 
 
 def _limit_findings(run: dict) -> list[Finding]:
-    eq = "(21)-(25) unsaturated; audit 5"
+    eq = "(21)-(25) unsaturated; errata R6"
     kind = run.get("limit_kind")
     if kind is None:
         return []

@@ -1,4 +1,4 @@
-"""DETM conditions D1-D4 and D6 (Eqs. 26-28, 38-39, 43; math-audit section 2.4).
+"""DETM conditions D1-D4 and D6 (Eqs. 26-28, 38-39, 43; errata R4).
 
 Which conditions apply to a trigger kind, and which fields ``D1`` checks, is read off
 the kind's declaration (`symbolic.settings.TRIGGER_KINDS`, ``inp.rule``), so a new
@@ -44,7 +44,7 @@ def parameter_findings(inp: Inputs) -> list[Finding]:
 def sign_finding(inp: Inputs) -> list[Finding]:
     """D2: theta stays >= 0 (Girard's sign, fixed-time kind included; or the paper's sign with projection and mu > sigma).
 
-    The paper's sign without projection fails (audit D1, D2).
+    The paper's sign without projection fails (errata D1, D2).
 
     Parameters
     ----------
@@ -58,7 +58,7 @@ def sign_finding(inp: Inputs) -> list[Finding]:
     """
     if "D2" not in inp.rule.findings:
         return []
-    eq = "(28), Thm 2 Part 2 corrected; audit D1, D2"
+    eq = "(28), Thm 2 Part 2 corrected; errata D1, D2"
     if inp.sign == "girard":
         return [Finding("D2", "pass", inp.mu, "theta' = -mu theta + eta e_n^2 + m - eps^2 (mu > 0)", inp.mu, eq, "necessary",
                         "with Girard's sign theta' >= 0 at theta = 0 between events, so theta stays non-negative")]
@@ -67,14 +67,14 @@ def sign_finding(inp: Inputs) -> list[Finding]:
         return [Finding("D2", "pass" if ok else "fail", inp.mu, f"mu > sigma = {fmt(inp.sigma)} (paper sign with projection)", inp.mu - inp.sigma, eq, "necessary",
                         "with projection theta <= theta(0) exp(-(mu - sigma) t): a decaying budget" if ok else "the paper's sign with projection needs mu > sigma")]
     return [Finding("D2", "fail", None, "sign = \"girard\", kind = \"fixed_time\", or projection = true", None, eq, "necessary",
-                    "the paper's sign of Eq. (28) drives theta negative right after every event (audit D1); use sign = \"girard\" or projection = true")]
+                    "the paper's sign of Eq. (28) drives theta negative right after every event (errata D1); use sign = \"girard\" or projection = true")]
 
 
 def paper_findings(inp: Inputs, mode: str) -> list[Finding]:
     """D3: the paper-literal (38), (39) and ``eta < k_n3`` (sufficient in paper mode only).
 
     (38): ``k_n3 > 1/2 + (1 + sigma) eta/2 + sigma eta/2`` and ``eta < k_n3`` per
-    channel (audit C3, D5); (39): ``mu > 1 + sigma`` for a dynamic trigger (audit D6).
+    channel (errata C3, D5); (39): ``mu > 1 + sigma`` for a dynamic trigger (errata D6).
 
     Parameters
     ----------
@@ -101,7 +101,7 @@ def paper_findings(inp: Inputs, mode: str) -> list[Finding]:
                            f"paper's condition (38): k_n3 = {fmt(kn3)} {'>' if ok else '<='} {fmt(thr38)}"))
         ok = compare(e, kn3, "<")
         out.append(Finding(f"D3[{ch.name}].eta", "pass" if ok else "fail", e, f"eta < k_n3 = {fmt(kn3)}", kn3 - e, "(27), Table 1", kind,
-                           f"paper's stated condition eta < k_n3 (not derived anywhere, audit D5): eta = {fmt(e)}"))
+                           f"paper's stated condition eta < k_n3 (not derived anywhere, errata D5): eta = {fmt(e)}"))
     if inp.rule.theta:
         thr39 = 1 + s
         ok = compare(mu, thr39, ">")
@@ -111,7 +111,7 @@ def paper_findings(inp: Inputs, mode: str) -> list[Finding]:
 
 
 def miet(m: float, C_H: float, h: float, L: float) -> float:
-    """MIET lower bound ``tau`` with ``C_H tau^h + L tau = sqrt(m)`` (audit 2.4, corrected (43)).
+    """MIET lower bound ``tau`` with ``C_H tau^h + L tau = sqrt(m)`` (errata R4, corrected (43)).
 
     Parameters
     ----------
@@ -133,7 +133,7 @@ def miet(m: float, C_H: float, h: float, L: float) -> float:
 
 
 def zeno_finding(inp: Inputs, C_H: Optional[float] = None, L: Optional[float] = None) -> list[Finding]:
-    """D4: a uniform MIET needs ``m > 0`` or a dwell time (audit D3).
+    """D4: a uniform MIET needs ``m > 0`` or a dwell time (errata D3).
 
     Parameters
     ----------
@@ -151,7 +151,7 @@ def zeno_finding(inp: Inputs, C_H: Optional[float] = None, L: Optional[float] = 
     """
     if "D4" not in inp.rule.findings:
         return []
-    eq = "(43) corrected; audit D3, 2.4"
+    eq = "(43) corrected; errata D3, R4"
     if inp.dwell > 0:
         return [Finding("D4", "pass", inp.dwell, "dwell > 0", inp.dwell, eq, "report-only", f"the dwell time {fmt(inp.dwell)} s is a MIET by construction")]
     if inp.m > 0:
@@ -168,7 +168,7 @@ def ft_detm(a1: float, a2: float, p: float, q: float, rho: float, mu1: float, mu
     """D6: ``A1 = min(a1, w^(1-p) mu1)``, ``A2 = 2^(1-q) min(a2, w^(1-q) mu2)``, ``w = 1/(2 rho)``.
 
     For ``W = V_e + w theta`` with ``theta' = ... - mu1 theta^p - mu2 theta^q``
-    (audit 2.4): ``w mu1 theta^p = w^(1-p) mu1 (w theta)^p``, and the sum of the
+    (errata R4): ``w mu1 theta^p = w^(1-p) mu1 (w theta)^p``, and the sum of the
     two ``V^q`` terms loses ``2^(1-q)``.
 
     Parameters
@@ -210,7 +210,7 @@ def ft_findings(inp: Inputs) -> list[Finding]:
     for name in ("mu1", "mu2"):
         v = getattr(inp, name)
         ok = compare(v, 0.0, ">")
-        out.append(Finding(f"D6.{name}", "pass" if ok else "fail", v, f"{name} > 0", v, "audit 2.4", "necessary",
+        out.append(Finding(f"D6.{name}", "pass" if ok else "fail", v, f"{name} > 0", v, "errata R4", "necessary",
                            f"FT-DETM gain {name} = {fmt(v)}" + ("" if ok else " must be > 0 for the theta^p, theta^q decay")))
     return out
 

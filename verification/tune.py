@@ -3,7 +3,7 @@
 Closed form, no optimiser needed. With uniform gains ``k_i1 = K1``, ``k_i2 = K2``
 (only the minima enter ``a1, a2``, so unequal gains only cost effort):
 
-* ``k_i3 = c_i`` (audit 2.3) is the cheapest way to cover the quadratic costs:
+* ``k_i3 = c_i`` (errata R3) is the cheapest way to cover the quadratic costs:
   absorbing a deficit instead costs it twice (once in ``k1``, once in ``k2``);
 * ``T_L1 = A/K1 + B/K2`` with ``A = 1/(2^p (1-p))``, ``B = 1/(2^q N^(1-q) (q-1))``.
   Minimising ``K1 + K2`` subject to ``T_L1 <= T`` (Lagrange) gives
@@ -13,7 +13,7 @@ Closed form, no optimiser needed. With uniform gains ``k_i1 = K1``, ``k_i2 = K2`
   at ``r = m/(1-m)``, ``m = (1-p)/(q-p)``.
 
 With ``kind = "fixed_time"`` the FT-DETM constants ``A1 = a1``, ``A2 = 2^(1-q) a2`` are reached
-by ``mu1 = a1 w^(p-1)``, ``mu2 = a2 w^(q-1)`` (audit 2.4), so ``B`` gains ``2^(q-1)``.
+by ``mu1 = a1 w^(p-1)``, ``mu2 = a2 w^(q-1)`` (errata R4), so ``B`` gains ``2^(q-1)``.
 """
 from __future__ import annotations
 
@@ -83,7 +83,7 @@ def optimal_gains(p: float, q: float, N: int, T: float, bound: str = "star", ft_
     T : float
         Settling-time budget in seconds, ``T > 0``.
     bound : {"star", "L1"}
-        ``"L1"`` uses Lemma 1's bound (Eq. 2); anything else ``T*`` (audit A2).
+        ``"L1"`` uses Lemma 1's bound (Eq. 2); anything else ``T*`` (errata A2).
     ft_factor : float
         Factor on ``a2``.
 
@@ -106,7 +106,7 @@ def optimal_gains(p: float, q: float, N: int, T: float, bound: str = "star", ft_
 def tune(problem, settling_time: float, bound: str = "star", stacked: bool = False, **options) -> TuneResult:
     """Propose the smallest gains whose corrected bound is at most ``settling_time``.
 
-    ``k_i3`` is set to the largest cost ``c_i`` over the channels (audit 2.3),
+    ``k_i3`` is set to the largest cost ``c_i`` over the channels (errata R3),
     ``k_i1, k_i2`` by `optimal_gains` (raised by `SAFETY`); for ``kind = "fixed_time"``
     also ``mu1, mu2``. Other settings are kept.
 
@@ -116,7 +116,7 @@ def tune(problem, settling_time: float, bound: str = "star", stacked: bool = Fal
         The problem to tune.
     settling_time : float
         Budget ``T > 0`` in seconds for the controller phase (``T_obs`` is uncertified
-        and not included, audit 2.2).
+        and not included, errata R2).
     bound : {"star", "L1"}
         Which bound must meet the budget.
     stacked : bool

@@ -19,7 +19,7 @@ DESCRIPTION = """\
 Derive the fixed-time backstepping controller of every channel of a problem:
 tracking errors e_i, virtual controls alpha_1..alpha_{n-1} with their exact time
 derivatives along the known dynamics, and the law u* (paper Eqs. (18)-(25), with
-the corrections of the math audit). Without options it prints a summary: channels,
+the corrections of the errata). Without options it prints a summary: channels,
 orders, modes, the proof status of every input gain g_i, expression sizes and the
 derivation's warnings.
 
@@ -145,7 +145,7 @@ def _run(args: argparse.Namespace) -> int:
         if route == "ad":
             fns = derive_ad(channel, ref, settings)
             if settings.singularity == "raw" and channel.n >= 2:
-                notes.append("singularity='raw' (paper-literal): u* is unbounded near e_1 = 0 (math-audit section 3)")
+                notes.append("singularity='raw' (paper-literal): u* is unbounded near e_1 = 0 (errata R5)")
         else:
             with warnings.catch_warnings():
                 # The warning is reported in the summary below, not as a Python warning.

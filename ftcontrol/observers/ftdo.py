@@ -13,7 +13,7 @@ One observer per channel ``j`` estimates the lumped disturbance ``D_j`` in
 
 with ``[z]^a = sig(z, a) = |z|^a sgn(z)``. Eq. (8) is printed with ``u`` in the
 paper; with a known input gain the input term is ``g_n v`` (the channel's own
-Eq. (6)). Differences from the paper (math-audit section 5):
+Eq. (6)). Differences from the paper (errata R6):
 
 * ``v`` is the channel input actually *applied* (held, delayed, saturated),
   recovered as ``v = Phi^{-1}(t, x, u_applied)``; feeding ``u*`` instead would
@@ -22,7 +22,7 @@ Eq. (6)). Differences from the paper (math-audit section 5):
   ``z(0) = 0`` and ``e_D(0) = D(0)``.
 * Discretisation: explicit Euler at the controller sample time, evaluated with
   the measurement and the applied input of the current tick (Algorithm 1,
-  line 4). The audit's section 5 checks the Euler bands: at 1 ms they are benign
+  line 4). Errata R6 checks the Euler bands: at 1 ms they are benign
   for Table 3 gains.
 """
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The sample-step engine on a hand-written double-integrator loop (no derivation involved).
 
 Expected values come from the trigger definitions (periodic = every tick), from
-the audit's positivity argument (Girard theta >= 0), from the delay's definition
+the errata's positivity argument (Girard theta >= 0), from the delay's definition
 (applied[j] = transmitted[j - d]), from the FTDO's convergence for constant D, and
 from an independent NumPy implementation of the same tick (`reference_stepper`).
 """
@@ -53,7 +53,7 @@ def test_girard_theta_stays_nonnegative_without_projection():
 
 
 def test_paper_sign_theta_goes_negative_and_projection_prevents_it():
-    # Audit D1: under the literal Eq. (28) theta is driven below zero right after events.
+    # Errata D1: under the literal Eq. (28) theta is driven below zero right after events.
     rec = run(double_integrator_loop(TriggerSettings(kind="dynamic", sign="paper")), 10000)
     assert rec["theta"].min() < -1e-3
     rec_p = run(double_integrator_loop(TriggerSettings(kind="dynamic", sign="paper", projection=True)), 10000)

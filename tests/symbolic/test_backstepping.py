@@ -83,7 +83,7 @@ def _plant_fns(plant):
 
 
 def _K_expr(law, i, e):
-    """K_i of the spec, rebuilt here from the settings (patch rule of the issue / audit 2.3)."""
+    """K_i of the spec, rebuilt here from the settings (patch rule of the issue / errata R3)."""
     s, n = law.settings, law.n
     k1, k2, k3 = s.gains_for(n)
     if s.singularity == "patched":
@@ -218,7 +218,7 @@ def test_patched_law_is_finite_at_zero_error_and_has_no_dirac(n):
     np.testing.assert_allclose(vals[-n:], 0.0, atol=1e-12)
     # For n = 3 (sig^gamma2 patched too) the gradient of u* is finite there: u* is Lipschitz.
     # (For n = 2 it is not: alpha_1' holds |e_1|^(gamma2-1), so u* is only Hoelder with
-    # exponent gamma2 - 1, as math-audit 2.4 assumes; see docs/derivation.md.)
+    # exponent gamma2 - 1, as errata R4 assumes; see docs/derivation.md.)
     if n == 3:
         par = {k: sp.Float(v) for k, v in law.parameters.items()}
         args = [*plant.states, *law.ref_symbols, law.dhat, law.time]

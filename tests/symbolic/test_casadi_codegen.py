@@ -3,7 +3,7 @@
 References used: SymPy's own numeric evaluation (an independent implementation of
 every operation), central finite differences along the nominal closed loop, the
 analytic error dynamics ``e_i' = g_i e_{i+1} - K_i(e_i) - c g_{i-1} e_{i-1}``, and
-the patch's matching conditions from math-audit section 3.
+the patch's matching conditions from errata R5.
 """
 from __future__ import annotations
 
@@ -167,7 +167,7 @@ def test_expr_function_evaluates_and_rejects_injected_names():
 
 # ---------------------------------------------------------------------------- AD route
 def _sig_np(e, a, w, smooth):
-    """Reference sig / patch in NumPy (math-audit section 3 formulas; m = 1, 2 only)."""
+    """Reference sig / patch in NumPy (errata R5 formulas; m = 1, 2 only)."""
     if smooth is None or abs(e) >= w:
         return np.sign(e) * abs(e) ** a
     if smooth == 1:

@@ -1,4 +1,4 @@
-"""Tests of the signed-power family and its patches (symbolic/sig.py, math-audit section 3)."""
+"""Tests of the signed-power family and its patches (symbolic/sig.py, errata R5)."""
 from __future__ import annotations
 
 import warnings
@@ -115,7 +115,7 @@ def test_patch_is_exactly_c_m_at_the_band_edge(m):
 
 @pytest.mark.parametrize("m", [1, 2, 3])
 def test_patch_shape_properties(m):
-    """Monotone, s(e)/e decreasing, e s(e) >= w^(g-1) e^2, residual <= g(w) (audit section 3)."""
+    """Monotone, s(e)/e decreasing, e s(e) >= w^(g-1) e^2, residual <= g(w) (errata R5)."""
     w = 0.02
     e = np.linspace(-1.5 * w, 1.5 * w, 6001)
     e = e[e != 0.0]
@@ -145,12 +145,12 @@ def test_patch_of_fast_exponent_is_monotone(m):
 
 
 def test_residual_bound_values():
-    # audit section 3 (gamma = 0.6); recomputed independently by brute force
-    for width, audit in ((0.01, 5.17e-5), (0.02, 1.57e-4), (0.05, 6.79e-4)):
+    # errata R5 (gamma = 0.6); recomputed independently by brute force
+    for width, quoted in ((0.01, 5.17e-5), (0.02, 1.57e-4), (0.05, 6.79e-4)):
         z = np.linspace(0.0, width, 400_001)
         brute = np.max(z**1.6 - width ** (0.6 - 1) * z**2)
         assert patch_residual_bound(0.6, width) == pytest.approx(brute, rel=1e-8)
-        assert patch_residual_bound(0.6, width) == pytest.approx(audit, rel=5e-3)
+        assert patch_residual_bound(0.6, width) == pytest.approx(quoted, rel=5e-3)
     with pytest.raises(ValueError, match="0 < a < 1"):
         patch_residual_bound(1.4, 0.02)
 

@@ -52,7 +52,7 @@ def test_exponents_out_of_range_fail_without_crash(g1, g2, fid):
 def test_observer_exponent_mismatch_and_range():
     rep = check(make_problem(observer=ObserverSettings(alpha1=0.7)))
     assert rep["O2.alpha1"].status == "fail"
-    rep = check(make_problem(observer=ObserverSettings(alpha2=0.3)))  # fine for the audit, not the paper
+    rep = check(make_problem(observer=ObserverSettings(alpha2=0.3)))  # fine for the errata, not the paper
     assert rep["O2.alpha2"].status == "pass"
     assert check(make_problem(observer=ObserverSettings(alpha2=0.3)), mode="paper")["O2.alpha2"].status == "fail"
 

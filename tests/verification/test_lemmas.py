@@ -28,7 +28,7 @@ def test_t_star_equals_quadrature(a, b, p, q):
 
 
 def test_t_star_symmetric_case_closed_form():
-    # audit A2: p = 1 - s, q = 1 + s gives pi/(2 s sqrt(ab))
+    # errata A2: p = 1 - s, q = 1 + s gives pi/(2 s sqrt(ab))
     a, b, s = 2.0, 3.0, 0.25
     assert t_star(a, b, 1 - s, 1 + s) == pytest.approx(math.pi / (2 * s * math.sqrt(a * b)), rel=1e-12)
 
@@ -64,7 +64,7 @@ def test_practical_bound_and_residual_set():
     a, b, p, q, phi, delta = 8.705505632961241, 6.0, 0.8, 1.2, 0.9, 1e-3
     assert t_phi(a, b, p, q, phi) == pytest.approx(t_l1(a, b, p, q) / phi)
     lvl = residual_level(a, b, p, q, phi, delta)
-    # audit 4: V_e <= 2.115e-4 for delta = 1e-3, 3.761e-3 for 1e-2
+    # errata R7: V_e <= 2.115e-4 for delta = 1e-3, 3.761e-3 for 1e-2
     assert lvl == pytest.approx(2.115e-4, rel=1e-3)
     assert residual_level(a, b, p, q, phi, 1e-2) == pytest.approx(3.761e-3, rel=1e-3)
     # defining property: on the boundary (1 - phi)(a V^p + b V^q) >= delta
@@ -74,7 +74,7 @@ def test_practical_bound_and_residual_set():
 def test_patch_residual_matches_symbolic_sig_and_audit():
     from symbolic.sig import patch_residual_bound
 
-    for w, g_ref in ((0.01, 5.17e-5), (0.02, 1.57e-4), (0.05, 6.79e-4)):  # audit section 3, gamma = 0.6
+    for w, g_ref in ((0.01, 5.17e-5), (0.02, 1.57e-4), (0.05, 6.79e-4)):  # errata R5, gamma = 0.6
         assert patch_residual(w, 0.6) == pytest.approx(g_ref, rel=2e-3)
         assert patch_residual(w, 0.6) == pytest.approx(float(patch_residual_bound(0.6, w)), rel=1e-12)
     # g(w) is the max over e of |e|^(1+g) - w^(g-1) e^2 (the bound on e s(e)), checked on a grid

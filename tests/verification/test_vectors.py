@@ -1,9 +1,9 @@
-"""Math-audit section 4 test vectors (reference values quoted from the audit, to 1e-5).
+"""Errata R7 test vectors (reference values of the errata, to 1e-5).
 
-Where the audit's printed value disagrees with its own closed form we test the closed
-form and say so: T_L1(N=2) = 1/(a1(1-p)) + 1/(a2(q-1)) = 1.407683 (audit prints 1.40772,
+Where an earlier draft's printed value disagrees with its own closed form we test the closed
+form and say so: T_L1(N=2) = 1/(a1(1-p)) + 1/(a2(q-1)) = 1.407683 (an earlier draft printed 1.40772,
 which contradicts its own T(0.9) = 1.56409 = 1.407683/0.9), and T(0.5) = 2.815365
-(audit: 2.81544).
+(an earlier draft: 2.81544).
 """
 from __future__ import annotations
 
@@ -73,10 +73,10 @@ def test_observer_windows_and_paper_formula():
     l = (8.0, 5.0, 10.0, 6.0)
     assert theorem1_window(l, 0.6, 1.4) == pytest.approx((0.633938, 1.746928), abs=1e-6)
     assert positivity_window(l, 0.6, 1.4) == pytest.approx((0.278855, 3.238172), abs=1e-6)
-    # audit 4 table of T_obs^pap(D_bar) (corrected exponents, NOT a bound)
+    # errata R7 table of T_obs^pap(D_bar) (corrected exponents, NOT a bound)
     for dbar, t in ((0.3, 35.80), (0.634, 4.969), (1.0, 4.286), (1.5, 4.570), (1.747, 4.985), (3.0, 23.92)):
         assert paper_observer_time(l, 0.8, 0.6, 1.2, 1.4, dbar) == pytest.approx(t, rel=2e-3)
-    # literal p1 = 1.3: negative "time" for D_bar >= 0.7 (audit B1)
+    # literal p1 = 1.3: negative "time" for D_bar >= 0.7 (errata B1)
     assert paper_observer_time(l, 0.8, 0.6, 1.2, 1.4, 1.0, literal=True) < 0
 
 
