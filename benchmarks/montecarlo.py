@@ -192,6 +192,16 @@ def main(argv=None) -> int:
           f"differ in {np.count_nonzero(dev)} of {len(dev)} runs (max {dev.max()}), settling time max |diff| "
           f"{np.nanmax(ds) if np.isfinite(ds).any() else 0.0:.3g} s")
 
+    # 1b. a batch's cost against its size (default options).
+    sizes, cpu = (64, 256, 1024), []
+    with tempfile.TemporaryDirectory() as out:
+        for n in sizes:
+            _, w, c = timed(lambda: ftcontrol.monte_carlo(problem, runs=n, radius=0.5, seed=2, workers=args.workers,
+                                                         out=os.path.join(out, f"size{n}")))
+            cpu.append(c)
+    slope = np.polyfit(np.log(sizes), np.log(cpu), 1)[0]
+    print(f"  batch CPU time for {sizes} runs: {', '.join(f'{c:.2f} s' for c in cpu)} -> cost ~ runs^{slope:.3f}")
+
     # 2. the kernels alone, one thread.
     x0s = initial_states(model.x0, 0.5, 0, 0, 128)
     kern = {}
