@@ -129,6 +129,18 @@ def test_c_closed_loop_reproduces_simulate(store, key):
     np.testing.assert_allclose(run["u"][:, :first], result.inputs[:, :first], rtol=1e-9, atol=1e-9 * np.abs(result.inputs).max())
 
 
+@pytest.mark.parametrize("key", list(PROBLEMS))
+def test_c_closed_loop_matches_default_simulate_in_events_and_rms(store, key):
+    """Against ``simulate`` as it runs by default (glibc's vector libm, a few ulp from scalar libm)."""
+    problem, run = store["problem"](key), store["run"](key)
+    from ftcontrol.simulation import simulate
+
+    a = agreement(problem, simulate(problem, verify=False), run)
+    ev_c, ev_s = a["events"]
+    assert abs(ev_c - ev_s) <= 0.005 * ev_s
+    np.testing.assert_allclose(a["rms"][0], a["rms"][1], rtol=0.01)
+
+
 def test_the_runs_exercise_saturation_and_the_dynamic_trigger(store):
     """The comparison above would be weak if the saturation never acted or the trigger always fired."""
     arm, quad = store["sim"]("manipulator"), store["sim"]("quadrotor")
