@@ -35,10 +35,17 @@ def tuned(tmp_path, budget: str) -> Path:
 
 
 def test_shipped_examples_and_paper_problems_are_not_refused():
+    # in-process (the same calls as `ftcontrol check`), to spare five interpreter start-ups
+    from ftcontrol.loop_evidence import loop_evidence
+    from symbolic.problem_file import load_problem
+    from verification import check
+
     for name in ["manipulator", "quadrotor", *map(str, sorted((ROOT / "examples").glob("*.toml")))]:
-        d = verdict(name)
-        assert d["verdict"] in ("certified", "conditional"), (name, [f for f in d["findings"] if f["status"] == "fail"])
-        assert not any(f["status"] == "fail" for f in d["findings"])
+        problem = load_problem(name)
+        rep = check(problem, sampled=loop_evidence(problem))
+        assert rep.verdict in ("certified", "conditional"), (name, [f.id for f in rep.failures])
+        assert not any(f.status == "fail" for f in rep.findings)
+        assert {f.id for f in rep.findings} >= {"S2.run", "G1" if all(g.is_number for ch in problem.plant.channels for g in ch.g) else "G0"}
 
 
 def test_1ms_tuned_gains_fail_and_strict_writes_nothing(tmp_path):
