@@ -79,3 +79,23 @@ def double_integrator_numeric(model: LoopModel, D: float = 0.5, dist_freq: float
     return NumericLoop(rhs, dist, ident, ident, law, obs, model.observer, model.trigger.settings,
                        model.trigger.dwell_samples, model.actuator, model.sample_time, model.substeps,
                        model.trigger.p, model.trigger.q)
+
+
+#: A problem file of the built-in double integrator tracking sin(t) (``{duration}``, ``{disturbance}``).
+DI_PROBLEM = """
+[plant]
+model = "double-integrator"
+[reference]
+y = "sin(t)"
+[simulation]
+duration = {duration}
+metrics_from = 0.5
+x0 = [-1.0, 0.0]
+disturbance = "{disturbance}"
+"""
+
+
+def di_problem(duration: float = 1.0, disturbance: str = "0.5*sin(3*t)"):
+    from symbolic.problem_file import loads_problem
+
+    return loads_problem(DI_PROBLEM.format(duration=duration, disturbance=disturbance), "di.toml")

@@ -17,23 +17,13 @@ from ftcontrol.controllers import CONTROLLERS, SCHEMES, ControllerScheme, check_
 from ftcontrol.controllers.derived import fixed_time_law
 from ftcontrol.simulation import engine_for, simulate
 from symbolic.errors import InputError
-from symbolic.problem_file import loads_problem
 
-DI = """
-[plant]
-model = "double-integrator"
-[reference]
-y = "sin(t)"
-[simulation]
-duration = 1.0
-x0 = [-1.0, 0.0]
-disturbance = "0.5"
-"""
+from loops import di_problem
 
 
 @pytest.fixture()
 def problem():
-    return loads_problem(DI, "di.toml")
+    return di_problem(disturbance="0.5")
 
 
 def test_the_names_are_the_registry():

@@ -16,24 +16,13 @@ import ftcontrol
 from ftcontrol.simulation import api, engine_for, simulate
 from ftcontrol.simulation.cache import COMPILE_COUNTS
 from ftcontrol.simulation.runtime import gain_names, gain_values
-from symbolic.problem_file import loads_problem
 
-DI = """
-[plant]
-model = "double-integrator"
-[reference]
-y = "sin(t)"
-[simulation]
-duration = 1.0
-metrics_from = 0.5
-x0 = [-1.0, 0.0]
-disturbance = "0.5*sin(3*t)"
-"""
+from loops import di_problem
 
 
 @pytest.fixture()
 def problem():
-    return loads_problem(DI, "di.toml")
+    return di_problem(disturbance="0.5*sin(3*t)")
 
 
 def _fresh():
