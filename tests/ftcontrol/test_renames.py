@@ -43,5 +43,5 @@ def test_engine_for_takes_the_public_hold_names_too(manipulator):
     short = manipulator.replace(simulation=manipulator.simulation.__class__(**{**manipulator.simulation.__dict__, "duration": 0.01}))
     channel, v = engine_for(short, "proposed", "channel"), engine_for(short, "proposed", "v")
     assert channel.model.actuator.hold == v.model.actuator.hold == "v"
-    assert channel.run_function is v.run_function  # one compiled engine for both spellings
+    assert channel.kernel() is v.kernel()  # one compiled engine for both spellings (run_function is gone: segments)
     assert engine_for(short, "proposed", "physical").model.actuator.hold == "u"
