@@ -17,7 +17,7 @@ __version__ = "0.1.0"
 _LAZY = {
     "load_problem": "symbolic.problem_file",
     "derive": "symbolic.backstepping",
-    "check": "verification.report",
+    "check": "ftcontrol.checking",
     "simulate": "ftcontrol.simulation",
     "SimulationResult": "ftcontrol.simulation.result",
     "monte_carlo": "ftcontrol.montecarlo",

@@ -273,7 +273,7 @@ def sampled_findings(inp: Inputs, evidence) -> list[Finding]:
     run = evidence.get("run")
     if run is None:
         out.append(Finding("S2.run", "conditional", None, "compiled nominal run completes", None, eq, "necessary",
-                           "the compiled nominal loop was not run (analytic rows only)"))
+                           "the compiled nominal loop was not run (run=False / --no-run; analytic rows only), so the verdict cannot be certified"))
         return out
     ok = run.get("status") == "ok"
     if ok:

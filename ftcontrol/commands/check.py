@@ -75,15 +75,14 @@ def run(args: argparse.Namespace) -> int:
         For a bad problem file or option value (`ftcontrol.cli.main` maps it to
         exit code 2).
     """
-    from ftcontrol.loop_evidence import loop_evidence
+    from ftcontrol.checking import check
     from symbolic.problem_file import load_problem
-    from verification.report import check
 
     problem = load_problem(args.problem)
     mode = "compare" if args.compare else args.mode
-    evidence = loop_evidence(problem, run=not args.no_run)
-    report = check(problem, mode=mode, ignore=tuple(args.ignore), phi=args.phi, rho_D=args.rho_D, settling_time=args.settling_time,
-                   bound=args.bound, theta_bar=args.theta_bar, observer_estimate=args.observer_estimate, sampled=evidence)
+    # The same call as `ftcontrol.check` (one path, so the API and the CLI cannot disagree).
+    report = check(problem, mode=mode, ignore=tuple(args.ignore), run=not args.no_run, phi=args.phi, rho_D=args.rho_D,
+                   settling_time=args.settling_time, bound=args.bound, theta_bar=args.theta_bar, observer_estimate=args.observer_estimate)
     if args.fmt == "json":
         print(report.to_json())
     elif args.fmt == "markdown":

@@ -1,0 +1,48 @@
+"""`ftcontrol.check(problem)` and ``ftcontrol check FILE`` judge the same loop and give the same verdict."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / "examples" / "example.toml"
+
+
+def coarse(tmp_path) -> Path:
+    """The example at sample_time = 0.2 s: its compiled nominal loop diverges."""
+    text = EXAMPLE.read_text()
+    assert "sample_time = 0.001" in text
+    path = tmp_path / "dt02.toml"
+    path.write_text(text.replace("sample_time = 0.001", "sample_time = 0.2"))
+    return path
+
+
+@pytest.mark.parametrize("which", ["example", "coarse"])
+def test_api_and_cli_verdicts_agree(tmp_path, which):
+    import ftcontrol
+
+    path = EXAMPLE if which == "example" else coarse(tmp_path)
+    r = subprocess.run([sys.executable, "-m", "ftcontrol", "check", str(path), "--format", "json"], capture_output=True, text=True,
+                       cwd=ROOT, env=dict(os.environ), timeout=300)
+    assert r.returncode in (0, 1), r.stderr
+    cli = json.loads(r.stdout)
+    rep = ftcontrol.check(ftcontrol.load_problem(str(path)))
+    assert rep.verdict == cli["verdict"] and r.returncode == (0 if rep.ok else 1)
+    assert {f.id: f.status for f in rep.findings} == {f["id"]: f["status"] for f in cli["findings"]}
+    if which == "coarse":  # the loop that runs diverges: both say so
+        assert rep.verdict == "failed" and rep["S2.run"].status == "fail"
+    else:
+        assert rep.verdict != "failed" and rep["S2.run"].status == "pass"
+
+
+def test_run_false_says_so_and_never_certifies():
+    import ftcontrol
+
+    rep = ftcontrol.check(ftcontrol.load_problem(str(EXAMPLE)), run=False)
+    row = rep["S2.run"]
+    assert row.status == "conditional" and "not run" in row.message and rep.verdict != "certified"
