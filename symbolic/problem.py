@@ -37,6 +37,8 @@ class Problem:
     disturbance_exprs : tuple of sympy.Expr
         The parsed ``simulation.disturbance`` expressions, one per physical
         disturbance input (in ``t``, physical states and parameters), or ``()``.
+        Always derived from ``simulation.disturbance`` on construction (a value
+        passed in is replaced), so it cannot go stale.
     """
 
     name: str
@@ -60,6 +62,17 @@ class Problem:
         if len(refs) == 1 and len(self.plant.channels) > 1:
             refs = refs * len(self.plant.channels)
         object.__setattr__(self, "references", refs)
+        # The parsed disturbance is derived from simulation.disturbance here, so that a copy
+        # made by dataclasses.replace(problem, simulation=...) cannot keep the old signal.
+        object.__setattr__(self, "disturbance_exprs", self._disturbance_exprs())
+
+    def _disturbance_exprs(self) -> tuple:
+        if getattr(self.simulation, "disturbance", None) is None:
+            return ()
+        from .problem_file import _Reader, settings_to_raw
+
+        params = {str(s): s for s in self.plant.parameters}
+        return _Reader(self.source or "<problem>").disturbances(settings_to_raw(self.simulation), self.plant, params)
 
     @property
     def channel_orders(self) -> tuple:
