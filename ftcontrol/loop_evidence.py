@@ -28,7 +28,7 @@ from typing import Optional
 import numpy as np
 
 #: Bumped when the content of the evidence changes (old cache entries are ignored).
-VERSION = 1
+VERSION = 2
 
 
 def _finite(x) -> Optional[float]:
@@ -82,6 +82,7 @@ def nominal_run(problem, controller: str = "proposed") -> dict:
     dict
         ``status`` (``"ok"``, ``"diverged"``, ``"non-finite"``), ``message``,
         ``fault_time``, ``settling_time`` (None if never settled), ``duration``,
+        ``final_error`` (largest ``|e_1|`` over channels at the last sample),
         ``peak_v_star``, ``saturated_at_start``, ``saturation_release`` (first
         time after which the limit is never active again, None if it is active at
         the end), ``saturated_at_end``, and ``sup_D``, ``sup_dD`` (per channel,
@@ -117,8 +118,11 @@ def run_summary(problem, res) -> dict:
     kind = None if not s.saturation else getattr(s, "saturation_kind", "box")
     out: dict = {"limit_kind": kind, "status": res.status, "message": res.message, "fault_time": res.status_time, "duration": float(problem.simulation.duration),
                  "settling_time": None, "peak_v_star": None, "saturated_at_start": bool(clipped[:1].any()),
-                 "saturated_at_end": bool(clipped[-1:].any()), "saturation_release": None, "sup_D": None, "sup_dD": None}
+                 "saturated_at_end": bool(clipped[-1:].any()), "saturation_release": None, "sup_D": None, "sup_dD": None,
+                 "final_error": None}
     if keep:
+        e_end = np.asarray(res.e1, dtype=float)[:, keep - 1]
+        out["final_error"] = _finite(np.max(np.abs(e_end))) if e_end.size and np.all(np.isfinite(e_end)) else None
         out["peak_v_star"] = _finite(np.max(np.abs(res.u_star))) if np.all(np.isfinite(res.u_star)) else None
     if res.status == "ok":
         st = res.metrics().get("settling_time")

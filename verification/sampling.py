@@ -243,7 +243,8 @@ def sampled_findings(inp: Inputs, evidence) -> list[Finding]:
     * ``S2.jump``: the first held command moves ``x_n`` by ``dt |g_n v*(0)|``, which
       must stay below ``simulation.divergence_bound``;
     * ``S2.run``: the compiled nominal loop at this sample time completes over
-      ``simulation.duration`` (no divergence, nothing non-finite);
+      ``simulation.duration`` (no divergence, nothing non-finite) and settles into
+      ``simulation.settle_band`` within it (a bounded run that never settles fails);
     * ``S3``: an input limit active at ``t = 0`` makes the verdict conditional (the
       bound counts from the release); one still active at the end fails.
 
@@ -276,16 +277,22 @@ def sampled_findings(inp: Inputs, evidence) -> list[Finding]:
                            "the compiled nominal loop was not run (run=False / --no-run; analytic rows only), so the verdict cannot be certified"))
         return out
     ok = run.get("status") == "ok"
-    if ok:
-        st = run.get("settling_time")
-        msg = f"the compiled nominal loop at dt = {fmt(dt)} s completes {fmt(run.get('duration'))} s" + (
-            f" and settles at {fmt(st)} s" if st is not None else " but does not settle into the band (see S2.settle)")
+    st = run.get("settling_time")
+    if ok and st is not None:
+        msg = f"the compiled nominal loop at dt = {fmt(dt)} s completes {fmt(run.get('duration'))} s and settles at {fmt(st)} s"
+        out.append(Finding("S2.run", "pass", run.get("fault_time"), "nominal run status ok and settles within simulation.duration", None, eq, "necessary", msg))
+    elif ok:
+        # Bounded is not enough: a fixed-time loop that has not reached the band by the
+        # end of its own horizon has not shown that it converges (docs/verification.md).
+        end = run.get("final_error")
+        msg = (f"the compiled nominal loop at dt = {fmt(dt)} s stays finite over simulation.duration = {fmt(run.get('duration'))} s "
+               f"but does not settle: the final |e_1| = {fmt(end) if end is not None else 'n/a'} is outside the settle band "
+               f"{fmt(inp.settle_band)} (lengthen simulation.duration if the loop is only slow, else reduce sample_time or retune)")
+        out.append(Finding("S2.run", "fail", end, f"|e_1| <= settle_band = {fmt(inp.settle_band)} by t = {fmt(run.get('duration'))} s",
+                           None if end is None else inp.settle_band - end, eq, "necessary", msg))
     else:
         msg = f"the compiled nominal loop at dt = {fmt(dt)} s fails: {run.get('status')} at t = {fmt(run.get('fault_time'))} s"
-    out.append(Finding("S2.run", "pass" if ok else "fail", run.get("fault_time"), "nominal run status ok", None, eq, "necessary", msg))
-    if ok and run.get("settling_time") is None:
-        out.append(Finding("S2.settle", "conditional", None, "nominal run settles", None, eq, "necessary",
-                           f"the nominal run stays bounded but is outside the settle band {fmt(inp.settle_band)} at the end of the run"))
+        out.append(Finding("S2.run", "fail", run.get("fault_time"), "nominal run status ok", None, eq, "necessary", msg))
     if ok:
         out += _limit_findings(run)
     return out

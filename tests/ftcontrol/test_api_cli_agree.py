@@ -46,3 +46,22 @@ def test_run_false_says_so_and_never_certifies():
     rep = ftcontrol.check(ftcontrol.load_problem(str(EXAMPLE)), run=False)
     row = rep["S2.run"]
     assert row.status == "conditional" and "not run" in row.message and rep.verdict != "certified"
+
+
+def test_nominal_run_that_never_settles_fails():
+    # the quadrotor from the start `falsify quadrotor --runs 16 --radius 0.5` finds (seed 0):
+    # finite for its whole 10 s horizon, but pz climbs and the loop never reaches the band
+    import dataclasses
+
+    import ftcontrol
+
+    base = ftcontrol.load_problem("quadrotor")
+    x0 = (2.0834, -0.198082, -0.362239, 0.0967359, 1.13402, -0.0360463)
+    problem = base.replace(simulation=dataclasses.replace(base.simulation, x0=x0))
+    res = ftcontrol.simulate(problem, verify=False)
+    assert res.status == "ok" and res.metrics()["settling_time"] is None  # independent of the check: never settles
+    rep = ftcontrol.check(problem)
+    row = rep["S2.run"]
+    assert row.status == "fail" and rep.verdict == "failed" and not rep.ok
+    assert "does not settle" in row.message and "10 s" in row.message and row.value > problem.simulation.settle_band
+    assert ftcontrol.check(base).verdict != "failed"  # its own x0 settles

@@ -104,6 +104,9 @@ def test_levels_and_exit_semantics_on_numbers():
     assert jump["S2.jump[example]"].status == "fail"
     diverged = check(p, sampled=evidence(run={**RUN_OK, "status": "diverged", "fault_time": 0.002}))
     assert diverged["S2.run"].status == "fail" and diverged.verdict == "failed"
+    unsettled = check(p, sampled=evidence(run={**RUN_OK, "settling_time": None, "final_error": 425.0}))
+    row = unsettled["S2.run"]  # bounded but never in the band within its own horizon: not a converging loop
+    assert row.status == "fail" and unsettled.verdict == "failed" and "10 s" in row.message and "425" in row.message
     sat = check(p, sampled=evidence(run={**RUN_OK, "limit_kind": "box", "saturated_at_start": True, "saturation_release": 0.52}))
     assert sat.verdict == "conditional" and "releases (t = 0.52 s" in sat["S3"].message
 
