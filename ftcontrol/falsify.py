@@ -74,11 +74,29 @@ class FalsifyResult:
 
     @property
     def counterexample(self) -> bool:
-        """True when the worst run faulted, never settled, or settled after the bound."""
+        """True when the worst run faulted, never settled, or settled after the bound.
+
+        As in `ftcontrol check` (row S3), under an input limit active at ``t = 0`` the
+        bound counts from the limit's release (``bound["limit_active_until"]``): a run
+        settling after ``T*`` but before ``release + T*`` does not meet the
+        certificate's assumption and is no counterexample (see `label`).
+        """
         if self.status != "ok" or self.settling_time is None:
             return True
         value = self.bound.get("value")
-        return value is not None and self.settling_time > value
+        return value is not None and self.settling_time > value + (self.bound.get("limit_active_until") or 0.0)
+
+    @property
+    def label(self) -> str:
+        """The one-line finding printed by ``ftcontrol falsify``."""
+        if self.counterexample:
+            return "COUNTEREXAMPLE: beyond the bound" + (f" counted from the input limit's release at t = {self.bound['limit_active_until']:.6g} s"
+                                                         if self.bound.get("limit_active_until") else "")
+        value, release = self.bound.get("value"), self.bound.get("limit_active_until")
+        if value is not None and release and self.settling_time > value:
+            return (f"beyond the bound measured from t = 0; the input limit was active until t = {release:.6g} s, so the certificate's "
+                    "assumption is not met (within the bound counted from the release: no counterexample)")
+        return "no counterexample"
 
     def to_dict(self, replay: Optional[str] = None) -> dict:
         """The JSON shape of ``ftcontrol falsify --format json``.
@@ -244,8 +262,12 @@ def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, contro
     rep = check(problem, bound=bound, sampled=loop_evidence(problem, controller))
     key = "T_star" if bound == "star" else "T_L1"
     bnd = {"name": key, "value": rep.bounds.get(key), "verdict": rep.verdict,
-           "note": "controller-phase bound of `ftcontrol check` (T_obs uncertified); a run settling later is a counterexample"}
+           "note": "controller-phase bound of `ftcontrol check` (T_obs uncertified); a run settling later is a counterexample; under a box input limit active at t = 0 the bound counts from its release, as in check's S3"}
     replay = problem.replace(simulation=dataclasses.replace(sim, x0=tuple(float(v) for v in worst_x0)))
+    settle = _opt(state["settling"][best])
+    bnd["limit_active_until"] = None
+    if settle is not None and bnd["value"] is not None and settle > bnd["value"] and sim.saturation:
+        bnd["limit_active_until"] = _release(eng, replay, controller, worst_x0)
     return FalsifyResult(worst_x0, _opt(state["settling"][best]), state["status"][best], float(state["scores"][best]), state["used"],
                          state["history"], np.asarray(state["scores"]), bnd, replay)
 
@@ -291,6 +313,21 @@ class _Budget:
             print(f"falsify: {state['used']}/{self.runs} runs, worst settling {state['history'][-1]['settling_time']} s", file=sys.stderr)
         out[:k] = -score
         return out
+
+
+def _release(eng, replay, controller: str, x0: np.ndarray) -> Optional[float]:
+    """When a box input limit active at ``t = 0`` releases on the worst run (None otherwise).
+
+    The same numbers as check's S3 row (`ftcontrol.loop_evidence.run_summary`), on the
+    engine already compiled (one more run, not a new compilation).
+    """
+    from .loop_evidence import run_summary
+    from .simulation import make_result
+
+    summ = run_summary(replay, make_result(replay, controller, eng.model, eng.run(x0)))
+    if summ["limit_kind"] == "box" and summ["saturated_at_start"] and summ["saturation_release"]:
+        return float(summ["saturation_release"])
+    return None
 
 
 def _opt(x) -> Optional[float]:

@@ -14,6 +14,9 @@ falsify.json and, with --compare-random, search-vs-random.png.
 
 exit codes: 0 no run settles later than the certified bound; 1 a counterexample
 (a run beyond the bound, never settling, or diverging); 2 bad input or usage.
+As in `ftcontrol check` (row S3), when a box input limit is active at t = 0 the
+bound counts from the time it releases on that run; a run beyond T* from t = 0
+but within it from the release is reported as such, exit 0.
 
 example:
   ftcontrol falsify manipulator --radius 0.5 --runs 256 --seed 0 --out fz/ --compare-random
@@ -150,8 +153,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"falsify {problem.name}: {res.evaluations} runs in the ball of radius {args.radius:g} around x0 (seed {args.seed})")
         print(f"worst settling time {_fmt(res.settling_time)} s (status {res.status}) at x0 = [{', '.join(f'{v:.6g}' for v in res.x0)}], "
               f"found at run {d['worst']['found_at_run']}")
-        verdict = "COUNTEREXAMPLE: beyond the bound" if res.counterexample else "no counterexample"
-        print(f"bound {b['name']} = {_fmt(b['value'])} s (check verdict: {b['verdict']}): {verdict}")
+        print(f"bound {b['name']} = {_fmt(b['value'])} s (check verdict: {b['verdict']}): {res.label}")
         if args.compare_random:
             r = d["random"]
             print(f"random sampling (same {args.runs} runs, seed {args.seed}): worst {_fmt(r['worst_settling_time'])} s "

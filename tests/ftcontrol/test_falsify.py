@@ -63,17 +63,43 @@ def test_monte_carlo_scores_are_the_batch_results(manipulator):
     assert np.nanmax(table["settling_time"]) == pytest.approx(mc["worst"])
 
 
+def falsify_cli(*args):
+    return subprocess.run([sys.executable, "-m", "ftcontrol", "falsify", *args], capture_output=True, text=True, cwd=ROOT,
+                          env=dict(os.environ), timeout=300)
+
+
 def test_cli_counterexample_exit_1_json_shape_and_replay_file(tmp_path):
-    out = tmp_path / "fz"
-    r = subprocess.run([sys.executable, "-m", "ftcontrol", "falsify", "manipulator", "--radius", "2", "--runs", "16", "--seed", "1",
-                        "--out", str(out), "--format", "json"], capture_output=True, text=True, cwd=ROOT, env=dict(os.environ), timeout=300)
+    # the quadrotor from a start 0.5 away: finite for 10 s but never settling (pz climbs)
+    out = tmp_path / "fq"
+    r = falsify_cli("quadrotor", "--radius", "0.5", "--runs", "16", "--out", str(out), "--format", "json")
     assert r.returncode == 1, r.stderr
     d = json.loads(r.stdout)
     assert set(d) >= {"worst", "bound", "evaluations", "history"} and d["evaluations"] == 16
     assert set(d["worst"]) >= {"settling_time", "x0", "status", "replay"}
-    assert d["worst"]["settling_time"] > d["bound"]["value"] and d["history"][-1]["evaluations"] == 16
+    assert d["counterexample"] and d["worst"]["settling_time"] is None and d["history"][-1]["evaluations"] == 16
     replay = load_problem(d["worst"]["replay"])
     assert list(replay.simulation.x0) == d["worst"]["x0"]
+
+
+def test_bound_counts_from_the_limit_release_as_in_check(tmp_path):
+    # manipulator, radius 2, seed 1: settles at 2.235 s > T* = 1.087 s, but the input limit is active
+    # until 1.86 s; check's S3 says the bound counts from the release, so this is no counterexample
+    from ftcontrol import check, simulate
+
+    out = tmp_path / "fz"
+    r = falsify_cli("manipulator", "--radius", "2", "--runs", "16", "--seed", "1", "--out", str(out), "--format", "json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    t, b = d["worst"]["settling_time"], d["bound"]
+    assert not d["counterexample"] and b["value"] < t <= b["value"] + b["limit_active_until"]
+    replay = load_problem(d["worst"]["replay"])
+    res = simulate(replay, verify=False)  # independent: the last tick at the box limit
+    lim = np.asarray(replay.simulation.saturation, dtype=float).reshape(-1, 1)
+    at = np.flatnonzero(np.any(np.abs(res.inputs) >= lim * (1 - 1e-9), axis=0))
+    assert at[0] == 0 and b["limit_active_until"] == pytest.approx((at[-1] + 1) * res.sample_time)
+    assert f"t = {b['limit_active_until']:.6g} s" in check(replay)["S3"].message
+    text = falsify_cli("manipulator", "--radius", "2", "--runs", "16", "--seed", "1")
+    assert text.returncode == 0 and "beyond the bound measured from t = 0; the input limit was active until" in text.stdout
     again = subprocess.run([sys.executable, "-m", "ftcontrol", "falsify", "manipulator", "--runs", "16", "--out", str(out)],
                            capture_output=True, text=True, cwd=ROOT, env=dict(os.environ), timeout=300)
     assert again.returncode == 2 and "--overwrite" in again.stderr
