@@ -21,6 +21,7 @@ _EXPORTS = {
     "InputError": "errors",
     "ExpressionError": "errors",
     "PlantStructureError": "errors",
+    "NonSmoothTermError": "errors",
     "DerivationError": "errors",
 }
 

@@ -35,11 +35,12 @@ from typing import Callable, Dict, List, Literal, Mapping, Optional, Sequence, T
 
 import sympy as sp
 
-from .errors import DerivationError
+from .errors import DerivationError, NonSmoothTermError
 from .plant import StrictFeedbackPlant
 from .design import default_patch_smoothness, patch_plan
 from .settings import ControllerSettings
 from .sig import PatchedSig, sig
+from .smoothness import check_law_derivatives, locate
 
 Route = Literal["sympy"]
 
@@ -369,6 +370,10 @@ def derive(
     DerivationError
         For unknown modes, or exponents the
         patch cannot handle.
+    NonSmoothTermError
+        For a term of ``f``, ``g`` or the reference whose derivatives the law needs
+        but which lacks one (``abs``, ``sign``, ``sig(x, p)`` with ``p`` below the
+        order; `symbolic.smoothness`).
 
     Warns
     -----
@@ -398,6 +403,8 @@ def derive(
     bad = yr.free_symbols - {t}
     if bad:
         raise DerivationError(f"reference: depends on {sorted(map(str, bad))}; it may depend only on {t}")
+    # before any derivative: a missing one is reported at the user's field, not in u*
+    check_law_derivatives(plant, yr, mode)
     ref_derivs = tuple(sp.diff(yr, t, k) for k in range(n + 1))
 
     notes: List[str] = []
@@ -606,7 +613,13 @@ def derive_channels(problem, **kwargs) -> Tuple[DerivedLaw, ...]:
     refs = problem.references
     if len(refs) != len(channels):
         raise DerivationError(f"reference: {len(refs)} references for {len(channels)} channels")
-    return tuple(derive(ch, r, problem.controller, **kwargs) for ch, r in zip(channels, refs))
+    laws = []
+    for j, (ch, r) in enumerate(zip(channels, refs)):
+        try:
+            laws.append(derive(ch, r, problem.controller, **kwargs))
+        except NonSmoothTermError as exc:
+            raise locate(exc, j, len(channels), getattr(problem, "source", None)) from None
+    return tuple(laws)
 
 
 __all__ = ["DerivedLaw", "Intermediate", "SingularityWarning", "derive", "derive_channels", "default_patch_smoothness"]

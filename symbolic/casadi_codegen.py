@@ -468,6 +468,13 @@ def derive_ad(
     k1, k2, k3 = settings.gains_for(n)
     g1, g2, w = settings.gamma1, settings.gamma2, settings.patch_width
     c = 1.0 if settings.coupling == "standard" else 0.0
+    from .expressions import as_sympy
+    from .smoothness import check_law_derivatives
+
+    # CasADi's AD would differentiate fabs/sign silently (sign, then 0): refuse at the field
+    check_law_derivatives(
+        plant, as_sympy(reference, "reference", {"t": plant.time, **{str(p): p for p in plant.parameters}}), settings.singularity
+    )
     if settings.singularity == "patched":
         if not w > 0:
             raise DerivationError(f"controller.patch_width: must be positive, got {w}")

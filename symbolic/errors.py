@@ -61,6 +61,14 @@ class PlantStructureError(InputError):
     """A plant is not in strict-feedback form (the field names the term)."""
 
 
+class NonSmoothTermError(InputError):
+    """A plant or reference term lacks a derivative that the backstepping law needs.
+
+    The field names the user's term (``plant.f[0]``, ``reference.y``), not the derived
+    quantity in which the missing derivative would surface.
+    """
+
+
 class CompilerError(FtcontrolError, RuntimeError):
     """The C compiler was found but failed (a fault of the machine, not of the input).
 
@@ -81,4 +89,4 @@ class DerivationError(FtcontrolError):
     """The controller could not be derived for this plant and settings."""
 
 
-__all__ = ["FtcontrolError", "InputError", "ExpressionError", "PlantStructureError", "CompilerError", "DerivationError"]
+__all__ = ["FtcontrolError", "InputError", "ExpressionError", "PlantStructureError", "NonSmoothTermError", "CompilerError", "DerivationError"]

@@ -123,8 +123,9 @@ def _run(args: argparse.Namespace) -> int:
 
     from symbolic.backstepping import SingularityWarning, derive
     from symbolic.casadi_codegen import derive_ad, emit_c, law_functions, stacked_u_star
-    from symbolic.errors import InputError
+    from symbolic.errors import InputError, NonSmoothTermError
     from symbolic.problem_file import load_problem
+    from symbolic.smoothness import check_law_derivatives, locate
 
     problem = load_problem(args.problem)
     if args.emit_c is not None:  # before deriving: a bad --emit-c must cost nothing
@@ -142,6 +143,10 @@ def _run(args: argparse.Namespace) -> int:
             raise InputError("--route", f"'ad' cannot derive singularity = {settings.singularity!r}; use sympy")
         start = time.perf_counter()
         notes: List[str] = []
+        try:  # the user's field, as the file names it, for a term lacking a needed derivative
+            check_law_derivatives(channel, ref, settings.singularity)
+        except NonSmoothTermError as exc:
+            raise locate(exc, j, len(plant.channels), problem.source) from None
         if route == "ad":
             fns = derive_ad(channel, ref, settings)
             if settings.singularity == "raw" and channel.n >= 2:
