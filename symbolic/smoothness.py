@@ -122,7 +122,7 @@ def first_defect(expr: sp.Expr, times: int, variables: Iterable[sp.Symbol],
         if found is not None:
             arg, p, family = found
             stack.append(arg)
-            p = sp.sympify(p).xreplace(values)
+            p = p.xreplace(values)  # a SymPy number or parameter (node args), never a string
             if not p.is_number or arg.is_positive or arg.is_negative:
                 continue
             p = float(p)
