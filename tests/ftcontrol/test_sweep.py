@@ -88,7 +88,10 @@ def test_two_worker_local_cluster_sweep_is_byte_identical_to_local(problem, clus
 
 def test_killed_worker_chunk_is_named_and_resume_completes_it(problem, cluster, tmp_path):
     kw = dict(runs=6, radius=0.4, seed=4, chunk_size=1)
-    grid = {"trigger.eta": [0.15, 0.25]}  # fresh points: every worker builds (slowly) before its first chunk
+    # Controller gains are compiled into the law (trigger and observer gains are runtime
+    # inputs and would reuse the workers' engines), so these fresh points make every worker
+    # build for seconds before its first chunk: the kill lands inside a chunk, not between.
+    grid = {"controller.k1": [4.15, 4.35]}
     out = tmp_path / "sw"
     box = {}
     th = threading.Thread(target=lambda: box.setdefault("res", ftcontrol.sweep(problem, grid, out=out, scheduler=cluster, **kw)))
