@@ -2,7 +2,7 @@
 
 The paper's errors are explained in ``docs/explanation/paper-errata.md``; code, docs
 and notebooks cite its items ("errata C3"). A citation of a document outside the
-repository (a "math audit", a ``shared/`` path) would send users to nothing.
+repository (a "math audit", a path into the developers' notes folder) would send users to nothing.
 """
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-FORBIDDEN = re.compile(r"math[- ]audit|shared/", re.IGNORECASE)
+# The folder name is spelled in two pieces so that this guard does not cite it itself.
+FORBIDDEN = re.compile(r"math[- ]audit|" + "shared" + "/", re.IGNORECASE)
 
 
 def _tracked_files() -> list[Path]:
@@ -43,7 +44,7 @@ def test_no_file_cites_a_document_that_does_not_ship():
     assert not bad, f"citations of documents outside the repository: {bad}"
 
 
-@pytest.mark.parametrize("line", ["see the math audit", "Math-Audit C3", "(../shared/notes/x.md)"])
+@pytest.mark.parametrize("line", ["see the math audit", "Math-Audit C3", "(../" + "shared" + "/notes/x.md)"])
 def test_the_check_can_fail(line):
     assert offending_lines(line) == [line]
 
