@@ -14,7 +14,7 @@ Columns (each a NumPy array whose first axis is the run):
 - ``events``: ticks with a transmission (union over channels)
 - ``update_reduction``: share of ticks without a transmission [%]
 
-The definitions are those of `ftcontrol.metrics` (tested against them run by run).
+The definitions are those of `ftcontrol.simulation.metrics` (tested against them run by run).
 Which chunk computed a row is bookkeeping, not a result: it is in the chunk files and
 ``manifest.json``, not in the table, so the table is byte-identical for any
 ``chunk_size`` and worker count.

@@ -249,7 +249,7 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
         ``chunk, point, run, x0, status, fault_time, settling_time, rms_after,
         events, update_reduction`` (see `ftcontrol.batch_results`).
     """
-    from . import metrics as _metrics
+    from .simulation import metrics as _metrics
     from .simulation import engine_for
 
     problem = point_problem(problem if problem is not None else _problem(config.problem_wire), chunk.overrides)
@@ -273,7 +273,7 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
     ok = code == 0
     settle = np.where(ok & (summ["settle_index"] >= 0), summ["settle_index"] * dt, np.nan)
     fault_time = np.where(ok, np.nan, (summ["fault_index"] + 1) * dt)
-    # The definitions live in ftcontrol.metrics (one place for simulate() and batches).
+    # The definitions live in ftcontrol.simulation.metrics (one place for simulate() and batches).
     rms = np.where(ok[:, None], _metrics.rms_from_sums(summ["sum_sq_after"], summ["ticks_after"]), np.nan)
     live = np.where(ok, N, np.maximum(summ["fault_index"], 0))
     reduction = np.where(live > 0, _metrics.update_reduction(summ["events"], live), np.nan)

@@ -214,7 +214,7 @@ def index_rows(metrics: dict, channels: Sequence[str], inputs: Sequence[str]) ->
 
     One row per run and channel; channel ``j`` is paired with input ``j`` for the
     control TV (the inputs of a fully actuated plant). Values are the runs' own
-    `SimulationResult.metrics` (definitions in `ftcontrol.metrics`).
+    `SimulationResult.metrics` (definitions in `ftcontrol.simulation.metrics`).
 
     Parameters
     ----------

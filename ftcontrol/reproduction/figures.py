@@ -271,7 +271,7 @@ def inter_event_histogram(results: dict, sample_time: float, title: str, max_ms:
     max_ms : float
         Right edge of the histogram in ms; longer intervals go into the last bin.
     """
-    from ..metrics import inter_event_times
+    from ..simulation.metrics import inter_event_times
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(7.5, 3.6), constrained_layout=True)

@@ -286,7 +286,7 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "## Performance indices (ours)",
         "",
         "ISE, IAE and ITAE of e1 and the control total variation (the chattering index) over [metrics_from, T]; overshoot "
-        "past the reference after the first crossing, over the whole run (definitions: `ftcontrol.metrics`). The paper "
+        "past the reference after the first crossing, over the whole run (definitions: `ftcontrol.simulation.metrics`). The paper "
         "reports none of them.",
         "",
         markdown_table(idx_header, idx_rows),

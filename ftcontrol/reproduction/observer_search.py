@@ -40,7 +40,7 @@ A_GRID = tuple(float(v) for v in np.logspace(-0.5, 2.0, 11))
 B_GRID = tuple(float(v) for v in np.logspace(-0.5, 3.0, 15))
 #: Start of the accuracy window, s (the paper's claim).
 CLAIM_TIME = 0.5
-#: Convergence band as a share of ``sup |D|`` (as `ftcontrol.metrics.observer_convergence_time`).
+#: Convergence band as a share of ``sup |D|`` (as `ftcontrol.simulation.metrics.observer_convergence_time`).
 BAND = 0.05
 
 

@@ -180,7 +180,7 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "",
         "## Performance indices (ours)",
         "",
-        "Over [3 s, T] except the overshoot (whole run); definitions in `ftcontrol.metrics`.",
+        "Over [3 s, T] except the overshoot (whole run); definitions in `ftcontrol.simulation.metrics`.",
         "",
         markdown_table(idx_header, idx_rows),
         "",

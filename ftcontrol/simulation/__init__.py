@@ -14,6 +14,7 @@ Modules, one job each:
 - `ftcontrol.simulation.lockstep`, `ftcontrol.simulation.simd`: summary lanes;
 - `ftcontrol.simulation.cache`: the one content-hashed cache of compiled loops;
 - `ftcontrol.simulation.result`: `SimulationResult`;
+- `ftcontrol.simulation.metrics`: the performance metrics of a run, as functions of arrays;
 - `ftcontrol.simulation.reference_stepper`: the NumPy twin of the tick, for tests;
 - `ftcontrol.simulation.interop`: python-control systems.
 """

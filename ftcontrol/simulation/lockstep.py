@@ -11,7 +11,7 @@ import casadi as ca
 import numpy as np
 
 from .layout import any_of, record_slices
-from ..metrics import settle_index as settle_index_of
+from .metrics import settle_index as settle_index_of
 
 #: Per-tick, per-run signals of the summary path (`build_summary_run`), in order.
 SUMMARY_SIGNALS = ("outside", "e1", "event", "fault")
@@ -28,7 +28,7 @@ def build_lockstep(step: ca.Function, model, lanes: int, band: float) -> ca.Func
     lanes : int
         Runs per lock-step group (columns of ``Z``).
     band : float
-        Settling band: ``outside = any_i |e1_i| >= band`` (as `ftcontrol.metrics.settling_time`).
+        Settling band: ``outside = any_i |e1_i| >= band`` (as `ftcontrol.simulation.metrics.settling_time`).
 
     Notes
     -----

@@ -17,7 +17,7 @@ import numpy as np
 
 from symbolic.files import atomic_write
 
-from .. import metrics as _metrics
+from . import metrics as _metrics
 
 Status = Literal["ok", "diverged", "non-finite"]
 
@@ -102,7 +102,7 @@ class SimulationResult:
         return [self.time[np.asarray(row, dtype=bool)] for row in self.events]
 
     def metrics(self) -> dict:
-        """All metrics of `ftcontrol.metrics.compute_metrics` for this run.
+        """All metrics of `ftcontrol.simulation.metrics.compute_metrics` for this run.
 
         A run simulated with ``record=k`` or ``record="metrics"`` keeps only every
         ``k``-th sample (or none): its metrics are those computed from every tick

@@ -320,7 +320,7 @@ class StreamSummary:
             live = 0
         self.events += int(np.count_nonzero(ev[:live].any(axis=1)))
         self.events_per_channel += np.count_nonzero(ev[:live], axis=0)
-        outside = np.flatnonzero(~(np.abs(e1) < self.band).all(axis=1))  # NaN is outside, as in ftcontrol.metrics
+        outside = np.flatnonzero(~(np.abs(e1) < self.band).all(axis=1))  # NaN is outside, as in ftcontrol.simulation.metrics
         if outside.size:
             self.last_outside = j0 + int(outside[-1])
         start = max(0, self.first_after - j0)
@@ -438,7 +438,7 @@ def check_record(record: Record, samples: int, rows: int, max_samples: int, sour
 
 
 def first_tick_at(t: float, sample_time: float) -> int:
-    """First tick ``j`` with ``j * sample_time >= t - 1e-12`` (the metrics window of `ftcontrol.metrics`).
+    """First tick ``j`` with ``j * sample_time >= t - 1e-12`` (the metrics window of `ftcontrol.simulation.metrics`).
 
     Parameters
     ----------
@@ -469,10 +469,10 @@ def stream_metrics(summary: StreamSummary, sample_time: float, status: str, ever
     dict
         ``samples, events, events_per_channel, update_reduction, settling_time,
         rms_error_after, status, record_every``, defined as in
-        `ftcontrol.metrics.compute_metrics` (events up to the first fault). The
+        `ftcontrol.simulation.metrics.compute_metrics` (events up to the first fault). The
         indices that need the whole trajectory (ISE, IAE, ...) need ``record="all"``.
     """
-    from .. import metrics as _metrics
+    from . import metrics as _metrics
 
     live = summary.samples if summary.fault_index < 0 else summary.fault_index
     settle = summary.settle_index()

@@ -369,7 +369,7 @@ def reduced_summary(R: np.ndarray, samples: int, first: int, m: int) -> dict:
         Channels.
     """
     last = R[:, 2].astype(np.int64)
-    # settle index as `ftcontrol.metrics.settle_index` defines it: 0 if never outside,
+    # settle index as `ftcontrol.simulation.metrics.settle_index` defines it: 0 if never outside,
     # -1 if outside at the last tick, else the tick after the last one outside
     settle = np.where(last == samples - 1, -1, last + 1)
     return {"fault_index": R[:, 0].astype(np.int64), "fault_code": R[:, 1].astype(np.int64), "settle_index": settle,

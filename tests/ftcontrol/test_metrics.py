@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ftcontrol import metrics as M
+from ftcontrol.simulation import metrics as M
 
 
 def test_event_counts_union_and_per_channel():

@@ -35,7 +35,7 @@ def sha(path) -> str:
 
 def test_rows_match_independent_simulate_runs(problem):
     """Each row's settling time, events, RMS and status equal those of `simulate()` from its x0
-    (the full-record path: Engine.run + ftcontrol.metrics), run by run."""
+    (the full-record path: Engine.run + ftcontrol.simulation.metrics), run by run."""
     res = ftcontrol.monte_carlo(problem, runs=5, radius=0.8, seed=3, chunk_size=3)
     assert len(res) == 5 and list(res["run"]) == [0, 1, 2, 3, 4]
     for i in range(5):
