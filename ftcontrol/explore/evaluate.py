@@ -231,7 +231,7 @@ def metrics_markdown(metrics: dict) -> str:
     -------
     str
     """
-    from ftcontrol.commands.simulate import _fmt
+    from ftcontrol.cli.commands.simulate import _fmt
 
     lines = ["| metric | value |", "|---|---|"]
     lines += [f"| {key} | {_fmt(value)} |" for key, value in metrics.items()]

@@ -183,7 +183,7 @@ def save_problem(problem: Problem, path, overwrite: bool = False) -> Path:
     """
     from symbolic.problem_file import write_problem
 
-    from ftcontrol.commands._paths import output_file
+    from ftcontrol.cli.paths import output_file
 
     text = str(path).strip()
     if not text:

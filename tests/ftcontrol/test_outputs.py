@@ -21,7 +21,7 @@ import pytest
 import ftcontrol
 from ftcontrol.batch.lock import LOCK_NAME, DirectoryLock
 from ftcontrol.cli import EXIT_ENVIRONMENT, EXIT_INTERRUPTED, main
-from ftcontrol.commands._paths import OutputPlan
+from ftcontrol.cli.paths import OutputPlan
 from symbolic.errors import InputError
 
 DI = """

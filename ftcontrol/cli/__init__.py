@@ -1,6 +1,6 @@
 """The ``ftcontrol`` command line.
 
-Each subcommand lives in its own module under `ftcontrol.commands` and exposes
+Each subcommand lives in its own module under `ftcontrol.cli.commands` and exposes
 ``add_parser(subparsers)`` and ``run(args) -> int``. Modules are imported only when
 their command runs, so ``ftcontrol check`` does not pay for CasADi or Matplotlib.
 
@@ -19,17 +19,17 @@ from typing import Optional, Sequence
 
 #: name -> (module, one-line help). Order is the order shown by ``--help``.
 COMMANDS = {
-    "derive": ("ftcontrol.commands.derive", "derive the fixed-time controller of a problem; print LaTeX, emit C"),
-    "check": ("ftcontrol.commands.check", "verify gain conditions and settling-time bounds before simulating"),
-    "tune": ("ftcontrol.commands.tune", "propose the smallest gains that meet a settling-time budget"),
-    "simulate": ("ftcontrol.commands.simulate", "simulate the sampled-data closed loop and report metrics"),
-    "reproduce": ("ftcontrol.commands.reproduce", "reproduce the paper's study and write a report"),
-    "montecarlo": ("ftcontrol.commands.montecarlo", "Monte Carlo over initial conditions"),
-    "sweep": ("ftcontrol.commands.sweep", "sweep design parameters over a grid"),
-    "explore": ("ftcontrol.commands.explore", "explore gains, bounds and responses interactively in the browser"),
-    "demo": ("ftcontrol.commands.demo", "the main job of `make demo`"),
-    "export": ("ftcontrol.commands.export", "write the complete controller tick as embeddable C (NAME.h, NAME.c)"),
-    "falsify": ("ftcontrol.commands.falsify", "search initial states for a run that breaks the certified settling time"),
+    "derive": ("ftcontrol.cli.commands.derive", "derive the fixed-time controller of a problem; print LaTeX, emit C"),
+    "check": ("ftcontrol.cli.commands.check", "verify gain conditions and settling-time bounds before simulating"),
+    "tune": ("ftcontrol.cli.commands.tune", "propose the smallest gains that meet a settling-time budget"),
+    "simulate": ("ftcontrol.cli.commands.simulate", "simulate the sampled-data closed loop and report metrics"),
+    "reproduce": ("ftcontrol.cli.commands.reproduce", "reproduce the paper's study and write a report"),
+    "montecarlo": ("ftcontrol.cli.commands.montecarlo", "Monte Carlo over initial conditions"),
+    "sweep": ("ftcontrol.cli.commands.sweep", "sweep design parameters over a grid"),
+    "explore": ("ftcontrol.cli.commands.explore", "explore gains, bounds and responses interactively in the browser"),
+    "demo": ("ftcontrol.cli.commands.demo", "the main job of `make demo`"),
+    "export": ("ftcontrol.cli.commands.export", "write the complete controller tick as embeddable C (NAME.h, NAME.c)"),
+    "falsify": ("ftcontrol.cli.commands.falsify", "search initial states for a run that breaks the certified settling time"),
 }
 
 DESCRIPTION = """\
@@ -81,7 +81,7 @@ def build_parser(load_all: bool = True) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ftcontrol", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    from . import __version__
+    from .. import __version__
 
     parser.add_argument("--version", action="version", version=f"ftcontrol {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

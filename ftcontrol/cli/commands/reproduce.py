@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ftcontrol.reproduction import EXPERIMENTS, run_all, run_experiment
 
-    from ._paths import fresh_directories, output_directory
+    from ..paths import fresh_directories, output_directory
 
     names = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
     fresh_directories([Path(args.out) / EXPERIMENTS[n][2] for n in names], "--out", args.overwrite)  # before any work

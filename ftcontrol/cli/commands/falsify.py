@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
     from ftcontrol.falsify import falsify, first_reaching, random_scores
     from symbolic.problem_file import load_problem, write_problem
 
-    from ._paths import OutputPlan
+    from ..paths import OutputPlan
 
     problem = load_problem(args.problem)
     out = None

@@ -72,7 +72,7 @@ def _outputs(args: argparse.Namespace, name: str):
     """Check every file this run will write, before it runs: ``(out dir or None, plot path or None)``."""
     from pathlib import Path
 
-    from ._paths import OutputPlan
+    from ..paths import OutputPlan
 
     plan = OutputPlan(overwrite=args.overwrite, inputs=[args.problem])
     out = plot = None

@@ -129,7 +129,7 @@ def _run(args: argparse.Namespace) -> int:
 
     problem = load_problem(args.problem)
     if args.emit_c is not None:  # before deriving: a bad --emit-c must cost nothing
-        from ._paths import OutputPlan
+        from ..paths import OutputPlan
 
         OutputPlan(args.overwrite, [args.problem]).directory(args.emit_c, "--emit-c", ["u_star.c", "u_star.h"])
     settings = problem.controller

@@ -36,7 +36,7 @@ def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
     helptext : str
         One-line help.
     """
-    from ftcontrol.commands.montecarlo import add_common, whole
+    from ftcontrol.cli.commands.montecarlo import add_common, whole
 
     p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common(p)
@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     args : argparse.Namespace
         The parsed command line.
     """
-    from ftcontrol.commands.montecarlo import finish
+    from ftcontrol.cli.commands.montecarlo import finish
     from ftcontrol.sweeps import sweep
     from symbolic.problem_file import load_problem
 

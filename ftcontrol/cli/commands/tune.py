@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     problem = load_problem(args.problem)
     out = None
     if args.out:
-        from ._paths import OutputPlan
+        from ..paths import OutputPlan
 
         from pathlib import Path
 

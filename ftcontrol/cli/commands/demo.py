@@ -37,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ftcontrol.reproduction.manipulator import manipulator
 
-    from ._paths import fresh_directories, output_directory
+    from ..paths import fresh_directories, output_directory
 
     fresh_directories([Path(args.out) / "manipulator"], "--out", args.overwrite)  # before any work
     out = output_directory(Path(args.out))
