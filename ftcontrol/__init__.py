@@ -20,8 +20,8 @@ _LAZY = {
     "check": "ftcontrol.checking",
     "simulate": "ftcontrol.simulation",
     "SimulationResult": "ftcontrol.simulation.result",
-    "monte_carlo": "ftcontrol.montecarlo",
-    "sweep": "ftcontrol.sweeps",
+    "monte_carlo": "ftcontrol.batch.montecarlo",
+    "sweep": "ftcontrol.batch.sweep",
 }
 
 

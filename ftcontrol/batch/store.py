@@ -79,7 +79,7 @@ class OutputDirectory:
     Parameters
     ----------
     path : str or path-like
-    config : ftcontrol.execution.BatchConfig
+    config : ftcontrol.batch.executors.BatchConfig
     resume : bool
         Continue a batch of the same configuration found there.
     overwrite : bool
@@ -201,7 +201,7 @@ class OutputDirectory:
 
         Parameters
         ----------
-        chunk : ftcontrol.execution.Chunk
+        chunk : ftcontrol.batch.executors.Chunk
         """
         return self.path / "chunks" / f"chunk-{chunk.index:06d}.npz"
 
@@ -214,7 +214,7 @@ class OutputDirectory:
 
         Parameters
         ----------
-        chunk : ftcontrol.execution.Chunk
+        chunk : ftcontrol.batch.executors.Chunk
         columns : dict
         """
         data = npz_bytes({**columns, "config_hash": np.array(self.digest)})
@@ -227,7 +227,7 @@ class OutputDirectory:
 
         Parameters
         ----------
-        chunk : ftcontrol.execution.Chunk
+        chunk : ftcontrol.batch.executors.Chunk
         error : str
         """
         self.status[chunk.index] = {"state": "failed", "error": error[-2000:]}
@@ -244,7 +244,7 @@ class OutputDirectory:
         if not force and now - self._last_write < 0.5:
             return
         self._last_write = now
-        from ftcontrol.result import package_versions
+        from ..simulation.result import package_versions
 
         cfg = {k: v for k, v in dataclasses.asdict(self.config).items() if k != "problem_wire"}
         counts = {s: sum(1 for v in self.status.values() if v["state"] == s) for s in ("done", "failed", "missing")}

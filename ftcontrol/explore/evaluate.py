@@ -268,7 +268,7 @@ def monte_carlo_points(problem: Problem, runs: int = 32, radius: float = 0.5, se
         ``distance`` (``|x0_i - x0|`` per run), ``settling_time`` (seconds, NaN when a
         run did not settle), ``status`` (per run), ``runs``.
     """
-    from ftcontrol.montecarlo import monte_carlo
+    from ftcontrol.batch.montecarlo import monte_carlo
 
     per = max(1, int(math.ceil(runs / slices)))
     x0 = np.asarray(problem.simulation.x0 if problem.simulation.x0 is not None else [0.0] * len(problem.plant.states), dtype=float)

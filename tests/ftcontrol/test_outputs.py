@@ -235,12 +235,12 @@ def test_os_error_during_work_is_one_line_and_the_traceback_needs_debug(problem_
 
 
 def test_ctrl_c_exits_130_and_releases_the_batch(tmp_path, monkeypatch, capsys):
-    import ftcontrol.execution
+    import ftcontrol.batch.executors
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(ftcontrol.execution, "run_chunk", interrupted)
+    monkeypatch.setattr(ftcontrol.batch.executors, "run_chunk", interrupted)
     out = tmp_path / "mc"
     assert main(_mc(out)) == EXIT_INTERRUPTED
     assert capsys.readouterr().err.strip().endswith("interrupted")

@@ -108,7 +108,7 @@ def finish(result, out: str) -> int:
 
     Parameters
     ----------
-    result : ftcontrol.batch_results.BatchResult
+    result : ftcontrol.batch.results.BatchResult
     out : str
         The output directory.
     """
@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     args : argparse.Namespace
         The parsed command line.
     """
-    from ftcontrol.montecarlo import monte_carlo
+    from ftcontrol.batch.montecarlo import monte_carlo
     from symbolic.problem_file import load_problem
 
     problem = load_problem(args.problem)

@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         The parsed command line.
     """
     from ftcontrol.cli.commands.montecarlo import finish
-    from ftcontrol.sweeps import sweep
+    from ftcontrol.batch.sweep import sweep
     from symbolic.problem_file import load_problem
 
     grid = parse_grid(args.grid)

@@ -195,7 +195,7 @@ def point_problem(problem, overrides: Iterable, source: str = "grid"):
     source : str
         Where the overrides came from, for messages.
     """
-    from .simulation import apply_overrides, validate_simulation
+    from ..simulation import apply_overrides, validate_simulation
 
     ov = dict(overrides)
     for key in ov:
@@ -208,7 +208,7 @@ def point_problem(problem, overrides: Iterable, source: str = "grid"):
     if opts:
         raise InputError(next(iter(opts)), "engine options cannot be swept; allowed: dotted settings fields", source)
     validate_simulation(p, source)
-    from .budgets import check_steps
+    from ..budgets import check_steps
 
     check_steps(p, source)
     return p
@@ -223,7 +223,7 @@ def simd_lanes() -> int:
     runs, but AVX2 and AVX-512 libmvec may round differently: a ``"libmvec"`` batch
     is deterministic per machine type, not across them.
     """
-    from .simulation.simd import resolve_vector_math
+    from ..simulation.simd import resolve_vector_math
 
     return resolve_vector_math("libmvec")[1]
 
@@ -247,16 +247,16 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
     -------
     dict
         ``chunk, point, run, x0, status, fault_time, settling_time, rms_after,
-        events, update_reduction`` (see `ftcontrol.batch_results`).
+        events, update_reduction`` (see `ftcontrol.batch.results`).
     """
-    from .simulation import metrics as _metrics
-    from .simulation import engine_for
+    from ..simulation import metrics as _metrics
+    from ..simulation import engine_for
 
     problem = point_problem(problem if problem is not None else _problem(config.problem_wire), chunk.overrides)
     s = problem.simulation
     eng = engine_for(problem, config.controller)
     x0s = initial_states(eng.model.x0, config.radius, config.seed, chunk.start, chunk.stop)
-    from .simulation.simd import resolve_vector_math
+    from ..simulation.simd import resolve_vector_math
 
     math, width = resolve_vector_math(config.vector_math)  # the same resolution as simulate()
     if math == "libmvec":
@@ -349,7 +349,7 @@ def _columns_of(data: bytes) -> dict:
 # ------------------------------------------------------------------------ files
 # The store moved to ftcontrol.batch.store (with the directory lock and the hash checks);
 # these names stay importable from here.
-from .batch.store import FORMAT, MANIFEST, OutputDirectory, npz_bytes, write_bytes as _atomic_bytes  # noqa: E402
+from .store import FORMAT, MANIFEST, OutputDirectory, npz_bytes, write_bytes as _atomic_bytes  # noqa: E402
 
 
 # ------------------------------------------------------------------------ progress

@@ -4,8 +4,8 @@ Fixed-time stability is a claim about *all* initial states; this samples them.
 Run ``i`` starts at ``x0 + r d`` with ``(r, d)`` uniform in the ball of radius
 ``radius`` around the problem's ``x0``, drawn from
 ``SeedSequence(seed, spawn_key=(i,))``. Runs are simulated in chunks by the
-compiled lock-step engine (`ftcontrol.engine.Engine.summaries`), each chunk
-written to its own file as it completes (`ftcontrol.execution`), so memory stays
+compiled lock-step engine (`ftcontrol.simulation.runner.Engine.summaries`), each chunk
+written to its own file as it completes (`ftcontrol.batch.executors`), so memory stays
 bounded by the per-run summaries whatever the run count.
 """
 from __future__ import annotations
@@ -20,8 +20,8 @@ import numpy as np
 
 from symbolic.errors import InputError
 
-from .batch_results import BatchResult, MonteCarloResult
-from .execution import VECTOR_MATH, BatchConfig, OutputDirectory, execute, npz_bytes
+from .results import BatchResult, MonteCarloResult
+from .executors import VECTOR_MATH, BatchConfig, OutputDirectory, execute, npz_bytes
 
 _ARG = "monte_carlo() argument"
 
@@ -76,8 +76,8 @@ def make_config(problem, controller: str, runs: int, radius: float, seed: int, c
     """
     from symbolic.wire import problem_to_wire
 
-    from .controllers import check_controller_name
-    from .simulation import problem_hash, validate_simulation
+    from ..controllers import check_controller_name
+    from ..simulation import problem_hash, validate_simulation
 
     check_controller_name(controller)
     validate_simulation(problem)
@@ -87,7 +87,7 @@ def make_config(problem, controller: str, runs: int, radius: float, seed: int, c
     vector_math = check_vector_math(vector_math, source)
     if isinstance(radius, bool) or not isinstance(radius, (int, float, np.floating)) or not np.isfinite(radius) or radius < 0:
         raise InputError("radius", f"must be a finite number >= 0 (state units), got {radius!r}", source)
-    from .budgets import check_batch
+    from ..budgets import check_batch
 
     check_batch(problem, runs, math.prod(len(v) for _, v in grid) if grid else 1, chunk_size, source)
     return BatchConfig(kind=kind, problem_wire=problem_to_wire(problem), problem_hash=problem_hash(problem), controller=controller,
@@ -142,7 +142,7 @@ def run_config(config: BatchConfig, problem, out=None, resume: bool = False, wor
     """
     check_executor(workers, scheduler)
     if scheduler is not None and scheduler != "processes":
-        from .execution import connect
+        from .executors import connect
 
         connect(scheduler).close() if isinstance(scheduler, str) else None  # fail fast, before any file is written
     temp = out is None
@@ -153,7 +153,7 @@ def run_config(config: BatchConfig, problem, out=None, resume: bool = False, wor
             if not temp and "plant" in problem.raw and not (path / "problem.toml").exists():
                 from symbolic.problem_file import dump_problem
 
-                from .batch.store import write_bytes
+                from .store import write_bytes
 
                 write_bytes(path / "problem.toml", dump_problem(problem).encode())  # replayable with ftcontrol simulate
             failed = execute(store, workers=workers, scheduler=scheduler, progress=progress, problem=problem)
@@ -253,7 +253,7 @@ def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: 
     InputError
         Bad arguments, a directory holding another batch, an unreachable scheduler.
     """
-    from .execution import point_problem
+    from .executors import point_problem
 
     check_executor(workers, scheduler)
     problem = point_problem(problem, overrides.items(), _ARG) if overrides else problem

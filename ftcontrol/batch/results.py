@@ -211,7 +211,7 @@ class BatchResult:
         fig.suptitle(f"{self.meta.get('problem', '')}: {self.meta.get('kind', '')} of {len(self)} runs"
                      f" ({self.meta.get('controller', '')}; {bad} diverged or non-finite)")
         if path is not None:
-            from .result import _atomic_write
+            from ..simulation.result import _atomic_write
 
             target = Path(path)
             suffixes = [target.suffix.lstrip(".") or "png"] + (["pdf"] if target.suffix in ("", ".png") else [])

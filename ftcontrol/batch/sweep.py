@@ -15,8 +15,8 @@ import numpy as np
 
 from symbolic.errors import InputError
 
-from .batch_results import SweepResult
-from .execution import point_problem
+from .results import SweepResult
+from .executors import point_problem
 from .montecarlo import make_config, run_config
 
 _ARG = "sweep() argument"
@@ -93,7 +93,7 @@ def sweep(problem, grid: Mapping, controller: str = "proposed", runs: int = 1, r
     from .montecarlo import check_executor
 
     check_executor(workers, scheduler, _ARG)
-    from .budgets import check_batch
+    from ..budgets import check_batch
     from .montecarlo import _whole
 
     points = 1
