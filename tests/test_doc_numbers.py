@@ -1,13 +1,17 @@
-"""Numbers on the docs pages that describe computations are computed, not typed.
+"""Numbers on the docs pages are computed, quoted from the paper, or declared; never typed.
 
-A page may print a number with three or more significant digits only through a
-``{num}`key``` role (replaced at build time by `ftcontrol.reproduction.doc_numbers`)
-or as a ``{paper}`...``` quotation of a value listed in
-`ftcontrol.reproduction.paper_values`. The build-time values are recomputed here.
+Every page of ``docs/`` and the markdown cells of every tutorial are scanned
+(`ftcontrol.reproduction.doc_numbers.scan`). A number that reports a result must be a
+``{num}`key``` role (computed at build time by `ftcontrol.reproduction.doc_numbers`), a
+``{glue}`` role of its notebook, a ``{paper}`...``` quotation of a value listed in
+`ftcontrol.reproduction.paper_values`, or sit inside a phrase that ``docs/number-inputs.toml``
+declares an input (with the reason) or a measurement (with the command that reproduces
+it). The build-time values are recomputed here against independent formulas.
 """
 from __future__ import annotations
 
 import math
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -16,40 +20,77 @@ from ftcontrol.reproduction import doc_numbers
 from ftcontrol.reproduction.paper_values import ALL, QUOTED
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
-#: The pages that describe computations (explanations, errata, reproduction).
-PAGES = sorted((DOCS / "explanation").glob("*.md")) + [DOCS / "reproduction.md"]
+DECLARED = tomllib.loads((DOCS / "number-inputs.toml").read_text(encoding="utf-8"))
+#: Every docs page and every tutorial notebook (their markdown cells).
+ALL_PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts) + sorted((DOCS / "tutorials").glob("*.ipynb"))
+#: The pages converted so far (the rest follow page by page).
+PAGES = [p for p in ALL_PAGES if p.parent.name == "explanation" or p.name == "reproduction.md"]
+
+
+def _rel(page: Path) -> str:
+    return page.relative_to(DOCS).as_posix()
+
+
+def _declared(page: Path) -> dict:
+    rel = _rel(page)
+    return {**DECLARED.get("inputs", {}).get(rel, {}), **DECLARED.get("measurements", {}).get(rel, {})}
 
 
 def _paper_numbers() -> list:
     return [v.value for v in ALL] + [v.value for v in QUOTED]
 
 
-@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.name)
-def test_no_typed_in_results(page):
-    found = doc_numbers.scan(page.read_text(encoding="utf-8"))
+@pytest.mark.parametrize("page", PAGES, ids=_rel)
+def test_no_typed_results(page):
+    markdown = doc_numbers.page_markdown(page)
+    found = doc_numbers.scan(markdown, _declared(page))
     assert not found["untracked"], (
-        f"{page.relative_to(DOCS)}: numbers neither computed ({{num}}`key`) nor quoted from the paper ({{paper}}`x`): "
-        f"{found['untracked']}")
+        f"docs/{_rel(page)}: numbers neither computed ({{num}}`key`), glued, quoted from the paper ({{paper}}`x`) "
+        f"nor declared in docs/number-inputs.toml:\n  " + "\n  ".join(doc_numbers.untracked_in_context(markdown, _declared(page))))
+    assert not found["stale_inputs"], f"docs/number-inputs.toml: phrases not on docs/{_rel(page)}: {found['stale_inputs']}"
     for key in found["computed"]:
-        assert key in doc_numbers.NUMBERS, f"{page.name}: unknown {{num}} key {key!r}"
+        assert key in doc_numbers.NUMBERS, f"{_rel(page)}: unknown {{num}} key {key!r}"
     known = _paper_numbers()
     for lit in found["paper"]:
-        v = float(lit)
-        assert any(math.isclose(v, p, rel_tol=1e-9) for p in known), f"{page.name}: {{paper}}`{lit}` is not a value of paper_values"
+        assert any(math.isclose(float(lit), p, rel_tol=1e-9) for p in known), f"{_rel(page)}: {{paper}}`{lit}` is not in paper_values"
+    if page.suffix == ".ipynb":
+        missing = set(found["glue"]) - doc_numbers.notebook_glued(page)
+        assert not missing, f"{_rel(page)}: {{glue}} keys no code cell glues: {sorted(missing)}"
+
+
+def test_declarations_are_for_pages_and_give_reasons():
+    pages = {_rel(p) for p in ALL_PAGES}
+    for kind in ("inputs", "measurements"):
+        for rel, phrases in DECLARED.get(kind, {}).items():
+            assert rel in pages, f"docs/number-inputs.toml [{kind}]: no page {rel!r}"
+            for phrase, reason in phrases.items():
+                assert any(c.isdigit() for c in phrase), f"{rel}: {phrase!r} declares no number"
+                assert isinstance(reason, str) and len(reason.split()) >= 2, f"{rel}: {phrase!r} needs a reason"
+    # A measurement names the command that reproduces it, and the page shows that command.
+    for rel, phrases in DECLARED.get("measurements", {}).items():
+        text = (DOCS / rel).read_text(encoding="utf-8")
+        for phrase, command in phrases.items():
+            assert command.split(" (")[0] in text, f"{rel}: measurement {phrase!r}: the page does not show {command!r}"
 
 
 def test_scanner_can_fail():
-    # A typed-in result is caught; the same number through a role, in code or as a year is not.
+    # A typed-in result is caught, whatever its digits; the same number through a role,
+    # in code, as a reference, a year or a declared input is not.
     assert doc_numbers.scan("T_L1 = 1.40772 s")["untracked"] == ["1.40772"]
     assert doc_numbers.scan("$T(0.5)=2.81544$ s")["untracked"] == ["2.81544"]
     assert doc_numbers.scan("events 7057/4106")["untracked"] == ["7057", "4106"]
-    clean = doc_numbers.scan("T_L1 = {num}`manip.T_L1` s, `k=1.2345`, (Polyakov 2012), {paper}`1.82` s, 0.02, 10000 ticks")
-    assert clean == {"computed": ["manip.T_L1"], "paper": ["1.82"], "untracked": []}
+    assert doc_numbers.scan("the loop fires 47 events, 3x faster, in about 2 s (12 %)")["untracked"] == ["47", "3", "2", "12"]
+    clean = doc_numbers.scan("T_L1 = {num}`manip.T_L1` s, `k=1.2345`, (Polyakov 2012), {paper}`1.82` s, 0.02, "
+                             "Eq. (12), Table 3, Sections 6.1-6.3, (38), two channels, N = 2, $k_1=5$, at 1 ms",
+                             {"at 1 ms": "the sample time"})
+    assert clean == {"computed": ["manip.T_L1"], "paper": ["1.82"], "glue": [], "untracked": [], "stale_inputs": []}
+    assert doc_numbers.scan("x", {"1 ms": "gone"})["stale_inputs"] == ["1 ms"]
+    assert doc_numbers.scan("{glue:text}`events:d` events")["glue"] == ["events"]
     assert doc_numbers.significant_digits("0.0251") == 3 and doc_numbers.significant_digits("2.5e-3") == 2
 
 
 def test_keys_used_by_the_docs_compute():
-    used = {k for page in PAGES for k in doc_numbers.scan(page.read_text(encoding="utf-8"))["computed"]}
+    used = {k for page in PAGES for k in doc_numbers.scan(doc_numbers.page_markdown(page))["computed"]}
     for key in sorted(used):
         if doc_numbers.NUMBERS[key].slow:
             continue  # computed by the docs build (make docs), which fails on an error

@@ -11,8 +11,9 @@ Two roles:
     checks that it is one of the values listed in
     `ftcontrol.reproduction.paper_values` (with its source).
 
-Any other number with three or more significant digits on the pages that test scans
-fails the test, so a typed-in result cannot creep back.
+Any other number the test reads as a result (`ftcontrol.reproduction.doc_numbers.scan`)
+fails it unless ``docs/number-inputs.toml`` declares it an input or a measurement, so a
+typed-in result cannot creep back.
 """
 from __future__ import annotations
 
