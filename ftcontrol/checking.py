@@ -41,9 +41,17 @@ def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), *, run: 
     -------
     verification.report.GainReport
         The same report ``ftcontrol check`` prints.
+
+    Raises
+    ------
+    InputError
+        A setting the problem-file loader would refuse (``controller.k2 = nan``).
     """
+    from symbolic.problem_file import revalidate
     from verification.report import check as check_numbers
 
+    # Settings built in Python (dataclasses.replace, a nan gain) meet the loader's rules.
+    problem = revalidate(problem, problem.source or "check() argument")
     if "sampled" not in options:
         from .loop_evidence import loop_evidence
 

@@ -113,8 +113,31 @@ def as_number(value: Any, field: str, source: Optional[str] = None) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(field, f"expected a number, got {kind_of(value)}", source)
     if not math.isfinite(value):
-        raise InputError(field, f"must be a finite number, got {value!r} (1e400 overflows to inf)", source)
+        raise InputError(field, non_finite_message(value, field), source)
     return float(value)
+
+
+def non_finite_message(value: float, field: str, allowed: str = "a finite number") -> str:
+    """Why a NaN or an infinity is refused, and what is allowed instead.
+
+    Parameters
+    ----------
+    value : float
+        ``nan``, ``inf`` or ``-inf``.
+    field : str
+        The dotted field.
+    allowed : str
+        What the field takes, e.g. ``"a finite number > 0"``.
+
+    Returns
+    -------
+    str
+        E.g. ``"nan is not allowed for controller.k2; allowed: a finite number > 0"``;
+        only an infinity mentions overflow (a literal such as ``1e400`` reads as ``inf``).
+    """
+    text = "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    why = "" if math.isnan(value) else " (a number literal beyond 1.8e308, such as 1e400, also reads as inf)"
+    return f"{text} is not allowed for {field}; allowed: {allowed}{why}"
 
 
 def as_integer(value: Any, field: str, source: Optional[str] = None) -> int:
@@ -239,7 +262,25 @@ def _expected(spec: Spec) -> str:
     return f"a {what} or a list of {what}s" if spec.sequence else ("true or false" if spec.base is bool else f"a {what}")
 
 
+def _allowed(spec: Spec) -> str:
+    """``"a finite number > 0 (condition C2 of (21)-(25))"``: the value a float field takes."""
+    cond = spec.condition
+    rng = spec.range if spec.range is not None else (cond.range if cond is not None else None)
+    if rng is None:
+        return "a finite number"
+    if rng.left is not None and rng.right is not None:
+        text = f"a finite number with {rng.describe(spec.name)}"
+    else:
+        text = f"a finite number {rng.requirement()[len('must be '):]}"
+    if spec.range is None and cond is not None:
+        where = cond.equation or spec.equation
+        text += f" (condition {cond.finding}{f' of {where}' if where else ''})"
+    return text
+
+
 def _one(spec: Spec, value: Any, fld: str, source: Optional[str]):
+    if spec.base is float and isinstance(value, float) and not math.isfinite(value):
+        raise InputError(fld, non_finite_message(value, fld, _allowed(spec)), source)
     out = _CONVERT[spec.base](value, fld, source)
     if spec.choices and out not in spec.choices:
         raise InputError(fld, f"{out[:40]!r} is not allowed{did_you_mean(out, spec.choices)}; allowed: {', '.join(map(repr, spec.choices))}", source)

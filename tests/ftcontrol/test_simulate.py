@@ -127,13 +127,13 @@ def test_plot_writes_png(tmp_path):
 # ---------------------------------------------------------------------------- bad input
 @pytest.mark.parametrize("value", [0.0, -1e-3, float("nan"), float("inf")])
 def test_bad_sample_time(value):
-    with pytest.raises(InputError, match=r"simulation\.sample_time: must be (> 0|a finite number)"):
+    with pytest.raises(InputError, match=r"simulation\.sample_time: (must be > 0|(nan|inf) is not allowed for simulation\.sample_time; allowed: a finite number > 0)"):
         simulate(di_problem(), sample_time=value)
 
 
 @pytest.mark.parametrize("value", [0.0, -2.0, float("nan"), float("inf")])
 def test_bad_duration(value):
-    with pytest.raises(InputError, match=r"simulation\.duration: must be (> 0|a finite number)"):
+    with pytest.raises(InputError, match=r"simulation\.duration: (must be > 0|(nan|inf) is not allowed for simulation\.duration; allowed: a finite number > 0)"):
         simulate(di_problem(), duration=value)
 
 
@@ -244,7 +244,7 @@ def test_save_keeps_other_suffixes_apart(tmp_path):
         ({"trigger.sign": "bogus"}, r"trigger\.sign: 'bogus' is not allowed"),
         ({"trigger.eta": "abc"}, r"trigger\.eta: expected a number"),
         ({"settle_band": -1.0}, r"simulation\.settle_band: must be > 0"),
-        ({"metrics_from": float("nan")}, r"simulation\.metrics_from: must be a finite number"),
+        ({"metrics_from": float("nan")}, r"simulation\.metrics_from: nan is not allowed for simulation\.metrics_from; allowed: a finite number >= 0"),
         ({"disturbance": "foo(t)"}, r"simulation\.disturbance: calling 'foo' is not allowed"),
         ({"duration": 1e5}, r"simulation\.duration: .* samples; at most 1e\+07"),
     ],

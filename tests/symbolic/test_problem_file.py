@@ -124,9 +124,10 @@ BAD = [
     (('y = "0.5*sin(t)"', 'y = ["0.5*sin(t)", "0"]'), r"reference\.y", "has 2 entries"),
     (('states = ["x1", "x2", "x3"]', "states = []"), r"plant\.states", "non-empty list"),
     # non-finite numbers
-    (("k2 = 3.0", "k2 = nan"), r"controller\.k2", "finite number, got nan"),
-    (("eta = 0.3", "eta = inf"), r"trigger\.eta", "finite number, got inf"),
-    (("duration = 10.0", "duration = 1e400"), r"simulation\.duration", "finite number, got inf"),
+    (("k2 = 3.0", "k2 = nan"), r"controller\.k2", r"nan is not allowed for controller\.k2; allowed: a finite number > 0 \(condition C2"),
+    (("eta = 0.3", "eta = inf"), r"trigger\.eta", r"inf is not allowed for trigger\.eta; allowed: a finite number > 0"),
+    (("duration = 10.0", "duration = 1e400"), r"simulation\.duration", r"inf is not allowed .* > 0 \(.*1e400, also reads as inf"),
+    (("gamma1 = 0.6", "gamma1 = nan"), r"controller\.gamma1", r"nan is not allowed .*: a finite number with 0 < gamma1 < 1"),
     (("a = 0.3", "a = -inf"), r"plant\.parameters\.a", "finite number"),
     (("x0 = [0.8, -0.5, 0.3]", "x0 = [0.8, nan, 0.3]"), r"simulation\.x0\[1\]", "finite number"),
     (("k1 = 5.0", "k1 = [5.0, 4.0, inf]"), r"controller\.k1\[2\]", "finite number"),
@@ -182,8 +183,9 @@ def test_bad_input_names_file_and_field(edit, field, reason):
 def test_load_problem_errors_name_the_file(tmp_path):
     path = tmp_path / "user.toml"
     path.write_text(variant(("k2 = 3.0", "k2 = nan")))
-    with pytest.raises(InputError, match=rf"^{path}: controller\.k2: must be a finite number"):
+    with pytest.raises(InputError, match=rf"^{path}: controller\.k2: nan is not allowed") as info:
         load_problem(path)
+    assert "overflow" not in str(info.value) and "1e400" not in str(info.value)  # nan is no overflow
     with pytest.raises(InputError, match=r"file: cannot be read"):
         load_problem(tmp_path / "missing.toml")
     (tmp_path / "latin1.toml").write_bytes(b"[plant]\nname = \"\xe9\"\n")
@@ -320,7 +322,7 @@ def test_model_errors_are_named(monkeypatch):
         loads_problem('[plant]\nmodel = "toy"\n[plant.parameters]\nkk = 2.0\n')
     with pytest.raises(InputError, match=r"plant\.states: is not allowed together with plant\.model"):
         loads_problem('[plant]\nmodel = "toy"\nstates = ["x"]\n')
-    with pytest.raises(InputError, match=r"plant\.parameters\.k: must be a finite number"):
+    with pytest.raises(InputError, match=r"plant\.parameters\.k: nan is not allowed for plant\.parameters\.k; allowed: a finite number"):
         loads_problem('[plant]\nmodel = "toy"\n[plant.parameters]\nk = nan\n')
 
 
