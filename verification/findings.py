@@ -31,8 +31,21 @@ from symbolic.settings import SECTIONS
 Status = Literal["pass", "fail", "unknown", "uncertified", "info", "conditional", "warn"]
 Kind = Literal["necessary", "sufficient", "report-only", "estimate"]
 
-STATUSES = ("pass", "fail", "unknown", "uncertified", "info", "conditional", "warn")
+#: The status values of a finding and what each means: the one vocabulary of every
+#: row (table, Markdown, JSON, explorer); no other word is a status.
+STATUS_MEANINGS = {
+    "pass": "the condition holds",
+    "fail": "a necessary or sufficient condition does not hold (the verdict is failed)",
+    "unknown": "a necessary or sufficient condition could not be decided (the verdict is failed)",
+    "uncertified": "a quantity no proof covers (e.g. T_obs, errata R2)",
+    "info": "a value reported without a verdict",
+    "conditional": "holds only under a named assumption (the verdict is conditional)",
+    "warn": "a report-only or estimate condition that does not hold (never blocks)",
+}
+STATUSES = tuple(STATUS_MEANINGS)
 KINDS = ("necessary", "sufficient", "report-only", "estimate")
+#: Kinds whose ``fail`` or ``unknown`` decides the verdict.
+BLOCKING_KINDS = ("necessary", "sufficient")
 
 #: Relative tolerance of every comparison (documented in docs/verification.md).
 REL_TOL = 1e-9
@@ -48,11 +61,10 @@ class Finding:
         Checklist id (``"C3"``); sub-conditions add a suffix (``"D3.38"``,
         ``"C3[q2].2"`` names channel ``q2``, step 2).
     status : {"pass", "fail", "unknown", "uncertified", "info", "conditional", "warn"}
-        The verdict; ``"uncertified"`` marks a quantity no proof covers
-        (e.g. ``T_obs``, errata R2), ``"info"`` a value reported without a verdict,
-        ``"conditional"`` a condition that holds only under a named assumption (it
-        makes the report's verdict ``conditional``), ``"warn"`` a report-only or
-        estimate condition that is not met (it never blocks, so it never says "fail").
+        The verdict, one of `STATUS_MEANINGS`. ``"fail"`` given for a report-only
+        or estimate condition is stored as ``"warn"``: only necessary and
+        sufficient rows decide the verdict, and a "fail" under a certified or
+        conditional verdict would teach readers to ignore the word.
     value : float or None
         The quantity tested (the left-hand side).
     requirement : str
@@ -87,6 +99,8 @@ class Finding:
             raise ValueError(f"Finding.status must be one of {STATUSES}, got {self.status!r}")
         if self.kind not in KINDS:
             raise ValueError(f"Finding.kind must be one of {KINDS}, got {self.kind!r}")
+        if self.status == "fail" and self.kind not in BLOCKING_KINDS:
+            object.__setattr__(self, "status", "warn")  # the rule of STATUS_MEANINGS, here once
 
     @property
     def blocking(self) -> bool:
@@ -95,7 +109,7 @@ class Finding:
         Only necessary and sufficient conditions block, and only when they
         ``fail`` or cannot be decided (``unknown``).
         """
-        return self.kind in ("necessary", "sufficient") and self.status in ("fail", "unknown")
+        return self.kind in BLOCKING_KINDS and self.status in ("fail", "unknown")
 
     def to_dict(self) -> dict:
         """Plain dict with the JSON keys of the issue (non-finite numbers become None).
@@ -293,6 +307,8 @@ __all__ = [
     "Interval",
     "KINDS",
     "STATUSES",
+    "STATUS_MEANINGS",
+    "BLOCKING_KINDS",
     "REL_TOL",
     "PARAMETER_CONSTRAINTS",
     "PAPER_CONSTRAINTS",

@@ -127,6 +127,83 @@ def _golden_min(f, lo: float, hi: float, iters: int = 100) -> tuple[float, float
     return x, f(x)
 
 
+def _o4(lo: float, hi: float, dbar: float, mode: str, tag: str) -> Finding:
+    """O4: the paper-literal window ``lo < D_bar < hi`` of Theorem 1 (errata B6).
+
+    In corrected mode the lower limit is vacuous (any bound on ``sup|D|`` may be
+    inflated into the window), so ``D_bar <= lo`` passes, saying so; only
+    ``D_bar >= hi`` is a ``warn``. Paper mode tests the window as printed.
+    """
+    iv = Interval(lo, hi, "neither")
+    eq, kind = "Thm 1 (paper-literal); errata B6", "sufficient" if mode == "paper" else "report-only"
+    req = f"{fmt(lo)} < D_bar < {fmt(hi)}"
+    caveat = "" if mode == "paper" else "; this does not certify the observer (its proof fails)"
+    if mode != "paper" and dbar <= lo:
+        return Finding("O4", "pass", dbar, req, hi - dbar, eq, kind,
+                       f"D_bar = {fmt(dbar)} is below the window's lower limit {fmt(lo)}, which is vacuous (errata B6): the bound "
+                       f"may be inflated into the window, so only D_bar < {fmt(hi)} matters{caveat}{tag}")
+    ok = iv.contains(dbar)
+    return Finding("O4", "pass" if ok else "fail", dbar, req, iv.margin(dbar), eq, kind,
+                   f"D_bar = {fmt(dbar)} is {'inside' if ok else 'outside'} the paper's window{caveat}{tag}")
+
+
+def _structure_findings(inp: Inputs, mode: str) -> list[Finding]:
+    """O1-O3: gains positive, exponent ranges, ``alpha1 = (1 + alpha2)/2``, ``beta1 = (1 + beta2)/2``."""
+    out: list[Finding] = []
+    cons = PAPER_CONSTRAINTS if mode == "paper" else PARAMETER_CONSTRAINTS
+    for i, li in enumerate(inp.l, start=1):
+        fid, iv, eq = cons[f"observer.l{i}"]
+        out.append(interval_finding(f"{fid}.l{i}", f"l{i}", li, iv, eq))
+    for fid_name, exp2, exp1, given, name1 in (("alpha2", inp.alpha2, inp.alpha1, inp.alpha1_given, "alpha1"), ("beta2", inp.beta2, inp.beta1, inp.beta1_given, "beta1")):
+        fid, iv, eq = cons[f"observer.{fid_name}"]
+        why = "the paper's range" if mode == "paper" else "needed for the homogeneity proof"
+        out.append(interval_finding(f"{fid}.{fid_name}", fid_name, exp2, iv, eq, why=why))
+        want = (1 + exp2) / 2
+        ok = is_close(exp1, want)
+        out.append(Finding(f"{fid}.{name1}", "pass" if ok else "fail", exp1, f"{name1} = (1 + {fid_name})/2 = {fmt(want)}", -abs(exp1 - want) if not ok else 0.0, eq, "necessary",
+                           f"{name1} {'matches' if ok else 'must equal'} (1 + {fid_name})/2 = {fmt(want)}" + ("" if given else " (derived)")))
+    return out
+
+
+def _paper_time(inp: Inputs, dbar: Optional[float], bounds: dict) -> list[Finding]:
+    """Paper mode's O6: ``T_obs`` of Eq. (12) as printed (errata B1); fills ``bounds``."""
+    if dbar is None:
+        bounds["T_obs_status"] = "paper-literal: needs observer.disturbance_bound"
+        return []
+    t = paper_observer_time(inp.l, inp.alpha1, inp.alpha2, inp.beta1, inp.beta2, dbar, literal=True)
+    ok = math.isfinite(t) and t > 0
+    bounds["T_obs"] = t if math.isfinite(t) else None
+    bounds["T_obs_status"] = "paper-literal (not a bound)"
+    return [Finding("O6", "pass" if ok else "fail", t, "T_obs of Eq. (12) with p1 = alpha1 + 1/2 > 0", t if math.isfinite(t) else None, "(12), (17)", "sufficient",
+                    (f"Eq. (12) as printed gives T_obs = {fmt(t)} s" if math.isfinite(t) else f"Eq. (12) as printed is undefined at D_bar = {fmt(dbar)} (a constant c1, c2 is not positive)")
+                    + ("" if ok or not math.isfinite(t) else ": p1 = alpha1 + 1/2 > 1 makes the 'time' negative (errata B1)"))]
+
+
+def _corrected_time(inp: Inputs, dbar: Optional[float], tag: str) -> list[Finding]:
+    """Corrected mode's O5 (``T_obs`` uncertified), O6 (paper-intended formula, not a bound) and O7 (residual)."""
+    out = [Finding("O5", "uncertified", None, "no closed-form T_obs (the proof of Theorem 1 fails)", None, "(12); errata R2, B2-B4", "estimate",
+                   "the observer converges in fixed time for all l_i > 0, but no bound on T_obs is proven; see the optional empirical estimate")]
+    plo, phi_ = positivity_window(inp.l, inp.alpha2, inp.beta2)
+    f = lambda d: paper_observer_time(inp.l, inp.alpha1, inp.alpha2, inp.beta1, inp.beta2, d)  # noqa: E731
+    if dbar is not None:
+        t = f(dbar)
+        if math.isfinite(t):
+            text = f"the paper-intended formula gives {fmt(t)} s at D_bar = {fmt(dbar)}; NOT a bound (refuted by simulation){tag}"
+        else:
+            text = (f"the paper-intended formula is undefined at D_bar = {fmt(dbar)}: its constants c1, c2 are positive only for "
+                    f"D_bar in ({fmt(plo)}, {fmt(phi_)}){tag}")
+        out.append(Finding("O6", "info", t if math.isfinite(t) else None, f"T_obs^pap(D_bar = {fmt(dbar)})", None, "(12), (17) corrected exponents; errata R2", "estimate", text))
+    elif plo < phi_:
+        dmin, tmin = _golden_min(lambda d: f(d) if math.isfinite(f(d)) else math.inf, plo * (1 + 1e-9), phi_ * (1 - 1e-9))
+        out.append(Finding("O6", "info", tmin, f"min over D_bar in ({fmt(plo)}, {fmt(phi_)}) of T_obs^pap", None, "(12), (17) corrected exponents; errata R2", "estimate",
+                           f"the paper-intended formula is at least {fmt(tmin)} s (at D_bar = {fmt(dmin)}); NOT a bound (refuted by simulation)"))
+    rate = inp.disturbance_rate_bound
+    out.append(Finding("O7", "info", rate, "residual e_D_bar from sup|dD/dt| (simulation only)", None, "errata R2", "estimate",
+                       "with |dD/dt| <= L the observer error is ultimately bounded, not convergent; |e_D| scales like L^(alpha1/alpha2) for small L"
+                       + ("" if rate is None else f" (L = {fmt(rate)}{', estimated' if tag else ''})")))
+    return out
+
+
 def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Finding], dict]:
     """O1-O7 (corrected) or the paper's Theorem 1 conditions (``mode="paper"``).
 
@@ -153,74 +230,25 @@ def observer_findings(inp: Inputs, mode: str = "corrected") -> tuple[list[Findin
         ``T_obs`` (float or None), ``T_obs_status`` (str) and, once the structure
         passes, ``observer_window`` (``[lo, hi]``).
     """
-    out: list[Finding] = []
     bounds: dict = {"T_obs": None, "T_obs_status": "uncertified"}
     if not inp.observer_enabled:
-        out.append(Finding("O1", "info", None, "observer disabled", None, "(8)-(9)", "report-only", "the FTDO is disabled; D enters the loop uncompensated"))
         bounds["T_obs_status"] = "disabled"
-        return out, bounds
-    cons = PAPER_CONSTRAINTS if mode == "paper" else PARAMETER_CONSTRAINTS
-    for i, li in enumerate(inp.l, start=1):
-        fid, iv, eq = cons[f"observer.l{i}"]
-        out.append(interval_finding(f"{fid}.l{i}", f"l{i}", li, iv, eq))
-    for fid_name, exp2, exp1, given, name1 in (("alpha2", inp.alpha2, inp.alpha1, inp.alpha1_given, "alpha1"), ("beta2", inp.beta2, inp.beta1, inp.beta1_given, "beta1")):
-        fid, iv, eq = cons[f"observer.{fid_name}"]
-        why = "the paper's range" if mode == "paper" else "needed for the homogeneity proof"
-        out.append(interval_finding(f"{fid}.{fid_name}", fid_name, exp2, iv, eq, why=why))
-        want = (1 + exp2) / 2
-        ok = is_close(exp1, want)
-        out.append(Finding(f"{fid}.{name1}", "pass" if ok else "fail", exp1, f"{name1} = (1 + {fid_name})/2 = {fmt(want)}", -abs(exp1 - want) if not ok else 0.0, eq, "necessary",
-                           f"{name1} {'matches' if ok else 'must equal'} (1 + {fid_name})/2 = {fmt(want)}" + ("" if given else " (derived)")))
-    struct_ok = all(f.status == "pass" for f in out)
-    if not struct_ok:
+        return [Finding("O1", "info", None, "observer disabled", None, "(8)-(9)", "report-only", "the FTDO is disabled; D enters the loop uncompensated")], bounds
+    out = _structure_findings(inp, mode)
+    if not all(f.status == "pass" for f in out):
         return out, bounds
     lo, hi = theorem1_window(inp.l, inp.alpha2, inp.beta2)
     dbar = inp.disturbance_bound
     tag = " (D_bar estimated along the nominal run, see O8)" if inp.extra.get("disturbance_estimated") else ""
-    o4_kind = "sufficient" if mode == "paper" else "report-only"
-    req = f"{fmt(lo)} < D_bar < {fmt(hi)}"
     bounds["observer_window"] = [lo, hi]
     if dbar is None:
-        out.append(Finding("O4", "info", None, req, None, "Thm 1 (paper-literal); errata B6", o4_kind,
+        out.append(Finding("O4", "info", None, f"{fmt(lo)} < D_bar < {fmt(hi)}", None, "Thm 1 (paper-literal); errata B6", "sufficient" if mode == "paper" else "report-only",
                            f"Theorem 1 needs sup|D| < {fmt(hi)} (the lower limit {fmt(lo)} is vacuous: a bound may be inflated); give observer.disturbance_bound to test it"))
     else:
-        iv = Interval(lo, hi, "neither")
-        ok = iv.contains(dbar)
-        out.append(Finding("O4", "pass" if ok else "fail", dbar, req, iv.margin(dbar), "Thm 1 (paper-literal); errata B6", o4_kind,
-                           f"D_bar = {fmt(dbar)} is {'inside' if ok else 'outside'} the paper's window" + ("" if mode == "paper" else "; this does not certify the observer (its proof fails)") + tag))
+        out.append(_o4(lo, hi, dbar, mode, tag))
     if mode == "paper":
-        if dbar is not None:
-            t = paper_observer_time(inp.l, inp.alpha1, inp.alpha2, inp.beta1, inp.beta2, dbar, literal=True)
-            ok = math.isfinite(t) and t > 0
-            bounds["T_obs"] = t if math.isfinite(t) else None
-            bounds["T_obs_status"] = "paper-literal (not a bound)"
-            out.append(Finding("O6", "pass" if ok else "fail", t, "T_obs of Eq. (12) with p1 = alpha1 + 1/2 > 0", t if math.isfinite(t) else None, "(12), (17)", "sufficient",
-                               (f"Eq. (12) as printed gives T_obs = {fmt(t)} s" if math.isfinite(t) else f"Eq. (12) as printed is undefined at D_bar = {fmt(dbar)} (a constant c1, c2 is not positive)")
-                               + ("" if ok or not math.isfinite(t) else ": p1 = alpha1 + 1/2 > 1 makes the 'time' negative (errata B1)")))
-        else:
-            bounds["T_obs_status"] = "paper-literal: needs observer.disturbance_bound"
-        return out, bounds
-    out.append(Finding("O5", "uncertified", None, "no closed-form T_obs (the proof of Theorem 1 fails)", None, "(12); errata R2, B2-B4", "estimate",
-                       "the observer converges in fixed time for all l_i > 0, but no bound on T_obs is proven; see the optional empirical estimate"))
-    plo, phi_ = positivity_window(inp.l, inp.alpha2, inp.beta2)
-    f = lambda d: paper_observer_time(inp.l, inp.alpha1, inp.alpha2, inp.beta1, inp.beta2, d)  # noqa: E731
-    if dbar is not None:
-        t = f(dbar)
-        if math.isfinite(t):
-            text = f"the paper-intended formula gives {fmt(t)} s at D_bar = {fmt(dbar)}; NOT a bound (refuted by simulation){tag}"
-        else:
-            text = (f"the paper-intended formula is undefined at D_bar = {fmt(dbar)}: its constants c1, c2 are positive only for "
-                    f"D_bar in ({fmt(plo)}, {fmt(phi_)}){tag}")
-        out.append(Finding("O6", "info", t if math.isfinite(t) else None, f"T_obs^pap(D_bar = {fmt(dbar)})", None, "(12), (17) corrected exponents; errata R2", "estimate", text))
-    elif plo < phi_:
-        dmin, tmin = _golden_min(lambda d: f(d) if math.isfinite(f(d)) else math.inf, plo * (1 + 1e-9), phi_ * (1 - 1e-9))
-        out.append(Finding("O6", "info", tmin, f"min over D_bar in ({fmt(plo)}, {fmt(phi_)}) of T_obs^pap", None, "(12), (17) corrected exponents; errata R2", "estimate",
-                           f"the paper-intended formula is at least {fmt(tmin)} s (at D_bar = {fmt(dmin)}); NOT a bound (refuted by simulation)"))
-    rate = inp.disturbance_rate_bound
-    out.append(Finding("O7", "info", rate, "residual e_D_bar from sup|dD/dt| (simulation only)", None, "errata R2", "estimate",
-                       "with |dD/dt| <= L the observer error is ultimately bounded, not convergent; |e_D| scales like L^(alpha1/alpha2) for small L"
-                       + ("" if rate is None else f" (L = {fmt(rate)}{', estimated' if tag else ''})")))
-    return out, bounds
+        return out + _paper_time(inp, dbar, bounds), bounds
+    return out + _corrected_time(inp, dbar, tag), bounds
 
 
 def empirical_observer_time(inp: Inputs, radii=(1.0, 1e2, 1e4), angles: int = 12, eps: float = 1e-3, t_max: float = 60.0) -> Optional[float]:

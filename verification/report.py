@@ -31,10 +31,9 @@ from symbolic.design import lyapunov_exponents
 
 from . import controller as ctl
 from . import observer as obs
-from . import domain, sampling, trigger
-from .findings import Finding, compare, fmt
+from . import domain, sampling, settling, trigger
+from .findings import Finding, fmt
 from .inputs import Inputs, read_inputs
-from .lemmas import patch_residual, residual_level, t_l1, t_phi, t_star
 from .render import TABLE_WIDTH, bound_lines, VERDICT_COLOR, clean, compare_markdown, compare_rows, decisive, md, message_text, painter, wrapped_rows
 
 MODES = ("corrected", "paper", "compare")
@@ -273,17 +272,6 @@ def _filter(findings: Iterable[Finding], ignore: Iterable[str]) -> tuple[tuple, 
     return kept, ign
 
 
-def _as_warnings(findings: Iterable[Finding]) -> list:
-    """A report-only or estimate row that is not met says ``warn``, never ``fail``.
-
-    Only necessary and sufficient rows decide the verdict; a "fail" under a
-    certified or conditional verdict would teach readers to ignore the word.
-    """
-    from dataclasses import replace
-
-    return [replace(f, status="warn") if f.status == "fail" and not f.blocking else f for f in findings]
-
-
 def _options(options: dict, source) -> dict:
     unknown = sorted(set(options) - set(DEFAULT_OPTIONS))
     if unknown:
@@ -350,41 +338,17 @@ def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), **option
         corr = _corrected(cinp, opts)
         corr[0].extend(loop_rows)
         pap = _paper(inp, opts)
-        kept, ign = _filter(_as_warnings(corr[0]), ignore)
-        pkept, _ = _filter(_as_warnings(pap[0]), ignore)
+        kept, ign = _filter(corr[0], ignore)
+        pkept, _ = _filter(pap[0], ignore)
         return GainReport("compare", kept, corr[1], GainReport("paper", pkept, pap[1], ignored=ign, source=inp.source), ign, inp.source)
     findings, bounds = _corrected(cinp, opts) if mode == "corrected" else _paper(inp, opts)
     if mode == "corrected":
         findings.extend(loop_rows)
-    kept, ign = _filter(_as_warnings(findings), ignore)
+    kept, ign = _filter(findings, ignore)
     return GainReport(mode, kept, bounds, None, ign, inp.source)
 
 
 # ---------------------------------------------------------------------- corrected
-def _delta_terms(inp: Inputs, opts: dict, ch) -> tuple[dict, list]:
-    """The residual delta of errata R3 for one channel: known terms, and names of unknown ones."""
-    terms, unknown = {}, []
-    if inp.singularity == "patched" and 0 < inp.gamma1 < 1 and inp.patch_width > 0:
-        terms["patch"] = sum(ch.k1) * patch_residual(inp.patch_width, inp.gamma1)
-    elif inp.singularity == "filter":
-        unknown.append("command-filter residual O(tau sup|d alpha_1/dt|)")
-    if inp.kind != "periodic":
-        theta_term = 0.0
-        if inp.kind == "dynamic":
-            if inp.sign == "paper" and inp.projection:
-                theta_term = inp.sigma * inp.theta0  # theta <= theta(0) exp(-(mu - sigma) t)
-            elif opts["theta_bar"] is not None:
-                theta_term = inp.sigma * float(opts["theta_bar"])
-            else:
-                unknown.append("sigma*theta_bar/(2 rho) (give theta_bar)")
-        terms["trigger"] = (theta_term + inp.m) / (2 * inp.rho)
-    if opts["observer_error_bound"] is not None:
-        terms["observer"] = float(opts["observer_error_bound"]) ** 2 / (2 * opts["rho_D"])
-    else:
-        unknown.append("e_D_bar^2/(2 rho_D) (observer residual, uncertified)")
-    return terms, unknown
-
-
 def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
     phi, rho_D = float(opts["phi"]), float(opts["rho_D"])
     findings, bounds = obs.observer_findings(inp, "corrected")
@@ -399,72 +363,14 @@ def _corrected(inp: Inputs, opts: dict) -> tuple[list, dict]:
     c2 = ctl.gain_sign_findings(inp)
     findings += c1 + c2
     precond = all(f.status == "pass" for f in c1 + c2)
-    bracket = ctl.detm_bracket(inp)
-    channel_bounds, k1_all, k2_all, absorbed_ok = [], [], [], precond
-    residuals = []
+    channel_bounds, k1_all, k2_all, absorbed_ok, residuals = [], (), (), precond, []
     if precond:
-        for ch in inp.channels:
-            costs, known = ctl.coupling_costs(ch, inp.coupling, bracket, rho_D)
-            fs, k1t, k2t = ctl.absorb(ch, costs, ch.name)
-            if not known:
-                fs = [Finding(f.id, "unknown", f.value, f.requirement + " (|g_i| not constant)", f.margin, f.equation, f.kind,
-                              "a non-constant input gain g_i meets the paper coupling; its bound sup|g_i| is unknown: use coupling = \"standard\"") for f in fs]
-            findings += fs
-            if k1t is None:
-                absorbed_ok = False
-                continue
-            k1_all += k1t
-            k2_all += k2t
-            cb = ctl.channel_bound(ch.name, ch.n, k1t, k2t, inp, phi)
-            channel_bounds.append(cb)
-            findings.append(Finding(f"C4[{ch.name}]", "info", cb.a2, f"a1 = 2^p min k~1 = {fmt(cb.a1)}, a2 = 2^q N^(1-q) min k~2 = {fmt(cb.a2)} (N = {cb.N})", None, "(40) corrected; errata A3, C5", "report-only",
-                                    f"aggregation constants a1 = {fmt(cb.a1)}, a2 = {fmt(cb.a2)} for {cb.N} errors"))
-            terms, unknown = _delta_terms(inp, opts, ch)
-            p, q = lyapunov_exponents(inp.gamma1, inp.gamma2)
-            delta = sum(terms.values())
-            if not (math.isfinite(delta) and delta >= 0):
-                # A trigger setting outside its range (e.g. m < 0) already fails D1;
-                # the residual set is then not defined, rather than a crash.
-                unknown.append("delta (a trigger parameter fails D1)")
-                level = math.nan
-            else:
-                level = residual_level(cb.a1, cb.a2, p, q, phi, delta)
-            residuals.append((level, delta, terms, unknown))
+        fs, channel_bounds, k1_all, k2_all, absorbed_ok, residuals = settling.channel_terms(inp, opts, phi, rho_D)
+        findings += fs
     p, q = lyapunov_exponents(inp.gamma1, inp.gamma2)
     bounds.update(p=p, q=q, channels=[cb.to_dict() for cb in channel_bounds])
     if precond and absorbed_ok and channel_bounds:
-        use_ft = inp.kind == "fixed_time" and inp.mu1 > 0 and inp.mu2 > 0
-        rows = []
-        for cb in channel_bounds:
-            a1, a2 = (trigger.ft_detm(cb.a1, cb.a2, p, q, inp.rho, inp.mu1, inp.mu2) if use_ft else (cb.a1, cb.a2))
-            rows.append((t_l1(a1, a2, p, q), t_star(a1, a2, p, q), t_phi(a1, a2, p, q, phi), a1, a2))
-            if use_ft:
-                findings.append(Finding(f"D6[{cb.name}]", "info", a2, f"A1 = min(a1, w^(1-p) mu1) = {fmt(a1)}, A2 = 2^(1-q) min(a2, w^(1-q) mu2) = {fmt(a2)}", None, "errata R4", "report-only",
-                                        f"FT-DETM constants for W = V_e + theta/(2 rho): A1 = {fmt(a1)}, A2 = {fmt(a2)}"))
-        bounds["T_L1"] = max(r[0] for r in rows)
-        bounds["T_star"] = max(r[1] for r in rows)
-        bounds["T_phi"] = max(r[2] for r in rows)
-        bounds["certificate"] = "FT-DETM (W = V_e + theta/(2 rho))" if use_ft else "V_e (cascade after T_obs)"
-        N = sum(inp.orders)
-        st = ctl.channel_bound("stacked", N, tuple(k1_all), tuple(k2_all), inp, phi)
-        sa1, sa2 = trigger.ft_detm(st.a1, st.a2, p, q, inp.rho, inp.mu1, inp.mu2) if use_ft else (st.a1, st.a2)
-        bounds["stacked"] = {"N": N, "a1": sa1, "a2": sa2, "T_L1": t_l1(sa1, sa2, p, q), "T_star": t_star(sa1, sa2, p, q)}
-        chosen = bounds["T_star"] if opts["bound"] == "star" else bounds["T_L1"]
-        budget = opts["settling_time"]
-        label = "T*" if opts["bound"] == "star" else "T_L1"
-        if budget is None:
-            findings.append(Finding("C5", "pass", chosen, f"T_L1 = {fmt(bounds['T_L1'])} s, T* = {fmt(bounds['T_star'])} s, T(phi={fmt(phi)}) = {fmt(bounds['T_phi'])} s", None, "(30), Lemma 1; errata A1, A2", "sufficient",
-                                    f"controller phase settles within T* = {fmt(bounds['T_star'])} s (conditional on |e_D| <= e_D_bar after T_obs)"))
-        else:
-            ok = compare(chosen, float(budget), "<=")
-            findings.append(Finding("C5", "pass" if ok else "fail", chosen, f"{label} <= settling_time = {fmt(budget)}", float(budget) - chosen, "(30), Lemma 1; errata A1, A2", "sufficient",
-                                    f"{label} = {fmt(chosen)} s {'meets' if ok else 'exceeds'} the budget {fmt(budget)} s"))
-        level, delta, terms, unknown = max(residuals, key=lambda r: r[0])
-        bounds.update(delta=delta, delta_terms=terms, delta_unknown=unknown, residual_level=level, residual_error=math.sqrt(2 * level))
-        findings.append(Finding("C6", "info", level, f"V_e <= min[(delta/((1-phi) a1))^(1/p), (delta/((1-phi) a2))^(1/q)], delta = {fmt(delta)}" + (" + unknown terms" if unknown else ""), None, "(41) corrected; errata R1, R3", "report-only",
-                                f"residual set V_e <= {fmt(level)} (|e_i| <= {fmt(math.sqrt(2 * level))}) from the known terms" + (f"; not included: {', '.join(unknown)}" if unknown else "")))
-        findings.append(Finding("T1", "uncertified", bounds["T_phi"], f"T_tot <= T_obs + T(phi) = T_obs + {fmt(bounds['T_phi'])} s (channel max)", None, "errata R3", "sufficient",
-                                "total settling time inherits the observer's uncertified T_obs"))
+        findings += settling.settling_findings(inp, opts, channel_bounds, (k1_all, k2_all), residuals, bounds)
     elif precond:
         findings.append(Finding("C5", "fail", None, "C3 must hold (or its deficit be absorbable)", None, "(30)", "sufficient", "no settling-time bound: a linear-gain deficit cannot be absorbed"))
     findings += ctl.smoothness_findings(inp)

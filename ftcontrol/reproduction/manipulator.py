@@ -111,11 +111,11 @@ def _reason(pv: PaperValue) -> str:
     c, k = pv.controller, pv.metric
     if k == "settling_time":
         return ("first time after which |e1| stays inside the settle band on both joints (the paper does not define its criterion); "
-                "the transient is dominated by the torque limit, which the fixed-time bound does not cover (C8)")
+                "the transient is dominated by the torque limit, which the fixed-time bound does not cover (errata C8; `ftcontrol check` row S3)")
     if k.startswith("rms_error"):
         return "RMS of e1 after metrics_from (the paper's window is undeclared); the paper's Tables 5 and 6 disagree for the same setup (F2)"
     if k == "peak_input":
-        return "largest applied torque; the law asks for far more than the limit at t = 0, so the applied peak sits at the limit (C8)"
+        return "largest applied torque; the law asks for far more than the limit at t = 0, so the applied peak sits at the limit (errata C8)"
     if k == "energy":
         return "integral of the squared applied torque norm over the run (N^2 m^2 s); the paper's units are undeclared (E2)"
     if k.startswith("event_saving"):
@@ -131,7 +131,7 @@ def _reason(pv: PaperValue) -> str:
             return "periodic: every sample transmits"
         if c == "proposed":
             return ("the paper's own counts contradict each other (847 vs 1681, F1), and its trigger setup is not fully "
-                    "stated; ours is Girard's theta sign (D1, D2) with Table 3's eta, sigma, mu (the paper's sign: see the trigger-sign table)")
+                    "stated; ours is Girard's theta sign (errata D1, D2) with Table 3's eta, sigma, mu (the paper's sign: see the trigger-sign table)")
         return "static trigger with the same eta; the paper's set-ft numbers sit in misplaced rows (F3)"
     if k == "mean_inter_event":
         return "mean gap between ticks with a transmission (whole multiples of the sample time)"
@@ -326,7 +326,7 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "",
         f"`verification.check` (corrected): T* = {fmt(b['T_star'])} s, T_L1 = {fmt(b['T_L1'])} s, T(phi = {fmt(b['phi'])}) = "
         f"{fmt(b['T_phi'])} s for the error system after the observer has converged (T_obs uncertified). The bound assumes no "
-        "saturation; here the torque limit is active from t = 0, so measured settling times are not covered by it (C8).",
+        "saturation; here the torque limit is active from t = 0, so measured settling times are not covered by it (errata C8; `ftcontrol check` says so in row S3).",
         "",
         "## Figures",
         "",

@@ -33,7 +33,7 @@ def delay_reason(pv: PaperValue) -> str:
         base = "RMS of e1 after metrics_from (the paper's window is undeclared)"
         return base + ("; at zero delay the paper's Table 6 and Table 5 disagree (F2)" if pv.metric.endswith("@0ms") else "")
     if pv.metric.startswith("events") or pv.metric.startswith("update"):
-        return "Girard's theta sign (D1, D2); the paper's event counts are inconsistent (F1)"
+        return "Girard's theta sign (errata D1, D2); the paper's event counts are inconsistent (errata F1)"
     if pv.metric == "min_inter_event":
         return "intervals on a 1-sample grid are whole multiples of the sample time (F5)"
     return ""
