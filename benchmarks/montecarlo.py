@@ -155,7 +155,7 @@ def main(argv=None) -> int:
     import ftcontrol
     from ftcontrol.batch.executors import initial_states
     from ftcontrol.simulation import engine_for
-    from ftcontrol.simulation.lockstep import build_lockstep
+    from ftcontrol.simulation.lockstep import build_lockstep, summary_rows
     from ftcontrol.simulation.simd import resolve_vector_math, vector_summary_source
     from symbolic import compiler as cc
 
@@ -214,7 +214,7 @@ def main(argv=None) -> int:
     # 3. the SIMD floor.
     with tempfile.TemporaryDirectory() as tmp:
         scalar = cc.generate_c(build_lockstep(eng.step, model, 1, s.settle_band), Path(tmp), "lane").read_text()
-    code = vector_summary_source(scalar, W, eng.step.size1_in(0), model.m + 3, N, math="libmvec")
+    code = vector_summary_source(scalar, W, eng.step.size1_in(0), summary_rows(model), N, math="libmvec", channels=model.m)
     counts = tick_profile(code, W)
     costs = micro_costs(W)
     per_tick = sum(counts[k] * costs[k] for k in counts)

@@ -54,7 +54,12 @@ DEFAULT_LANES = 4
 VECTOR_MATH = ("exact", "libmvec")
 #: Seconds to wait for a Dask scheduler before giving up.
 CONNECT_TIMEOUT = 3.0
-#: Result columns of every chunk file (vector columns have a second axis).
+#: The window-metric columns of every chunk file, as `ftcontrol.simulation.metrics.compute_metrics`
+#: defines them (``(runs, m)``; ``control_tv`` ``(runs, nu)``).
+WINDOW_COLUMNS = ("ise", "iae", "itae", "overshoot", "control_tv")
+#: Chunk-file layout version, part of `BatchConfig.digest`: a resume never mixes chunk
+#: files written with other columns (version 2 added `WINDOW_COLUMNS`).
+CHUNK_COLUMNS_VERSION = 2
 STATUS_OF_FAULT = {0: "ok", 4: "diverged"}  # every other fault code is "non-finite"
 
 
@@ -128,6 +133,7 @@ class BatchConfig:
     def digest(self) -> str:
         """SHA-256 of the configuration (everything that changes a row)."""
         payload = {k: v for k, v in dataclasses.asdict(self).items() if k != "problem_wire"}
+        payload["columns_version"] = CHUNK_COLUMNS_VERSION
         return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
     def chunks(self) -> list:
@@ -246,8 +252,9 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
     Returns
     -------
     dict
-        ``chunk, point, run, x0, status, fault_time, settling_time, rms_after,
-        events, update_reduction`` (see `ftcontrol.batch.results`).
+        ``chunk, point, run, x0, status, fault_time, settling_time, rms_after, ise,
+        iae, itae, overshoot, control_tv, events, update_reduction`` (see
+        `ftcontrol.batch.results`).
     """
     from ..simulation import metrics as _metrics
     from ..simulation import engine_for
@@ -275,6 +282,8 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
     fault_time = np.where(ok, np.nan, (summ["fault_index"] + 1) * dt)
     # The definitions live in ftcontrol.simulation.metrics (one place for simulate() and batches).
     rms = np.where(ok[:, None], _metrics.rms_from_sums(summ["sum_sq_after"], summ["ticks_after"]), np.nan)
+    window = _metrics.from_window_sums(summ, N - summ["ticks_after"], N, dt)
+    window["overshoot"] = summ["overshoot"]
     live = np.where(ok, N, np.maximum(summ["fault_index"], 0))
     reduction = np.where(live > 0, _metrics.update_reduction(summ["events"], live), np.nan)
     B = chunk.runs
@@ -287,6 +296,8 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
         "fault_time": fault_time,
         "settling_time": settle,
         "rms_after": rms,
+        # ise, iae, itae, overshoot (B, m) and control_tv (B, nu), NaN for a faulty run as rms_after
+        **{name: np.where(ok[:, None], window[name], np.nan) for name in WINDOW_COLUMNS},
         "events": summ["events"],
         "update_reduction": reduction,
     }

@@ -187,8 +187,15 @@ def _result(store, config: BatchConfig, problem, failed: list, path, result_type
             "radius": config.radius, "seed": config.seed, "chunk_size": config.chunk_size, "vector_math": config.vector_math,
             "grid": [[k, list(v)] for k, v in config.grid], "config_hash": store.digest, "problem_hash": config.problem_hash,
             "state_labels": [str(s) for s in plant.states], "channel_labels": [ch.name for ch in plant.channels],
-            "failed_chunks": failed, "out": None if path is None else str(path)}
+            "input_labels": [str(u) for u in plant.inputs], **_units(plant), "failed_chunks": failed, "out": None if path is None else str(path)}
     return result_type(ordered, meta)
+
+
+def _units(plant) -> dict:
+    """The plant's declared units for the table's labels (`ftcontrol.batch_results`); "" where undeclared."""
+    states = [str(u) for u in plant.state_units] or [""] * len(plant.states)
+    return {"state_units": states, "input_units": [str(u) for u in plant.input_units] or [""] * len(plant.inputs),
+            "output_units": [states[idx[0]] for idx in plant.channel_state_index]}
 
 
 def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: float = 0.5, seed: int = 0,

@@ -1,20 +1,29 @@
 """`BatchResult`: the one-row-per-run table of a Monte Carlo or a sweep.
 
-Columns (each a NumPy array whose first axis is the run):
+Columns (each a NumPy array whose first axis is the run; ``[...]`` gives the unit,
+"output" the unit of the channel's output and "input" that of the plant input, as
+the problem file declares them):
 
 - ``point``: grid point index (0 for a Monte Carlo)
 - ``<grid key>``: the swept value, e.g. ``trigger.eta`` (sweeps only)
 - ``run``: run index = spawn key: ``SeedSequence(seed, spawn_key=(run,))``
-- ``x0``: ``(runs, nx)`` initial state
+- ``x0``: ``(runs, nx)`` initial state [state units]
 - ``status``: ``ok``, ``diverged`` or ``non-finite``
-- ``fault_time``: when a faulty run stopped [s] (NaN for ``ok``)
-- ``settling_time``: first tick after which ``|e1| < settle_band`` in every channel [s];
-  NaN if never settled or faulty
-- ``rms_after``: ``(runs, m)`` RMS of ``e1`` per channel over ``t >= metrics_from``
+- ``fault_time``: when a faulty run stopped [s] (NaN, an empty CSV field, for ``ok``)
+- ``settling_time``: first tick after which ``|e1| < settle_band`` in every channel
+  until the end of the run [s]; NaN if never settled or faulty
+- ``rms_after``: ``(runs, m)`` RMS of ``e1`` per channel over ``t >= metrics_from`` [output]
+- ``ise``, ``iae``, ``itae``: ``(runs, m)`` integrals of ``e1**2``, ``|e1|`` and
+  ``t |e1|`` over ``t >= metrics_from`` [output^2 s, output s, output s^2]
+- ``overshoot``: ``(runs, m)`` largest excursion past the reference after the first
+  crossing, over the whole run [output]
+- ``control_tv``: ``(runs, nu)`` total variation of the applied input per second over
+  ``t >= metrics_from``, the chattering index [input/s]
 - ``events``: ticks with a transmission (union over channels)
 - ``update_reduction``: share of ticks without a transmission [%]
 
-The definitions are those of `ftcontrol.simulation.metrics` (tested against them run by run).
+The metric columns are NaN for a faulty run. The definitions are those of
+`ftcontrol.simulation.metrics` (tested against `SimulationResult.metrics` run by run).
 Which chunk computed a row is bookkeeping, not a result: it is in the chunk files and
 ``manifest.json``, not in the table, so the table is byte-identical for any
 ``chunk_size`` and worker count.
@@ -29,7 +38,10 @@ from typing import Optional
 import numpy as np
 
 #: Columns every table has, in order (grid keys go after ``point``).
-BASE_COLUMNS = ("point", "run", "x0", "status", "fault_time", "settling_time", "rms_after", "events", "update_reduction")
+BASE_COLUMNS = ("point", "run", "x0", "status", "fault_time", "settling_time", "rms_after", "ise", "iae", "itae", "overshoot",
+                "control_tv", "events", "update_reduction")
+#: Per-channel metric columns the summary reports as their worst value over the ok runs.
+WORST_COLUMNS = ("rms_after", "ise", "iae", "itae", "overshoot", "control_tv")
 
 
 class BatchResult:
@@ -41,7 +53,8 @@ class BatchResult:
         Column name -> array (first axis: runs).
     meta : dict
         Configuration: ``kind, problem, controller, runs, radius, seed, grid,
-        config_hash, state_labels, channel_labels, output_units, failed_chunks``.
+        config_hash, state_labels, channel_labels, input_labels, state_units,
+        output_units, input_units, failed_chunks``.
     """
 
     def __init__(self, columns: dict, meta: dict):
@@ -66,9 +79,11 @@ class BatchResult:
 
     # ---------------------------------------------------------------- flat view
     def flat(self) -> dict:
-        """Columns with vector columns split: ``x0[q1]``, ``rms_after[joint1]``, ..."""
+        """Columns with vector columns split: ``x0[q1]``, ``rms_after[joint1]``, ``control_tv[tau1]``, ..."""
         out = {}
-        labels = {"x0": self.meta.get("state_labels"), "rms_after": self.meta.get("channel_labels")}
+        channels = self.meta.get("channel_labels")
+        labels = {"x0": self.meta.get("state_labels"), "control_tv": self.meta.get("input_labels"),
+                  **{name: channels for name in WORST_COLUMNS if name != "control_tv"}}
         for name, col in self.columns.items():
             if col.ndim == 2:
                 names = labels.get(name) or [str(k) for k in range(col.shape[1])]
@@ -93,7 +108,12 @@ class BatchResult:
         return pd.DataFrame(self.flat())
 
     def to_csv(self) -> str:
-        """The table as CSV text (``repr`` floats: exact round trip; NaN as ``nan``)."""
+        """The table as CSV text (``repr`` floats: exact round trip).
+
+        NaN, which here means "does not apply" (no fault, never settled, a faulty
+        run's metrics), is an empty field, as CSV readers expect for a missing
+        value (`pandas.read_csv` reads it back as NaN).
+        """
         flat = self.flat()
         names = list(flat)
         buf = io.StringIO()
@@ -115,13 +135,16 @@ class BatchResult:
         return out
 
     def summary(self) -> list:
-        """Per grid point: runs, statuses, settling-time statistics, events, worst RMS.
+        """Per grid point: runs, statuses, settling-time statistics, events, worst metrics.
 
         Returns
         -------
         list of dict
             One dict per grid point (one for a Monte Carlo). ``settled`` counts the
-            ``ok`` runs that settled; the settling statistics are over those.
+            ``ok`` runs that settled (stayed in the band until the end of the
+            horizon); the settling statistics are over those. ``<metric>_max`` is
+            the largest value over the ``ok`` runs and the channels (inputs for
+            ``control_tv``) of each of `WORST_COLUMNS`.
         """
         rows = []
         for p, values, mask in self.groups():
@@ -129,7 +152,7 @@ class BatchResult:
             ts = self.columns["settling_time"][mask]
             ts = ts[np.isfinite(ts)]
             ev = self.columns["events"][mask][st == "ok"]
-            rms = self.columns["rms_after"][mask][st == "ok"]
+            worst = {f"{name}_max": _worst(self.columns[name][mask][st == "ok"]) for name in WORST_COLUMNS if name in self.columns}
             rows.append({
                 "point": p, **values, "runs": int(mask.sum()),
                 "ok": int(np.sum(st == "ok")), "diverged": int(np.sum(st == "diverged")), "non_finite": int(np.sum(st == "non-finite")),
@@ -138,7 +161,7 @@ class BatchResult:
                 "settling_p95": float(np.percentile(ts, 95)) if ts.size else math.nan,
                 "settling_max": float(ts.max()) if ts.size else math.nan,
                 "events_mean": float(ev.mean()) if ev.size else math.nan,
-                "rms_after_max": float(np.max(rms)) if rms.size else math.nan,
+                **worst,
             })
         return rows
 
@@ -222,8 +245,14 @@ class BatchResult:
 
 def _cell(v) -> str:
     if isinstance(v, (float, np.floating)):
-        return repr(float(v)) if np.isfinite(v) else "nan"
+        return "" if np.isnan(v) else repr(float(v))
     return str(v)
+
+
+def _worst(values: np.ndarray) -> float:
+    """Largest finite entry (NaN when there is none)."""
+    finite = values[np.isfinite(values)]
+    return float(finite.max()) if finite.size else math.nan
 
 
 def _fmt(v) -> str:
@@ -240,4 +269,4 @@ class SweepResult(BatchResult):
     """A sweep over a settings grid: a `BatchResult` with a column per grid key."""
 
 
-__all__ = ["BASE_COLUMNS", "BatchResult", "MonteCarloResult", "SweepResult"]
+__all__ = ["BASE_COLUMNS", "WORST_COLUMNS", "BatchResult", "MonteCarloResult", "SweepResult"]

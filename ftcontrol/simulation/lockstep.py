@@ -11,10 +11,21 @@ import casadi as ca
 import numpy as np
 
 from .layout import any_of, record_slices
+from .metrics import overshoot_lanes, window_sums
 from .metrics import settle_index as settle_index_of
 
 #: Per-tick, per-run signals of the summary path (`build_summary_run`), in order.
-SUMMARY_SIGNALS = ("outside", "e1", "event", "fault")
+SUMMARY_SIGNALS = ("outside", "e1", "event", "fault", "u")
+
+
+def summary_rows(model) -> int:
+    """Rows of `SUMMARY_SIGNALS` per run and tick: ``1 + m + 1 + 1 + nu``.
+
+    Parameters
+    ----------
+    model : LoopModel
+    """
+    return model.m + 3 + model.nu
 
 
 def build_lockstep(step: ca.Function, model, lanes: int, band: float) -> ca.Function:
@@ -36,7 +47,8 @@ def build_lockstep(step: ca.Function, model, lanes: int, band: float) -> ca.Func
     every signal that depends on time only (references and their derivatives,
     time-only disturbances) is evaluated once per tick for the whole group. ``S``
     keeps only what a run summary needs, per lane: ``outside, e1 (m), event (any
-    channel), fault`` (`SUMMARY_SIGNALS`), instead of the full record.
+    channel), fault, u (nu, the applied input)`` (`SUMMARY_SIGNALS`), instead of
+    the full record.
     """
     nz = step.size1_in(0)
     offs = record_slices(model)
@@ -47,7 +59,7 @@ def build_lockstep(step: ca.Function, model, lanes: int, band: float) -> ca.Func
         zn, y = step(Z[:, b], j)
         e1 = y[offs["e1"]]
         z_next.append(zn)
-        s_cols.append(ca.vertcat(any_of(ca.fabs(e1) >= band), e1, any_of(y[offs["event"]] > 0.5), y[offs["fault"]]))
+        s_cols.append(ca.vertcat(any_of(ca.fabs(e1) >= band), e1, any_of(y[offs["event"]] > 0.5), y[offs["fault"]], y[offs["u"]]))
     return ca.Function("lockstep", [Z, j], [ca.horzcat(*z_next), ca.horzcat(*s_cols)], ["Z", "j"], ["Z_next", "S"], {"cse": True})
 
 
@@ -75,8 +87,8 @@ def summarise(S: np.ndarray, sample_time: float, metrics_from: float, m: int) ->
 
     Parameters
     ----------
-    S : ndarray, shape (N, B, m + 3)
-        Per tick and run: ``outside, e1 (m), event, fault`` (`SUMMARY_SIGNALS`).
+    S : ndarray, shape (N, B, m + 3 + nu)
+        Per tick and run: ``outside, e1 (m), event, fault, u (nu)`` (`SUMMARY_SIGNALS`).
     sample_time : float
     metrics_from : float
         Start of the RMS window (ticks with ``t >= metrics_from``).
@@ -90,7 +102,9 @@ def summarise(S: np.ndarray, sample_time: float, metrics_from: float, m: int) ->
         ``fault_code``, ``settle_index`` (first tick after the last one outside
         the band, -1 if the last tick is outside: never settled), ``events`` (ticks
         with a transmission, up to the fault), ``sum_sq_after`` (``(B, m)``, sum
-        of ``e1**2`` over the RMS window), ``ticks_after``.
+        of ``e1**2`` over the RMS window), the window sums of
+        `ftcontrol.simulation.metrics.window_sums` (`WINDOW_SUMS`), ``overshoot``
+        (``(B, m)``, over the whole run, `overshoot_lanes`), ``ticks_after``.
     """
     N, B, _ = S.shape
     fault = S[:, :, m + 2]
@@ -105,7 +119,9 @@ def summarise(S: np.ndarray, sample_time: float, metrics_from: float, m: int) ->
     first = int(np.searchsorted(ticks * sample_time, metrics_from - 1e-12))
     e1 = S[first:, :, 1 : m + 1]
     return {"fault_index": fault_index.astype(np.int64), "fault_code": fault_code, "settle_index": settle_index.astype(np.int64),
-            "events": events.astype(np.int64), "sum_sq_after": np.einsum("nbm,nbm->bm", e1, e1), "ticks_after": N - first}
+            "events": events.astype(np.int64), "sum_sq_after": np.einsum("nbm,nbm->bm", e1, e1),
+            **window_sums(S[:, :, 1 : m + 1], S[:, :, m + 3 :], first), "overshoot": overshoot_lanes(S[:, :, 1 : m + 1]),
+            "ticks_after": N - first}
 
 
-__all__ = ["SUMMARY_SIGNALS", "build_lockstep", "build_summary_run", "summarise"]
+__all__ = ["SUMMARY_SIGNALS", "summary_rows", "build_lockstep", "build_summary_run", "summarise"]

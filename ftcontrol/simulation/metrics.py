@@ -210,12 +210,30 @@ def overshoot(e1: np.ndarray) -> list:
     list of float
     """
     e = np.atleast_2d(np.asarray(e1, dtype=float))
-    out = []
-    for row in e:
-        s = np.sign(row[0]) if row.size else 0.0
-        crossed = np.flatnonzero(s * row <= 0) if s != 0 else np.array([], dtype=int)
-        out.append(float(max(0.0, np.max(-s * row[crossed[0]:]))) if crossed.size else 0.0)
-    return out
+    return [float(v) for v in overshoot_lanes(e.T)]
+
+
+def overshoot_lanes(e1: np.ndarray) -> np.ndarray:
+    """`overshoot` of many channels and runs at once; the tick is the first axis.
+
+    Parameters
+    ----------
+    e1 : ndarray, shape (N, ...)
+        Tracking errors, e.g. ``(N, B, m)`` for ``B`` runs of ``m`` channels.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        NaN samples are skipped (as the batch kernels' running maximum does).
+    """
+    e = np.asarray(e1, dtype=float)
+    if e.shape[0] == 0:
+        return np.zeros(e.shape[1:])
+    s = np.sign(e[0])
+    crossed = (s * e <= 0) & (s != 0)
+    first = np.where(crossed.any(axis=0), crossed.argmax(axis=0), e.shape[0])
+    after = np.arange(e.shape[0]).reshape((-1,) + (1,) * (e.ndim - 1)) >= first
+    return np.fmax.reduce(np.where(after, -s * e, 0.0), axis=0, initial=0.0)
 
 
 def control_tv(inputs: np.ndarray, sample_time: float, mask: Optional[np.ndarray] = None) -> list:
@@ -257,6 +275,75 @@ def rms_from_sums(sum_sq: np.ndarray, ticks: int) -> np.ndarray:
         Number of selected ticks (at least 1).
     """
     return np.sqrt(np.asarray(sum_sq, dtype=float) / max(int(ticks), 1))
+
+
+#: Per-run sums over the metrics window that the batch lanes keep (`window_sums`), besides
+#: ``sum_sq_after``; `from_window_sums` turns them into `ise`, `iae`, `itae` and `control_tv`.
+WINDOW_SUMS = ("sum_abs_after", "sum_tick_abs_after", "first_abs_after", "last_abs_after", "sum_abs_du_after")
+
+
+def window_sums(e1: np.ndarray, inputs: np.ndarray, first: int) -> dict:
+    """The `WINDOW_SUMS` of runs from every tick's signals (ticks ``first ..`` of the window).
+
+    The lock-step lanes keep only these sums (and the SIMD kernel accumulates the
+    same ones tick by tick), so a batch needs no trajectory for the window integrals.
+
+    Parameters
+    ----------
+    e1 : ndarray, shape (N, B, m)
+        Tracking errors of ``B`` runs.
+    inputs : ndarray, shape (N, B, nu)
+        Applied inputs.
+    first : int
+        First tick of the metrics window.
+
+    Returns
+    -------
+    dict
+        ``sum_abs_after`` and ``sum_tick_abs_after`` (``(B, m)``: sums of ``|e_1|`` and
+        ``j |e_1|`` over the window), ``first_abs_after``, ``last_abs_after`` (``|e_1|``
+        at its first and last tick), ``sum_abs_du_after`` (``(B, nu)``: sum of
+        ``|u_{j+1} - u_j|`` inside the window).
+    """
+    a = np.abs(e1[first:])
+    j = np.arange(first, first + a.shape[0], dtype=float)
+    u = inputs[first:]
+    return {"sum_abs_after": a.sum(axis=0), "sum_tick_abs_after": np.einsum("n,nbm->bm", j, a),
+            "first_abs_after": a[:1].sum(axis=0), "last_abs_after": a[-1:].sum(axis=0),  # zeros for an empty window
+            "sum_abs_du_after": np.abs(np.diff(u, axis=0)).sum(axis=0)}
+
+
+def from_window_sums(sums: dict, first: int, samples: int, sample_time: float) -> dict:
+    """`ise`, `iae`, `itae` and `control_tv` of runs from their window sums.
+
+    On the uniform tick grid ``t_j = j Delta t`` the trapezoidal rule of `ise` is
+    ``Delta t (sum_j y_j - (y_first + y_last) / 2)``, with ``y = e_1^2``, ``|e_1|`` or
+    ``t |e_1| = Delta t j |e_1|``; `control_tv` divides the summed jumps by the
+    window's ``(n - 1) Delta t``.
+
+    Parameters
+    ----------
+    sums : dict
+        ``sum_sq_after`` and the `WINDOW_SUMS` (arrays over runs).
+    first : int
+        First tick of the window.
+    samples : int
+        Ticks ``N`` of the runs (the window is ``first .. N - 1``).
+    sample_time : float
+
+    Returns
+    -------
+    dict
+        ``ise``, ``iae``, ``itae`` (``(B, m)``) and ``control_tv`` (``(B, nu)``); NaN
+        when the window holds fewer than two ticks (where `ise` gives None).
+    """
+    dt, last, n = float(sample_time), samples - 1, samples - first
+    f, z = np.asarray(sums["first_abs_after"], dtype=float), np.asarray(sums["last_abs_after"], dtype=float)
+    out = {"ise": dt * (sums["sum_sq_after"] - (f * f + z * z) / 2.0),
+           "iae": dt * (sums["sum_abs_after"] - (f + z) / 2.0),
+           "itae": dt * dt * (sums["sum_tick_abs_after"] - (first * f + last * z) / 2.0),
+           "control_tv": np.asarray(sums["sum_abs_du_after"], dtype=float) / (max(n - 1, 1) * dt)}
+    return {k: np.full(np.shape(v), np.nan) if n < 2 else v for k, v in out.items()}
 
 
 def energy(inputs: np.ndarray, sample_time: float) -> float:
@@ -411,7 +498,11 @@ __all__ = [
     "iae",
     "itae",
     "overshoot",
+    "overshoot_lanes",
     "control_tv",
+    "WINDOW_SUMS",
+    "window_sums",
+    "from_window_sums",
     "energy",
     "inter_event_times",
     "inter_event_histogram",

@@ -19,7 +19,7 @@ import numpy as np
 
 from .cache import compile_loop
 from .layout import StateLayout, record_sizes
-from .lockstep import build_lockstep, build_summary_run, summarise
+from .lockstep import build_lockstep, build_summary_run, summarise, summary_rows
 from .model import LoopModel
 from .runtime import gain_names, gain_values
 from .tick import build_step
@@ -158,7 +158,7 @@ class Engine:
         reduce_from : int, optional
             SIMD lanes only: reduce the run summaries in the kernel (RMS window
             from this tick; `ftcontrol.simulation.simd.reduced_summary`), so the
-            output is ``(m + 4, lanes)`` per group instead of every tick's signals.
+            output is ``(reduced_rows(m, nu), lanes)`` per group instead of every tick's signals.
 
         The compiled group function is cached per ``(lanes, band, vector_math)`` (and
         its C on disk by content hash); the maps around it cost nothing to build.
@@ -240,14 +240,15 @@ class Engine:
             Z0[b] = initial_state(self.model, x0s[b], ps[b] if ps.shape[1] else None)
         Z0[B:] = Z0[B - 1]
         from .segments import first_tick_at
-        from .simd import reduced_summary
+        from .simd import reduced_rows, reduced_summary
 
         m, N, first = self.model.m, self.samples, first_tick_at(metrics_from, self.model.sample_time)
         # SIMD lanes reduce the summaries in the kernel (no per-tick output); the scalar
         # lanes (and a SIMD fallback to them) return every tick's signals for `summarise`.
         fn = self.summary_function(L, band, G, max(1, min(int(threads), G)), vector_math, first if vector_math else None)
-        reduced = fn.size1_out(0) == m + 4
-        out = np.empty((G * L, m + 4)) if reduced else np.empty((G, N, L, m + 3))
+        rows = reduced_rows(m, self.model.nu)
+        reduced = fn.size1_out(0) == rows
+        out = np.empty((G * L, rows)) if reduced else np.empty((G, N, L, summary_rows(self.model)))
         buf, evaluate = fn.buffer()
         buf.set_arg(0, memoryview(Z0))
         buf.set_res(0, memoryview(out))

@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 
 __all__ = ["Unsupported", "vector_summary_source", "LIBMVEC", "cpu_flags", "compile_simd", "lane_math_prelude",
-           "resolve_vector_math", "reduced_summary"]
+           "resolve_vector_math", "reduced_summary", "reduced_rows", "CHANNEL_SUMS"]
 
 
 class Unsupported(ValueError):
@@ -196,7 +196,7 @@ def _body(source: str) -> tuple:
 
 def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: int,
                           math: Literal["exact", "libmvec"] = "libmvec", name: str = "summary_run",
-                          reduce_from: Optional[int] = None) -> str:
+                          reduce_from: Optional[int] = None, channels: Optional[int] = None) -> str:
     """C source of a ``name(Z0) -> S`` external advancing ``lanes`` runs per instruction.
 
     Parameters
@@ -208,7 +208,7 @@ def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: i
     nz : int
         Engine state length.
     k : int
-        Summary signals per run and tick.
+        Summary signals per run and tick (`ftcontrol.simulation.lockstep.summary_rows`).
     samples : int
         Ticks ``N``.
     math : {"exact", "libmvec"}
@@ -216,17 +216,21 @@ def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: i
     name : str
         Exported Function name.
     reduce_from : int, optional
-        Reduce the per-tick signals in the kernel, with the RMS window from this
-        tick on: the output is then ``(k + 1, W)``, per lane ``fault_index`` (-1:
-        none), ``fault_code``, ``last_outside`` (-1: never), ``events`` (before the
-        fault) and ``sum_sq_after`` (``k - 3`` channels) (`reduced_summary`).
+        Reduce the per-tick signals in the kernel, with the metrics window from this
+        tick on: the output is then ``(reduced_rows(m, nu), W)``, per lane
+        ``fault_index`` (-1: none), ``fault_code``, ``last_outside`` (-1: never),
+        ``events`` (before the fault), then ``m`` rows of each of `CHANNEL_SUMS` and
+        ``nu`` rows of ``sum_abs_du_after`` (`reduced_summary`).
+    channels : int, optional
+        Channels ``m`` (default ``k - 3``: signals without the applied input); the
+        remaining ``nu = k - 3 - m`` signals are the applied input.
 
     Returns
     -------
     str
         The C file; input ``Z0`` dense ``(nz, W)``, output ``S`` dense ``(k, W * N)``
         (column ``n * W + b`` is lane ``b`` at tick ``n``), as `build_summary_run`,
-        or the reduced ``(k + 1, W)``.
+        or the reduced ``(reduced_rows(m, nu), W)``.
 
     Raises
     ------
@@ -250,10 +254,14 @@ def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: i
     protos = "\n".join(
         f"extern vd {sym}(vd{', vd' if fn == 'pow' else ''});" for fn, sym in sorted(mvec.items())
     )
-    api = _api(name, nz, k + 1 if reduce_from is not None else k, W, 1 if reduce_from is not None else samples)
-    record = _REDUCE.format(m=k - 3, k=k, first=int(reduce_from)) if reduce_from is not None else _RECORD.format(k=k)
-    init = _REDUCE_INIT.format(m=k - 3) if reduce_from is not None else ""
-    done = _REDUCE_DONE.format(m=k - 3, k=k) if reduce_from is not None else ""
+    m = k - 3 if channels is None else int(channels)
+    nu = k - 3 - m
+    rows = reduced_rows(m, nu) if reduce_from is not None else k
+    api = _api(name, nz, rows, W, 1 if reduce_from is not None else samples)
+    record, init, done = _RECORD.format(k=k), "", ""
+    if reduce_from is not None:
+        sizes = dict(m=m, nu=max(nu, 1), nu_in=nu, first=int(reduce_from), rows=rows)
+        record, init, done = _REDUCE.format(**sizes), _REDUCE_INIT.format(**sizes), _reduce_done(m, nu, rows)
     return f"""{head}
 /* ---- lane-vector rewrite (ftcontrol.simd): {W} lanes, math = {math} ---- */
 #define W {W}
@@ -335,21 +343,70 @@ static inline vd vsign(vd x) {{ return sel(x < 0.0, bc(-1.0), sel(x > 0.0, bc(1.
 #: The per-tick output of `vector_summary_source`: every signal of every lane.
 _RECORD = """    if (s) for (int b = 0; b < W; ++b) for (int r = 0; r < {k}; ++r) s[(n * W + b) * {k} + r] = so[r][b];
 """
-#: The reduction in the kernel (`reduce_from`): as `ftcontrol.simulation.lockstep.summarise`.
-_REDUCE_INIT = """  double fi[W], fc[W], lo[W], ev[W], ss[{m}][W];
-  for (int b = 0; b < W; ++b) {{ fi[b] = -1.0; fc[b] = 0.0; lo[b] = -1.0; ev[b] = 0.0; for (int r = 0; r < {m}; ++r) ss[r][b] = 0.0; }}
+#: Per-channel running results of the kernel's reduction, in output order after the
+#: four scalars (`reduced_summary`); then ``nu`` rows of ``sum_abs_du_after``. The C
+#: arrays of `_REDUCE` are named ``ss sa sj ef el os`` in this order.
+CHANNEL_SUMS = ("sum_sq_after", "sum_abs_after", "sum_tick_abs_after", "first_abs_after", "last_abs_after", "overshoot")
+
+
+def reduced_rows(m: int, nu: int) -> int:
+    """Rows per lane of the kernel's reduction: four scalars, `CHANNEL_SUMS` (``m`` each), ``nu``.
+
+    Parameters
+    ----------
+    m, nu : int
+        Channels and inputs.
+    """
+    return 4 + len(CHANNEL_SUMS) * m + nu
+
+
+#: The reduction in the kernel (`reduce_from`): as `ftcontrol.simulation.lockstep.summarise`,
+#: tick by tick (definitions: `ftcontrol.simulation.metrics.window_sums`, `overshoot_lanes`).
+_REDUCE_INIT = """  double fi[W], fc[W], lo[W], ev[W];
+  double ss[{m}][W], sa[{m}][W], sj[{m}][W], ef[{m}][W], el[{m}][W], os[{m}][W], sg[{m}][W], cr[{m}][W];
+  double tv[{nu}][W], pu[{nu}][W];
+  for (int b = 0; b < W; ++b) {{
+    fi[b] = -1.0; fc[b] = 0.0; lo[b] = -1.0; ev[b] = 0.0;
+    for (int r = 0; r < {m}; ++r) ss[r][b] = sa[r][b] = sj[r][b] = ef[r][b] = el[r][b] = os[r][b] = sg[r][b] = cr[r][b] = 0.0;
+    for (int r = 0; r < {nu}; ++r) tv[r][b] = pu[r][b] = 0.0;
+  }}
 """
+# The overshoot follows `overshoot_lanes`: the sign of e1 at tick 0 (0 for 0 or NaN), the
+# first tick on the other side (or on the reference), the running maximum after it
+# (a NaN never wins the comparison, as np.fmax skips it).
 _REDUCE = """    for (int b = 0; b < W; ++b) {{
-      if (fi[b] < 0.0 && so[{k} - 1][b] != 0.0) {{ fi[b] = (double)n; fc[b] = so[{k} - 1][b]; }}
+      if (fi[b] < 0.0 && so[{m} + 2][b] != 0.0) {{ fi[b] = (double)n; fc[b] = so[{m} + 2][b]; }}
       if (so[0][b] > 0.5) lo[b] = (double)n;
-      if (fi[b] < 0.0 && so[{k} - 2][b] > 0.5) ev[b] += 1.0;
-      if (n >= {first}) for (int r = 0; r < {m}; ++r) ss[r][b] += so[1 + r][b] * so[1 + r][b];
+      if (fi[b] < 0.0 && so[{m} + 1][b] > 0.5) ev[b] += 1.0;
+      for (int r = 0; r < {m}; ++r) {{
+        double e = so[1 + r][b], a = fabs(e);
+        if (n == 0) sg[r][b] = (double)((e > 0.0) - (e < 0.0));
+        if (sg[r][b] != 0.0 && cr[r][b] == 0.0 && sg[r][b] * e <= 0.0) cr[r][b] = 1.0;
+        if (cr[r][b] != 0.0 && -sg[r][b] * e > os[r][b]) os[r][b] = -sg[r][b] * e;
+        if (n >= {first}) {{
+          ss[r][b] += e * e; sa[r][b] += a; sj[r][b] += (double)n * a;
+          if (n == {first}) ef[r][b] = a;
+          el[r][b] = a;
+        }}
+      }}
+      for (int r = 0; r < {nu_in}; ++r) {{
+        double v = so[{m} + 3 + r][b];
+        if (n > {first}) tv[r][b] += fabs(v - pu[r][b]);
+        pu[r][b] = v;
+      }}
     }}
 """
-_REDUCE_DONE = """  if (s) for (int b = 0; b < W; ++b) {{
-    double* o = s + b * ({k} + 1);
+
+
+def _reduce_done(m: int, nu: int, rows: int) -> str:
+    """C that writes the reduction of every lane: the layout of `reduced_summary`."""
+    blocks = "\n".join(f"    for (int r = 0; r < {m}; ++r) o[{4 + q * m} + r] = {name}[r][b];"
+                       for q, name in enumerate(("ss", "sa", "sj", "ef", "el", "os")))
+    return f"""  if (s) for (int b = 0; b < W; ++b) {{
+    double* o = s + b * {rows};
     o[0] = fi[b]; o[1] = fc[b]; o[2] = lo[b]; o[3] = ev[b];
-    for (int r = 0; r < {m}; ++r) o[4 + r] = ss[r][b];
+{blocks}
+    for (int r = 0; r < {nu}; ++r) o[{4 + len(CHANNEL_SUMS) * m} + r] = tv[r][b];
   }}
 """
 
@@ -359,12 +416,13 @@ def reduced_summary(R: np.ndarray, samples: int, first: int, m: int) -> dict:
 
     Parameters
     ----------
-    R : ndarray, shape (B, m + 4)
-        Per run: ``fault_index, fault_code, last_outside, events, sum_sq_after (m)``.
+    R : ndarray, shape (B, reduced_rows(m, nu))
+        Per run: ``fault_index, fault_code, last_outside, events``, then ``m`` values
+        of each of `CHANNEL_SUMS`, then ``nu`` of ``sum_abs_du_after``.
     samples : int
         Ticks ``N``.
     first : int
-        First tick of the RMS window.
+        First tick of the metrics window.
     m : int
         Channels.
     """
@@ -372,8 +430,13 @@ def reduced_summary(R: np.ndarray, samples: int, first: int, m: int) -> dict:
     # settle index as `ftcontrol.simulation.metrics.settle_index` defines it: 0 if never outside,
     # -1 if outside at the last tick, else the tick after the last one outside
     settle = np.where(last == samples - 1, -1, last + 1)
-    return {"fault_index": R[:, 0].astype(np.int64), "fault_code": R[:, 1].astype(np.int64), "settle_index": settle,
-            "events": R[:, 3].astype(np.int64), "sum_sq_after": R[:, 4 : 4 + m].copy(), "ticks_after": samples - first}
+    out = {"fault_index": R[:, 0].astype(np.int64), "fault_code": R[:, 1].astype(np.int64), "settle_index": settle,
+           "events": R[:, 3].astype(np.int64)}
+    for q, name in enumerate(CHANNEL_SUMS):
+        out[name] = R[:, 4 + q * m : 4 + (q + 1) * m].copy()
+    out["sum_abs_du_after"] = R[:, 4 + len(CHANNEL_SUMS) * m :].copy()
+    out["ticks_after"] = samples - first
+    return out
 
 
 def _api(name: str, nz: int, k: int, W: int, samples: int) -> str:
@@ -489,7 +552,7 @@ def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int
     from symbolic import compiler as cc
 
     from .cache import OPT, cache_directory, cached_library
-    from .lockstep import build_lockstep
+    from .lockstep import build_lockstep, summary_rows
 
     isa = SIMD_ISA.get(int(lanes))
     if isa is None or isa[0] not in cpu_flags():
@@ -502,7 +565,8 @@ def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int
         scalar = cc.generate_c(one, scratch, "lane").read_text()
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
-    code = vector_summary_source(scalar, lanes, step.size1_in(0), model.m + 3, samples, math=math, reduce_from=reduce_from)
+    code = vector_summary_source(scalar, lanes, step.size1_in(0), summary_rows(model), samples, math=math, reduce_from=reduce_from,
+                                 channels=model.m)
     flags = [OPT, isa[1], *cc.MATH_FLAGS]
 
     def build(target) -> None:
