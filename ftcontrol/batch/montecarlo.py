@@ -192,7 +192,7 @@ def _result(store, config: BatchConfig, problem, failed: list, path, result_type
 
 
 def _units(plant) -> dict:
-    """The plant's declared units for the table's labels (`ftcontrol.batch_results`); "" where undeclared."""
+    """The plant's declared units for the table's labels (`ftcontrol.batch.results`); "" where undeclared."""
     states = [str(u) for u in plant.state_units] or [""] * len(plant.states)
     return {"state_units": states, "input_units": [str(u) for u in plant.input_units] or [""] * len(plant.inputs),
             "output_units": [states[idx[0]] for idx in plant.channel_state_index]}

@@ -25,7 +25,7 @@ SIMD = find_compiler() is not None and "avx2" in cpu_flags()
 
 @pytest.fixture(scope="module")
 def problem():
-    from ftcontrol.execution import point_problem
+    from ftcontrol.batch.executors import point_problem
 
     return point_problem(ftcontrol.load_problem("manipulator"), SHORT.items())
 
