@@ -8,10 +8,10 @@ Usage::
 For each order a representative chain (nonlinear drifts, non-unit state-dependent
 gains, explicit time dependence, a parameter) is derived in "patched" mode by
 
-* ``sympy``: `symbolic.backstepping.derive` + `symbolic.casadi_codegen.law_functions`;
-* ``ad``: `symbolic.casadi_codegen.derive_ad`;
+* ``sympy``: `symbolic.design.backstepping.derive` + `symbolic.codegen.laws.law_functions`;
+* ``ad``: `symbolic.codegen.laws.derive_ad`;
 
-then ``u_star`` is compiled with gcc (`symbolic.compiler.compile_function`). The
+then ``u_star`` is compiled with gcc (`symbolic.codegen.compiler.compile_function`). The
 two routes' ``u_star`` are compared at a seeded random point (relative difference).
 Goals: n = 4 under 2 s, n = 6 under 20 s, derivation plus compilation.
 """
@@ -24,11 +24,11 @@ import warnings
 import numpy as np
 import sympy as sp
 
-from symbolic.backstepping import derive
-from symbolic.casadi_codegen import derive_ad, law_functions
-from symbolic.compiler import compile_function
-from symbolic.plant import TIME, StrictFeedbackPlant
-from symbolic.settings import ControllerSettings
+from symbolic.design.backstepping import derive
+from symbolic.codegen.laws import derive_ad, law_functions
+from symbolic.codegen.compiler import compile_function
+from symbolic.problem.plant import TIME, StrictFeedbackPlant
+from symbolic.problem.settings import ControllerSettings
 
 
 def representative_plant(n: int) -> StrictFeedbackPlant:

@@ -105,7 +105,7 @@ def main(argv=None) -> int:
     from ftcontrol.export import export_c
     from ftcontrol.export.tick import build_exported_tick
     from ftcontrol.simulation import build_loop, simulate
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     problem = load_problem("manipulator")
     result = simulate(problem, verify=False, vector_math="exact")  # the exported C calls scalar libm

@@ -113,7 +113,7 @@ double m_fmin(long n) { volatile double x = 0.3; double s = 0; for (long k = 0; 
 def micro_costs(W: int) -> dict:
     """Seconds per instruction of each kind (`tick_profile`), measured in C with the engine's flags."""
     from ftcontrol.simulation.simd import LIBMVEC, SIMD_ISA
-    from symbolic import compiler as cc
+    from symbolic.codegen import compiler as cc
 
     sym = LIBMVEC[W]
     with tempfile.TemporaryDirectory() as tmp:
@@ -157,7 +157,7 @@ def main(argv=None) -> int:
     from ftcontrol.simulation import engine_for
     from ftcontrol.simulation.lockstep import build_lockstep, summary_rows
     from ftcontrol.simulation.simd import resolve_vector_math, vector_summary_source
-    from symbolic import compiler as cc
+    from symbolic.codegen import compiler as cc
 
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     problem = ftcontrol.load_problem("manipulator")

@@ -89,8 +89,8 @@ def main(argv=None) -> int:
     from ftcontrol.simulation import engine_for, simulate
     from ftcontrol.simulation.reference_stepper import from_loop_model, simulate_reference
     from ftcontrol.simulation.runner import build_run, initial_state
-    from symbolic.compiler import jit_options
-    from symbolic.problem_file import load_problem
+    from symbolic.codegen.compiler import jit_options
+    from symbolic.problem.file import load_problem
 
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     problem = load_problem("manipulator")

@@ -15,8 +15,8 @@ __version__ = "0.1.0"
 
 #: public name -> module that defines it
 _LAZY = {
-    "load_problem": "symbolic.problem_file",
-    "derive": "symbolic.backstepping",
+    "load_problem": "symbolic.problem.file",
+    "derive": "symbolic.design.backstepping",
     "check": "ftcontrol.checking",
     "simulate": "ftcontrol.simulation",
     "SimulationResult": "ftcontrol.simulation.result",

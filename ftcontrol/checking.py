@@ -47,7 +47,7 @@ def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), *, run: 
     InputError
         A setting the problem-file loader would refuse (``controller.k2 = nan``).
     """
-    from symbolic.problem_file import revalidate
+    from symbolic.problem.file import revalidate
     from verification.report import check as check_numbers
 
     # Settings built in Python (dataclasses.replace, a nan gain) meet the loader's rules.

@@ -1,22 +1,36 @@
 """Symbolic pipeline of ftcontrol: plants, the fixed-time backstepping derivation, code generation.
 
+Laid out by concept, each a subpackage; dependencies inside point one way
+(``errors``, ``files`` <- ``design.rules``, ``design.sig`` <- ``problem`` <- ``models``
+<- ``design`` <- ``codegen``):
+
+* `symbolic.problem`: what the user states: the plant, references, settings (one schema),
+  the expression language, the problem file and its wire form;
+* `symbolic.models`: the built-in plants and the Euler-Lagrange route to them;
+* `symbolic.design`: the derivation (Eqs. (18)-(25)), ``sig`` and its patch, the
+  numbers-only design rules, LaTeX;
+* `symbolic.codegen`: SymPy -> CasADi, the AD route, the compiler and its cache, C emission;
+* `symbolic.errors`, `symbolic.files`: the exceptions and the atomic file writes every
+  layer (and ftcontrol) uses.
+
 This package knows nothing of simulation: it imports neither `ftcontrol` nor
 `verification`. (A test enforces that.) Its names are loaded on first use, so that
-the numbers-only modules (`symbolic.settings`, `symbolic.schema`, `symbolic.design`)
-can be imported without SymPy; `verification` relies on that.
+the numbers-only modules (`symbolic.problem.settings`, `symbolic.problem.schema`,
+`symbolic.problem.validation`, `symbolic.design.rules`) can be imported without SymPy;
+`verification` relies on that.
 """
-import importlib
+from ._lazy import lazy_exports
 
 _EXPORTS = {
-    "TIME": "plant",
-    "GainProof": "plant",
-    "StrictFeedbackPlant": "plant",
-    "MultiChannelPlant": "plant",
-    "Problem": "problem",
-    "ControllerSettings": "settings",
-    "ObserverSettings": "settings",
-    "TriggerSettings": "settings",
-    "SimulationSettings": "settings",
+    "TIME": "problem.plant",
+    "GainProof": "problem.plant",
+    "StrictFeedbackPlant": "problem.plant",
+    "MultiChannelPlant": "problem.plant",
+    "Problem": "problem.definition",
+    "ControllerSettings": "problem.settings",
+    "ObserverSettings": "problem.settings",
+    "TriggerSettings": "problem.settings",
+    "SimulationSettings": "problem.settings",
     "FtcontrolError": "errors",
     "InputError": "errors",
     "ExpressionError": "errors",
@@ -25,18 +39,6 @@ _EXPORTS = {
     "DerivationError": "errors",
 }
 
-
-def __getattr__(name):
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'symbolic' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(_EXPORTS))
-
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
 
 __all__ = list(_EXPORTS)

@@ -45,7 +45,11 @@ def test_no_import_points_upwards_static(package):
 
 @pytest.mark.parametrize("package", sorted(FORBIDDEN))
 def test_no_import_points_upwards_runtime(package):
-    modules = [f"{package}.{p.stem}" for p in sorted((ROOT / package).glob("*.py")) if p.stem != "__init__"]
+    modules = [
+        ".".join(p.relative_to(ROOT).with_suffix("").parts)
+        for p in sorted((ROOT / package).rglob("*.py"))
+        if p.stem != "__init__"
+    ]
     code = (
         "import importlib, sys\n"
         f"for m in {modules!r}:\n"

@@ -5,7 +5,7 @@
 * ``sympify`` only with ``strict=True`` (which never parses text).
 
 A new call of that kind fails here, naming the file and the line; strings from users go
-through `symbolic.expressions.parse_expression` or `as_sympy` instead.
+through `symbolic.problem.expressions.parse_expression` or `as_sympy` instead.
 """
 from __future__ import annotations
 

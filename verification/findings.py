@@ -9,7 +9,7 @@ check prints the same kind of requirement and margin.
 Two layers are kept apart on purpose:
 
 * a value of the wrong *type* (missing, ``str``, ``bool``, NaN, inf) is bad input:
-  `verification.inputs` checks it by its declaration (`symbolic.schema`) and raises
+  `verification.inputs` checks it by its declaration (`symbolic.problem.schema`) and raises
   `symbolic.errors.InputError` naming the dotted field;
 * a finite number *outside its range* (``gamma1 = 1.2``) is a verdict: a ``fail``
   finding, never a crash.
@@ -24,9 +24,9 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any, Literal, Optional
 
-from symbolic import schema
-from symbolic.schema import Range
-from symbolic.settings import SECTIONS
+from symbolic.problem import schema
+from symbolic.problem.schema import Range
+from symbolic.problem.settings import SECTIONS
 
 Status = Literal["pass", "fail", "unknown", "uncertified", "info", "conditional", "warn"]
 Kind = Literal["necessary", "sufficient", "report-only", "estimate"]
@@ -210,7 +210,7 @@ def compare(value: float, threshold: float, op: str) -> bool:
 
 
 class Interval(Range):
-    """An admissible range with the tie rule of `compare` (a `symbolic.schema.Range`).
+    """An admissible range with the tie rule of `compare` (a `symbolic.problem.schema.Range`).
 
     Parameters
     ----------
@@ -261,7 +261,7 @@ def _constraints(paper: bool) -> dict[str, tuple[str, Interval, str]]:
 
 
 #: Admissible ranges of the corrected design, read off the settings declarations
-#: (`symbolic.settings`): dotted field -> (checklist id, interval, source equation);
+#: (`symbolic.problem.settings`): dotted field -> (checklist id, interval, source equation);
 #: ``[i]`` stands for every backstepping step.
 PARAMETER_CONSTRAINTS: dict[str, tuple[str, Interval, str]] = _constraints(paper=False)
 

@@ -1,7 +1,7 @@
 """Read and validate the numbers the checker needs from a `symbolic.problem.Problem`.
 
 One job: turn the problem's settings into plain floats. Every settings object is
-checked by its declaration (`symbolic.validation.validate`, the rules the problem-file
+checked by its declaration (`symbolic.problem.validation.validate`, the rules the problem-file
 loader applies), so a missing, non-finite or wrongly typed value, an unknown choice
 or a structurally impossible value raises `symbolic.errors.InputError` with the
 dotted field (``controller.k1[2]``). Gain conditions of the theorems are *not*
@@ -13,8 +13,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
-from symbolic import validation
-from symbolic.settings import SECTIONS, TRIGGER_KINDS
+from symbolic.problem import validation
+from symbolic.problem.settings import SECTIONS, TRIGGER_KINDS
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ class Inputs:
     observer_enabled : bool
         Whether the FTDO is used.
     kind : str
-        Trigger kind, a key of `symbolic.settings.TRIGGER_KINDS`.
+        Trigger kind, a key of `symbolic.problem.settings.TRIGGER_KINDS`.
     sign : {"girard", "paper"}
         Sign convention of the ``theta`` dynamics (``kind = "dynamic"``).
     eta, sigma, mu, theta0 : float
@@ -139,7 +139,7 @@ class Inputs:
 
     @property
     def rule(self):
-        """The trigger kind's declaration (`symbolic.schema.Variant`): fields read, conditions that apply."""
+        """The trigger kind's declaration (`symbolic.problem.schema.Variant`): fields read, conditions that apply."""
         return TRIGGER_KINDS[self.kind]
 
     @property
@@ -176,7 +176,7 @@ def read_inputs(problem) -> Inputs:
     Raises
     ------
     symbolic.errors.InputError
-        For a value its declaration in `symbolic.settings` refuses (missing,
+        For a value its declaration in `symbolic.problem.settings` refuses (missing,
         non-finite, wrongly typed, an unknown choice, ``trigger.rho <= 0``, ...) or a
         gain list too short for a channel, naming its dotted field.
     """

@@ -1,7 +1,7 @@
 """DETM conditions D1-D4 and D6 (Eqs. 26-28, 38-39, 43; errata R4).
 
 Which conditions apply to a trigger kind, and which fields ``D1`` checks, is read off
-the kind's declaration (`symbolic.settings.TRIGGER_KINDS`, ``inp.rule``), so a new
+the kind's declaration (`symbolic.problem.settings.TRIGGER_KINDS`, ``inp.rule``), so a new
 kind declares its conditions there rather than here.
 """
 from __future__ import annotations
@@ -218,7 +218,7 @@ def ft_findings(inp: Inputs) -> list[Finding]:
 def rule_findings(inp: Inputs) -> list[Finding]:
     """D7: what no proof covers for this trigger kind, as a named assumption of the bounds.
 
-    Each statement the kind declares as ``unproven`` (`symbolic.settings.TRIGGER_KINDS`)
+    Each statement the kind declares as ``unproven`` (`symbolic.problem.settings.TRIGGER_KINDS`)
     becomes one ``conditional`` finding: the settling-time bounds of the report hold
     only if that assumption does, and the verdict says so.
 

@@ -20,7 +20,7 @@ Executors (`execute`):
 * ``scheduler="processes"``: a local process pool of ``workers`` processes;
 * any other string (``"tcp://host:8786"``) or a ``distributed.Client``: Dask.
   Workers get the configuration, the chunk and the problem as JSON text
-  (`symbolic.wire`, rebuilt through a whitelist and validated again) and send the
+  (`symbolic.problem.wire`, rebuilt through a whitelist and validated again) and send the
   chunk back as NPZ bytes (loaded without pickles): nothing of ours is pickled over
   the network. Results come back to this process, which alone writes files (no
   shared file system).
@@ -99,7 +99,7 @@ class BatchConfig:
     ----------
     kind : {"montecarlo", "sweep"}
     problem_wire : str
-        The problem as JSON (`symbolic.wire.problem_to_wire`), for remote workers.
+        The problem as JSON (`symbolic.problem.wire.problem_to_wire`), for remote workers.
     problem_hash : str
         `ftcontrol.simulation.problem_hash` of the base problem.
     controller : str
@@ -181,7 +181,7 @@ _PROBLEMS: dict = {}
 
 
 def _problem(text: str):
-    from symbolic.wire import problem_from_wire
+    from symbolic.problem.wire import problem_from_wire
 
     key = hashlib.sha256(text.encode()).hexdigest()
     if key not in _PROBLEMS:

@@ -74,7 +74,7 @@ def make_config(problem, controller: str, runs: int, radius: float, seed: int, c
     vector_math : {None, "exact", "libmvec"}
         See `monte_carlo`.
     """
-    from symbolic.wire import problem_to_wire
+    from symbolic.problem.wire import problem_to_wire
 
     from ..controllers import check_controller_name
     from ..simulation import problem_hash, validate_simulation
@@ -151,7 +151,7 @@ def run_config(config: BatchConfig, problem, out=None, resume: bool = False, wor
         store = OutputDirectory(path, config, resume=resume, overwrite=overwrite)
         try:
             if not temp and "plant" in problem.raw and not (path / "problem.toml").exists():
-                from symbolic.problem_file import dump_problem
+                from symbolic.problem.file import dump_problem
 
                 from .store import write_bytes
 

@@ -251,7 +251,7 @@ class OutputDirectory:
         doc = {"format": FORMAT, "config_hash": self.digest, "config": cfg, "counts": counts, "versions": package_versions(),
                "chunks": {str(c.index): {"point": c.point, "runs": [c.start, c.stop], **self.status[c.index]} for c in self.plan}}
         write_bytes(self.path / MANIFEST, json.dumps(doc, sort_keys=True, indent=1, allow_nan=False).encode())
-        if not (self.path / "problem.json").exists():  # the problem as the workers got it (symbolic.wire)
+        if not (self.path / "problem.json").exists():  # the problem as the workers got it (symbolic.problem.wire)
             write_bytes(self.path / "problem.json", self.config.problem_wire.encode())
 
     def failed(self) -> list:

@@ -29,7 +29,7 @@ from typing import Callable, Optional
 import casadi as ca
 
 from symbolic.errors import InputError
-from symbolic.settings import TriggerSettings
+from symbolic.problem.settings import TriggerSettings
 
 from ..observers import build_observer
 from ..observers.ftdo import ObserverGains

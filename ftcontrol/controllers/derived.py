@@ -1,8 +1,8 @@
 """The derived fixed-time backstepping law of every channel, stacked into one CasADi Function.
 
-``fixed_time_law(problem, settings)`` runs `symbolic.backstepping.derive_channels`
+``fixed_time_law(problem, settings)`` runs `symbolic.design.backstepping.derive_channels`
 (Eqs. (18)-(25)) with the given controller settings, converts each channel's law
-to CasADi (`symbolic.casadi_codegen.law_functions`) and stacks the channels as
+to CasADi (`symbolic.codegen.laws.law_functions`) and stacks the channels as
 ``law(t, x, dhat, c) -> (u*, e1, e_n, c')`` over the physical state.
 """
 from __future__ import annotations
@@ -51,7 +51,7 @@ def fixed_time_law(problem, controller_settings, name: str) -> tuple:
     Parameters
     ----------
     problem : symbolic.problem.Problem
-    controller_settings : symbolic.settings.ControllerSettings
+    controller_settings : symbolic.problem.settings.ControllerSettings
         Gains and exponents to derive with.
     name : str
         Name of the stacked Function.
@@ -61,8 +61,8 @@ def fixed_time_law(problem, controller_settings, name: str) -> tuple:
     (casadi.Function, casadi.Function or None, tuple of str)
         The stacked law, the filter initialiser and the derivation warnings.
     """
-    from symbolic.backstepping import derive_channels
-    from symbolic.casadi_codegen import law_functions
+    from symbolic.design.backstepping import derive_channels
+    from symbolic.codegen.laws import law_functions
 
     laws = derive_channels(problem.replace(controller=controller_settings))
     funcs = [law_functions(law) for law in laws]

@@ -62,7 +62,7 @@ def smc_do(problem) -> tuple:
         phi_x = sp.diff(phi, x1) * phi
         phi_t = sp.diff(phi, t)
         r1, r2 = sp.diff(yr, t), sp.diff(yr, t, 2)
-        from symbolic.casadi_codegen import expr_function
+        from symbolic.codegen.laws import expr_function
 
         dh = sp.Symbol("dhat_smc", real=True)
         outs = {

@@ -70,7 +70,7 @@ class ExplorerApp:
     """
 
     def __init__(self, origin: str = "manipulator", delay: float = 0.12):
-        from symbolic.problem_file import builtin_problems
+        from symbolic.problem.file import builtin_problems
 
         self.doc = pn.state.curdoc
         self.base = None
@@ -153,7 +153,7 @@ class ExplorerApp:
         origin : str
             Name or path; a bad one shows the loader's message beside the chooser.
         """
-        from symbolic.problem_file import load_problem
+        from symbolic.problem.file import load_problem
 
         if not origin:
             self.load_error.object = "problem: give a problem file (.toml) or pick a built-in problem"

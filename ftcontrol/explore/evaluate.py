@@ -116,10 +116,10 @@ def law_latex(problem: Problem) -> list:
     list of str
         Per channel its header line (order, coupling, singularity), then ``e_i``,
         ``alpha_i``, their derivatives and ``u^*``, each as ``$...$`` (from
-        `symbolic.latex.render_latex`, split at its rows).
+        `symbolic.design.latex.render_latex`, split at its rows).
     """
-    from symbolic.backstepping import derive_channels
-    from symbolic.latex import render_latex
+    from symbolic.design.backstepping import derive_channels
+    from symbolic.design.latex import render_latex
 
     lines = []
     for law in derive_channels(problem):

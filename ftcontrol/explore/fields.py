@@ -119,7 +119,7 @@ def trigger_kinds() -> tuple[str, ...]:
     tuple of str
         E.g. ``("periodic", "static", "dynamic")``.
     """
-    import symbolic.settings as settings
+    import symbolic.problem.settings as settings
 
     registry = getattr(settings, "TRIGGER_KINDS", None)  # the registry of trigger kinds, where there is one
     if registry:

@@ -51,7 +51,7 @@ def serve(origin: str, port: int = 5006, open_browser: bool = True, out=None) ->
     InputError
         A bad problem (the loader's message), a port out of range or in use.
     """
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     out = out or sys.stdout
     load_problem(origin)  # a bad PROBLEM is exit 2 before any server starts

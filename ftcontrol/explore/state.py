@@ -3,7 +3,7 @@
 No widget code here: the Panel app (`ftcontrol.explore.app`) only copies widget
 values into an `ExplorerState` and shows what `build` returns, so every rule is
 testable without a browser. Validation is the problem-file loader's own
-(`symbolic.problem_file.revalidate`) plus `ftcontrol.simulation.validate_simulation`,
+(`symbolic.problem.file.revalidate`) plus `ftcontrol.simulation.validate_simulation`,
 so a bad value gets, next to its field, the very message ``ftcontrol check FILE`` or
 ``ftcontrol simulate FILE`` prints for the same value in a file.
 """
@@ -99,7 +99,7 @@ def _widget_key(error_field: str, keys) -> Optional[str]:
 
 def _apply(base: Problem, values: Mapping[str, object]) -> Problem:
     """``base`` with the raw values set, validated by the problem-file rules."""
-    from symbolic.problem_file import revalidate
+    from symbolic.problem.file import revalidate
 
     from ftcontrol.simulation import validate_simulation
 
@@ -181,7 +181,7 @@ def save_problem(problem: Problem, path, overwrite: bool = False) -> Path:
         Field ``save``: an existing file without ``overwrite``, a name that is not
         ``.toml``, a missing or unwritable directory.
     """
-    from symbolic.problem_file import write_problem
+    from symbolic.problem.file import write_problem
 
     from ftcontrol.cli.paths import output_file
 
@@ -219,7 +219,7 @@ def cli_command(problem: Problem, origin: Optional[str] = None, path: str = "exp
         ``ftcontrol check ...`` and ``ftcontrol simulate ... --plot`` lines, preceded
         by ``cat > PATH <<'FTCONTROL_PROBLEM'`` ... when a file must be written first.
     """
-    from symbolic.problem_file import builtin_problems, dump_problem, load_problem
+    from symbolic.problem.file import builtin_problems, dump_problem, load_problem
 
     text = dump_problem(problem)
     target = None

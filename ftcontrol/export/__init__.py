@@ -44,7 +44,7 @@ def check_prefix(prefix: str) -> str:
     """
     import re
 
-    from symbolic.casadi_codegen import check_identifier
+    from symbolic.codegen.laws import check_identifier
     from symbolic.errors import InputError
 
     if not isinstance(prefix, str) or not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,23}", prefix or "") or prefix.endswith("_"):

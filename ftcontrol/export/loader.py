@@ -2,7 +2,7 @@
 
 The loader reads the sizes from ``DIR/NAME.h`` (the contract), compiles ``NAME.c``
 and ``NAME_tick.c`` with a fixed gcc command into this process's private build
-directory (`symbolic.compiler.private_directory`), adds a one-line shim that
+directory (`symbolic.codegen.compiler.private_directory`), adds a one-line shim that
 reports ``sizeof(NAME_state)``, and wraps ``NAME_init`` / ``NAME_step``. Nothing is
 written into ``DIR``. One call of `ExportedController.step` is one C tick; the
 Python overhead is the ctypes call (use the C directly for speed).
@@ -157,7 +157,7 @@ class ExportedController:
 
 
 def _build(directory: Path, prefix: str) -> Path:
-    from symbolic import compiler as cc
+    from symbolic.codegen import compiler as cc
 
     compiler = cc.find_compiler()
     if compiler is None:

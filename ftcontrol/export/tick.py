@@ -82,8 +82,8 @@ class ExportedTick:
 
 def _reference_law(problem, model: LoopModel):
     """The derived law with the reference as data: ``(t, x, dhat, [c; r]) -> (u*, e1, e_n, [c'; 0])``."""
-    from symbolic.backstepping import derive_channels
-    from symbolic.casadi_codegen import law_functions
+    from symbolic.design.backstepping import derive_channels
+    from symbolic.codegen.laws import law_functions
 
     plant = problem.plant
     laws = [law_functions(law) for law in derive_channels(problem)]

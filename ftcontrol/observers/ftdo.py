@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
-from symbolic.settings import ObserverSettings
+from symbolic.problem.settings import ObserverSettings
 
 
 def sig(x, a: float):
@@ -132,7 +132,7 @@ class ObserverGains:
         ``False`` keeps ``Dhat = 0`` (a controller without disturbance estimate).
     input : {"applied", "commanded"}
         What drives Eq. (8): the applied input (default) or the law's ``u*``
-        (`symbolic.settings.ObserverSettings.input`).
+        (`symbolic.problem.settings.ObserverSettings.input`).
 
     Notes
     -----

@@ -12,7 +12,7 @@ from typing import Optional
 
 import numpy as np
 
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 
 from . import ablations, figures, observer_search
 from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress

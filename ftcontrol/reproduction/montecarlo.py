@@ -33,7 +33,7 @@ from typing import Optional
 import casadi as ca
 import numpy as np
 
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 
 from ..simulation import apply_overrides, build_loop
 from ..simulation.model import LoopModel

@@ -13,7 +13,7 @@ from typing import Optional
 import numpy as np
 
 from symbolic.models import thrust_and_tilt
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 
 from . import ablations, figures
 from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress

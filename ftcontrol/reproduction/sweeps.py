@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 
 from . import ablations, figures
 from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress

@@ -2,10 +2,10 @@
 
 Turns a `Problem` and a controller name into a `LoopModel` (plant, input maps,
 disturbances and lumped disturbance converted SymPy -> CasADi by
-`symbolic.casadi_codegen.expr_function`; the law from `ftcontrol.controllers`),
+`symbolic.codegen.laws.expr_function`; the law from `ftcontrol.controllers`),
 validates the simulation settings, runs the compiled engine and labels the
 result. Engines are cached per loop within the process (and the compiled C per
-content hash by `symbolic.compiler`), so a second run of the same loop costs only
+content hash by `symbolic.codegen.compiler`), so a second run of the same loop costs only
 the simulation itself.
 """
 from __future__ import annotations
@@ -23,9 +23,9 @@ import numpy as np
 import sympy as sp
 
 from symbolic.errors import InputError
-from symbolic.problem_file import revalidate, validate_settings
+from symbolic.problem.file import revalidate, validate_settings
 from symbolic.problem import Problem
-from symbolic.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
+from symbolic.problem.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
 
 from .actuator import ActuatorSettings
 from ..controllers import SCHEMES, build_controller, check_controller_name
@@ -149,9 +149,9 @@ def apply_overrides(problem: Problem, overrides: dict) -> tuple[Problem, dict]:
 def validate_simulation(problem: Problem, source: Optional[str] = None, record="all") -> SimulationSettings:
     """Check the simulation settings against the plant; raise `InputError` naming the field.
 
-    Every field is checked by its declaration in `symbolic.settings` (types, ranges,
+    Every field is checked by its declaration in `symbolic.problem.settings` (types, ranges,
     ``duration >= sample_time``, a delay of whole samples) and its length against the
-    plant, exactly as a problem file would be (`symbolic.problem_file.validate_settings`);
+    plant, exactly as a problem file would be (`symbolic.problem.file.validate_settings`);
     then the run must keep at most `MAX_SAMPLES` samples, in the memory available
     (`ftcontrol.simulation.segments.check_record`, before anything is allocated).
 
@@ -214,7 +214,7 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
     hold : {"physical", "channel"} or the actuator's codes {"u", "v"}
         What the actuator holds (see `ftcontrol.simulation.actuator`).
     """
-    from symbolic.casadi_codegen import expr_function
+    from symbolic.codegen.laws import expr_function
 
     plant = problem.plant
     t = plant.time

@@ -83,7 +83,7 @@ def cached_library(prefix: str, source: bytes, flags: str, build: Callable[[Path
     pathlib.Path
         The library in `cache_directory` (which must be trusted: the caller checks).
     """
-    from symbolic import compiler as cc
+    from symbolic.codegen import compiler as cc
 
     COMPILE_COUNTS[prefix] += 1
     cache = cache_directory()
@@ -107,10 +107,10 @@ def cached_library(prefix: str, source: bytes, flags: str, build: Callable[[Path
 def compile_loop(fn: ca.Function, compiled: bool) -> ca.Function:
     """Compile ``fn`` to C, cached by the SHA-256 of the generated C on disk and in-process.
 
-    Uses `symbolic.compiler` (fixed gcc options, private build directory). Without a
+    Uses `symbolic.codegen.compiler` (fixed gcc options, private build directory). Without a
     compiler, or with ``compiled=False``, the CasADi VM Function is returned (the
     former with a `CompilerNotice`). Without a trustworthy cache directory only the
-    in-process cache of `symbolic.compiler.compile_function` is used.
+    in-process cache of `symbolic.codegen.compiler.compile_function` is used.
 
     Parameters
     ----------
@@ -120,7 +120,7 @@ def compile_loop(fn: ca.Function, compiled: bool) -> ca.Function:
     if not compiled:
         COMPILE_COUNTS["vm"] += 1
         return fn
-    from symbolic import compiler as cc
+    from symbolic.codegen import compiler as cc
 
     if cc.find_compiler() is None or cache_directory() is None:
         COMPILE_COUNTS["loop"] += 1

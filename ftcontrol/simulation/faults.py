@@ -66,7 +66,7 @@ def _state_text(problem, x) -> str:
 
 def _equation(problem, i: int, t: float, x) -> str:
     """The plant field behind the dynamics of physical state ``i`` that is non-finite at ``(t, x)``."""
-    from symbolic.casadi_codegen import expr_function
+    from symbolic.codegen.laws import expr_function
 
     plant = problem.plant
     text = f"the dynamics {plant.states[i]}' = '{plant.rhs[i]}'"
@@ -156,7 +156,7 @@ def _controller_fault(problem, model, t_j: float, z: dict) -> str:
     """What made ``u*`` non-finite: a reference, a plant field at the state, or the law itself."""
     import sympy as sp
 
-    from symbolic.casadi_codegen import expr_function
+    from symbolic.codegen.laws import expr_function
 
     plant, x = problem.plant, z["x"]
     t = plant.time

@@ -16,7 +16,7 @@ The engine and the twin are required to agree to 1e-10; the order of each method
 is checked by a convergence test (halving ``h`` divides the error by ``2**order``).
 
 Adding a method: one `ExplicitRK(...)` entry in `INTEGRATORS` here, and its name
-among the choices of ``simulation.integrator`` in `symbolic.settings`.
+among the choices of ``simulation.integrator`` in `symbolic.problem.settings`.
 """
 from __future__ import annotations
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from symbolic.plant import MultiChannelPlant
+from symbolic.problem.plant import MultiChannelPlant
 
 
 def to_nlsys(plant: MultiChannelPlant, name: str = None):
@@ -37,7 +37,7 @@ def to_nlsys(plant: MultiChannelPlant, name: str = None):
         outputs the channel outputs; nominal parameters substituted.
     """
     import control
-    from symbolic.casadi_codegen import expr_function
+    from symbolic.codegen.laws import expr_function
 
     t = plant.time
     xs, us, ds = list(plant.states), list(plant.inputs), list(plant.disturbances)

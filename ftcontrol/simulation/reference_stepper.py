@@ -14,7 +14,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from symbolic.models import thrust_and_tilt
-from symbolic.settings import TriggerSettings
+from symbolic.problem.settings import TriggerSettings
 
 from ..triggers import TriggerSpec
 from .actuator import ActuatorSettings

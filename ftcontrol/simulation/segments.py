@@ -110,7 +110,7 @@ def kernel_source(step_c: str, step: ca.Function, math: str, lanes: int) -> str:
     Parameters
     ----------
     step_c : str
-        `symbolic.compiler.generate_c` of ``step`` (``casadi_f0`` is its body).
+        `symbolic.codegen.compiler.generate_c` of ``step`` (``casadi_f0`` is its body).
     step : casadi.Function
         The sample step ``(z, j) -> (z_next, y)``.
     math : {"exact", "libmvec"}
@@ -218,7 +218,7 @@ def compile_segment_kernel(step: ca.Function, math: str, lanes: int, compiled: b
     SegmentKernel
         Falls back to CasADi segments (``math="exact"``) without gcc or a trusted cache.
     """
-    from symbolic import compiler as cc
+    from symbolic.codegen import compiler as cc
 
     from .cache import OPT, cache_directory, cached_library
     from .simd import SIMD_ISA

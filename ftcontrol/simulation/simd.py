@@ -505,7 +505,7 @@ def resolve_vector_math(vector_math: str = "libmvec") -> tuple:
         return "exact", 4
     if vector_math != "libmvec":
         raise ValueError(f"vector_math must be 'libmvec' or 'exact', not {vector_math!r}")
-    from symbolic import compiler as cc
+    from symbolic.codegen import compiler as cc
 
     from .cache import cache_directory
 
@@ -549,7 +549,7 @@ def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int
         and the cache key holds the source and every flag, so a library built for
         one CPU is never loaded on another that lacks the instructions.
     """
-    from symbolic import compiler as cc
+    from symbolic.codegen import compiler as cc
 
     from .cache import OPT, cache_directory, cached_library
     from .lockstep import build_lockstep, summary_rows

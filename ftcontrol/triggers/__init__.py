@@ -15,7 +15,7 @@ of Eq. (26) (`ftcontrol.simulation.tick`):
 The rules, one module each: `periodic`, `static`, `dynamic` (Girard's and the
 paper's sign), `fixed_time`, `integral`. Every module of this package is imported
 here, so a new rule is one new module that calls `register` (and its ``trigger.kind``
-entry in `symbolic.settings.TRIGGER_KINDS`); see CONTRIBUTING.md.
+entry in `symbolic.problem.settings.TRIGGER_KINDS`); see CONTRIBUTING.md.
 """
 from __future__ import annotations
 

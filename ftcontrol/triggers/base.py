@@ -11,7 +11,7 @@ and 9):
   independently in floats, which `ftcontrol.simulation.reference_stepper` runs (the
   tests require engine and twin to agree to 1e-10);
 * its settings fields and the ids of its conditions in `verification`: both are
-  declared, as data, by its ``trigger.kind`` entry in `symbolic.settings.TRIGGER_KINDS`
+  declared, as data, by its ``trigger.kind`` entry in `symbolic.problem.settings.TRIGGER_KINDS`
   (`TriggerRule.declaration`), which the problem-file loader and ``ftcontrol check``
   read too.
 
@@ -23,9 +23,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from symbolic.schema import Variant
+from symbolic.problem.schema import Variant
 from symbolic.design import lyapunov_exponents
-from symbolic.settings import TRIGGER_KINDS, TriggerSettings
+from symbolic.problem.settings import TRIGGER_KINDS, TriggerSettings
 
 #: Rule key -> rule object (`register` fills it; `ftcontrol.triggers` imports every rule module).
 REGISTRY: dict = {}
@@ -94,7 +94,7 @@ class TriggerRule:
     Attributes
     ----------
     kind : str
-        The ``trigger.kind`` it implements (a key of `symbolic.settings.TRIGGER_KINDS`).
+        The ``trigger.kind`` it implements (a key of `symbolic.problem.settings.TRIGGER_KINDS`).
     sign : str or None
         For ``kind = "dynamic"``: the ``trigger.sign`` it implements.
     """
@@ -224,10 +224,10 @@ def register(rule: TriggerRule) -> TriggerRule:
     Raises
     ------
     ValueError
-        If the kind is not declared in `symbolic.settings.TRIGGER_KINDS`, or the key is taken.
+        If the kind is not declared in `symbolic.problem.settings.TRIGGER_KINDS`, or the key is taken.
     """
     if rule.kind not in TRIGGER_KINDS:
-        raise ValueError(f"trigger rule {type(rule).__name__}: kind {rule.kind!r} is not declared in symbolic.settings.TRIGGER_KINDS")
+        raise ValueError(f"trigger rule {type(rule).__name__}: kind {rule.kind!r} is not declared in symbolic.problem.settings.TRIGGER_KINDS")
     if rule.key in REGISTRY:
         raise ValueError(f"trigger rule {rule.key!r} is registered twice")
     REGISTRY[rule.key] = rule

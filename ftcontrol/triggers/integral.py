@@ -20,7 +20,7 @@ t_j else theta_j) + Delta t (eps+_j^2 - eta e_n,j^2 - m)``, and the event test a
 samples between events.
 
 What `verification` can say about it (declared with the kind in
-`symbolic.settings.TRIGGER_KINDS`): the ranges D1 of ``eta``, ``m``, ``dwell``; and D4,
+`symbolic.problem.settings.TRIGGER_KINDS`): the ranges D1 of ``eta``, ``m``, ``dwell``; and D4,
 because an event needs ``eps^2 > eta e_n^2 + m >= m`` at some instant in between,
 every inter-event time is at least the static trigger's, so the static MIET bound
 holds. The fixed-time settling bounds of Theorem 2 use the pointwise inequality and

@@ -82,8 +82,8 @@ FLAGS = ["-std=c99", "-O2", "-fno-math-errno", "-fno-trapping-math", "-ffp-contr
 
 def reference_function(problem) -> ca.Function:
     """``t -> r``: ``y_r`` and its first ``n`` derivatives per channel, stacked (the ``ref`` layout)."""
-    from symbolic.backstepping import derive_channels
-    from symbolic.casadi_codegen import law_functions
+    from symbolic.design.backstepping import derive_channels
+    from symbolic.codegen.laws import law_functions
 
     t = ca.SX.sym("t")
     parts = [law_functions(law).reference(t) for law in derive_channels(problem)]

@@ -15,7 +15,7 @@ from ftcontrol.simulation.actuator import ActuatorSettings
 from ftcontrol.simulation.model import LoopModel
 from ftcontrol.simulation.reference_stepper import NumericLoop
 from ftcontrol.triggers import TriggerSpec
-from symbolic.settings import ObserverSettings, TriggerSettings
+from symbolic.problem.settings import ObserverSettings, TriggerSettings
 
 K1, K2, K3, G1, G2 = 5.0, 3.0, 4.0, 0.6, 1.4
 
@@ -96,6 +96,6 @@ disturbance = "{disturbance}"
 
 
 def di_problem(duration: float = 1.0, disturbance: str = "0.5*sin(3*t)"):
-    from symbolic.problem_file import loads_problem
+    from symbolic.problem.file import loads_problem
 
     return loads_problem(DI_PROBLEM.format(duration=duration, disturbance=disturbance), "di.toml")

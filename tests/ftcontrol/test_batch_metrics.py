@@ -16,7 +16,7 @@ import pytest
 import ftcontrol
 from ftcontrol.simulation import metrics as M
 from ftcontrol.simulation.simd import cpu_flags
-from symbolic.compiler import find_compiler
+from symbolic.codegen.compiler import find_compiler
 
 SHORT = {"simulation.duration": 1.0, "simulation.metrics_from": 0.5}
 METRICS = ("ise", "iae", "itae", "overshoot", "control_tv")

@@ -15,9 +15,9 @@ import ftcontrol
 from ftcontrol.batch.executors import BatchConfig, Chunk, config_from_json, config_to_json
 from ftcontrol.simulation import problem_hash
 from symbolic.errors import InputError
-from symbolic.plant import MultiChannelPlant, StrictFeedbackPlant
+from symbolic.problem.plant import MultiChannelPlant, StrictFeedbackPlant
 from symbolic.problem import Problem
-from symbolic.wire import problem_from_wire, problem_to_wire
+from symbolic.problem.wire import problem_from_wire, problem_to_wire
 
 
 def python_built() -> Problem:

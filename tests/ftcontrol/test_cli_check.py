@@ -60,7 +60,7 @@ def test_check_is_fast_and_imports_little():
     assert r.returncode == 0
     assert elapsed < 15.0  # a hang guard: 0.84 s CPU measured; a loaded shared machine took 5 s of wall time
     # The analytic checker itself is numbers-only; the CLI adds CasADi for the law at x0 (no SciPy, no Matplotlib).
-    code = ("import sys; from symbolic.problem_file import load_problem; from verification import check; check(load_problem(%r)); "
+    code = ("import sys; from symbolic.problem.file import load_problem; from verification import check; check(load_problem(%r)); "
             "print(sorted(m for m in ('casadi','scipy','matplotlib') if m in sys.modules))") % str(EXAMPLE)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT).stdout
     assert out.strip().splitlines()[-1] == "[]"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from ftcontrol.cli import main
-from symbolic.compiler import find_compiler
+from symbolic.codegen.compiler import find_compiler
 
 PROBLEM = textwrap.dedent(
     """\
@@ -116,9 +116,9 @@ def test_emit_c_into_a_file_exits_2(problem, tmp_path, capsys):
 @pytest.mark.skipif(find_compiler() is None, reason="needs a C compiler")
 def test_multichannel_emit_c_maps_to_the_physical_input(tmp_path, capsys):
     """Built-in manipulator: u_star(t, x[4], dhat[2]) -> u[2] equals input_map(v)."""
-    from symbolic.backstepping import derive_channels
-    from symbolic.casadi_codegen import expr_function, law_functions
-    from symbolic.problem_file import load_problem
+    from symbolic.design.backstepping import derive_channels
+    from symbolic.codegen.laws import expr_function, law_functions
+    from symbolic.problem.file import load_problem
 
     assert main(["derive", "manipulator", "--emit-c", str(tmp_path)]) == 0
     lib = tmp_path / "lib.so"
@@ -136,6 +136,6 @@ def test_multichannel_emit_c_maps_to_the_physical_input(tmp_path, capsys):
 
 
 def test_latex_prints_the_derivation(problem, capsys):
-    pytest.importorskip("symbolic.latex")
+    pytest.importorskip("symbolic.design.latex")
     assert main(["derive", str(problem), "--latex"]) == 0
     assert "\\alpha" in capsys.readouterr().out

@@ -17,7 +17,7 @@ def run(*args):
 
 def test_1ms_budget_refused_nothing_written_and_the_named_budget_is_accepted(tmp_path):
     from ftcontrol.tuning import evaluate
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     out = tmp_path / "fast.toml"
     r = run(str(EXAMPLE), "--settling-time", "0.001", "--out", str(out))

@@ -37,7 +37,7 @@ def tuned(tmp_path, budget: str) -> Path:
 def test_shipped_examples_and_paper_problems_are_not_refused():
     # in-process (the same calls as `ftcontrol check`), to spare five interpreter start-ups
     from ftcontrol.loop_evidence import loop_evidence
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
     from verification import check
 
     for name in ["manipulator", "quadrotor", *map(str, sorted((ROOT / "examples").glob("*.toml")))]:

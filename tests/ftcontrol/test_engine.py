@@ -15,7 +15,7 @@ import pytest
 
 from ftcontrol.simulation.reference_stepper import simulate_reference
 from ftcontrol.simulation.runner import Engine, first_fault
-from symbolic.settings import TriggerSettings
+from symbolic.problem.settings import TriggerSettings
 
 from loops import double_integrator_loop, double_integrator_numeric
 

@@ -19,7 +19,7 @@ import pytest
 
 from ftcontrol.explore import evaluate
 from ftcontrol.explore.state import build, initial_texts
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 

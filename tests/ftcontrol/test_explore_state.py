@@ -15,7 +15,7 @@ from ftcontrol.explore.fields import FIELDS, format_value, parse_text, slider_va
 from ftcontrol.explore.state import GENERAL, build, cli_command, initial_texts, save_problem
 from ftcontrol.explore.worker import LatestWorker
 from symbolic.errors import InputError
-from symbolic.problem_file import dump_problem, load_problem, problem_to_raw
+from symbolic.problem.file import dump_problem, load_problem, problem_to_raw
 
 SECTIONS = ("controller", "observer", "trigger", "simulation")
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from symbolic.compiler import find_compiler
+from symbolic.codegen.compiler import find_compiler
 
 pytestmark = pytest.mark.skipif(find_compiler() is None or find_compiler().endswith("/cc"), reason="needs gcc")
 
@@ -45,7 +45,7 @@ STRICT = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 
 @pytest.fixture(scope="module")
 def store(tmp_path_factory):
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     from ftcontrol.export import export_c
     from ftcontrol.simulation import apply_overrides, simulate
@@ -299,7 +299,7 @@ def test_header_documents_the_contract_units_gains_and_hash(store):
 
 def test_start_state_is_the_simulators_initial_state():
     """NAME_init's z0 equals the controller blocks of the engine's initial state, for a state-dependent xi."""
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     from ftcontrol.export.tick import build_exported_tick
     from ftcontrol.simulation import build_loop

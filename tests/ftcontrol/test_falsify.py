@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from ftcontrol.falsify import ball_to_cube, cube_to_ball, falsify, random_scores
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 
 ROOT = Path(__file__).resolve().parents[2]
 

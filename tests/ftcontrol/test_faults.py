@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 
 from ftcontrol.simulation import simulate
-from symbolic.problem_file import loads_problem
+from symbolic.problem.file import loads_problem
 
 CHAIN = """
 [plant]

@@ -11,8 +11,8 @@ from ftcontrol.simulation.api import engine_for
 from ftcontrol.simulation.reference_stepper import from_loop_model, simulate_reference
 from ftcontrol.simulation.runner import Engine
 from ftcontrol.triggers import REGISTRY, rule_for
-from symbolic.problem_file import load_problem, loads_problem
-from symbolic.settings import TRIGGER_KINDS, TriggerSettings
+from symbolic.problem.file import load_problem, loads_problem
+from symbolic.problem.settings import TRIGGER_KINDS, TriggerSettings
 from verification import check
 
 from loops import double_integrator_loop, double_integrator_numeric

@@ -17,7 +17,7 @@ import pytest
 from ftcontrol.simulation.integrators import INTEGRATORS, get_integrator
 from ftcontrol.simulation.reference_stepper import simulate_reference
 from ftcontrol.simulation.runner import Engine
-from symbolic.settings import TriggerSettings
+from symbolic.problem.settings import TriggerSettings
 
 from loops import double_integrator_loop, double_integrator_numeric
 
@@ -113,7 +113,7 @@ disturbance = "0.3*sin(2*t)"
 
 def test_integrator_is_read_from_a_problem_file_and_used():
     from ftcontrol.simulation import engine_for, simulate
-    from symbolic.problem_file import loads_problem
+    from symbolic.problem.file import loads_problem
 
     runs = {}
     for name in ("rk4", "euler"):
@@ -129,7 +129,7 @@ def test_integrator_is_read_from_a_problem_file_and_used():
 
 def test_an_unknown_integrator_in_a_file_names_the_field_and_the_choices():
     from symbolic.errors import InputError
-    from symbolic.problem_file import loads_problem
+    from symbolic.problem.file import loads_problem
 
     with pytest.raises(InputError, match=r"simulation\.integrator.*rk4.*heun.*euler"):
         loads_problem(_problem_text('integrator = "rk45"'), "di.toml")

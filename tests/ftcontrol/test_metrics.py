@@ -98,7 +98,7 @@ def test_control_tv_counts_the_jumps_per_second():
 
 def test_new_metrics_of_a_run_against_an_independent_numpy_computation():
     from ftcontrol import simulate
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     r = simulate(load_problem("manipulator"), "proposed", duration=4.0, verify=False)
     m = r.metrics()

@@ -139,7 +139,7 @@ def test_unreachable_scheduler_is_a_clear_error_within_seconds(problem, tmp_path
 
 def test_cli_montecarlo_writes_table_summary_and_plots(tmp_path, capsys):
     toml = tmp_path / "p.toml"
-    from symbolic.problem_file import write_problem
+    from symbolic.problem.file import write_problem
     from ftcontrol.batch.executors import point_problem
 
     write_problem(toml, point_problem(ftcontrol.load_problem("manipulator"), SHORT.items()))

@@ -16,7 +16,7 @@ import pytest
 import ftcontrol
 from ftcontrol.cli import main
 from ftcontrol.simulation.simd import cpu_flags as _cpu_flags
-from symbolic.compiler import find_compiler
+from symbolic.codegen.compiler import find_compiler
 from symbolic.errors import InputError
 
 pytestmark = pytest.mark.skipif(find_compiler() is None or "avx2" not in _cpu_flags(), reason="needs gcc and an AVX2 CPU")
@@ -111,7 +111,7 @@ def test_bad_vector_math_names_the_field(problem, bad):
 
 
 def test_cli_vector_math_flag(problem, tmp_path, capsys):
-    from symbolic.problem_file import write_problem
+    from symbolic.problem.file import write_problem
 
     toml = tmp_path / "p.toml"
     write_problem(toml, problem)

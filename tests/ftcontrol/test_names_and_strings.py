@@ -13,8 +13,8 @@ import sympy as sp
 import ftcontrol
 from ftcontrol.cli import main
 from symbolic.errors import InputError
-from symbolic.plant import MultiChannelPlant, StrictFeedbackPlant
-from symbolic.problem_file import loads_problem
+from symbolic.problem.plant import MultiChannelPlant, StrictFeedbackPlant
+from symbolic.problem.file import loads_problem
 
 CHAIN = '[plant]\nstates = ["x1", "x2"]\ninput = "u"\nf = [{f}, "0"]\n[reference]\ny = {y}\n[simulation]\nduration = 0.2\nx0 = [0.1, 0.0]\ndisturbance = {d}\n'
 
@@ -70,15 +70,15 @@ def test_python_api_plant_and_problem(sentinel):
     problem = ftcontrol.load_problem("examples/example.toml")
     with pytest.raises(InputError, match="reference"):
         problem.replace(references=(payload,))
-    from symbolic.backstepping import derive
+    from symbolic.design.backstepping import derive
 
     with pytest.raises(InputError, match="reference"):
         derive(plant, payload, problem.controller)
-    from symbolic.lagrangian import euler_lagrange_from_lagrangian
+    from symbolic.models.lagrangian import euler_lagrange_from_lagrangian
 
     with pytest.raises(InputError, match="strings are not evaluated here.*pass a SymPy expression"):
         euler_lagrange_from_lagrangian(payload, (x1,), (x2,), sp.Symbol("t", real=True))
-    from symbolic.sig import patched_sig
+    from symbolic.design.sig import patched_sig
 
     with pytest.raises(InputError, match="strings are not evaluated"):
         patched_sig(x1, payload, 0.1)
@@ -132,7 +132,7 @@ def test_parameters_named_like_sympy_singletons_and_dhat_work_end_to_end(tmp_pat
     out = capsys.readouterr()
     assert '"status": "ok"' in out.out and "Traceback" not in out.err
     # The estimate got a fresh name: the user's Dhat keeps its value in the law.
-    from symbolic.backstepping import derive_channels
+    from symbolic.design.backstepping import derive_channels
 
     (law,) = derive_channels(problem)
     assert str(law.dhat) != "Dhat" and sp.Symbol("Dhat", real=True) in problem.plant.parameters

@@ -5,7 +5,7 @@ import pytest
 
 import ftcontrol
 from symbolic.errors import InputError
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 
 
 @pytest.mark.parametrize("value", [float("nan"), (float("nan"),)])

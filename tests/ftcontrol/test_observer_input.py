@@ -11,7 +11,7 @@ import pytest
 
 from ftcontrol.simulation.reference_stepper import simulate_reference
 from ftcontrol.simulation.runner import Engine
-from symbolic.settings import ObserverSettings, TriggerSettings
+from symbolic.problem.settings import ObserverSettings, TriggerSettings
 
 from loops import double_integrator_loop, double_integrator_numeric
 
@@ -42,7 +42,7 @@ def test_modes_agree_without_clipping_and_differ_with_it():
 
 
 def test_bad_mode_is_refused_naming_the_field():
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
     from ftcontrol import simulate
 
     with pytest.raises(Exception, match="observer.input"):

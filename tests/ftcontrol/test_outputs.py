@@ -76,12 +76,12 @@ def test_strict_refusal_leaves_no_empty_out_directory(problem_file, tmp_path, ca
 
 
 def test_emit_c_target_is_checked_before_deriving(problem_file, tmp_path, monkeypatch, capsys):
-    import symbolic.backstepping
+    import symbolic.design.backstepping
 
     def no_derivation(*a, **k):  # reaching it would mean the path was checked too late
         raise AssertionError("derived before checking --emit-c")
 
-    monkeypatch.setattr(symbolic.backstepping, "derive", no_derivation)
+    monkeypatch.setattr(symbolic.design.backstepping, "derive", no_derivation)
     a_file = tmp_path / "f"
     a_file.write_text("x")
     assert main(["derive", str(problem_file), "--emit-c", str(a_file)]) == 2

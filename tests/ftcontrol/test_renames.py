@@ -6,7 +6,7 @@ import pytest
 
 from ftcontrol import simulate
 from symbolic.errors import InputError
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 
 
 @pytest.fixture(scope="module")

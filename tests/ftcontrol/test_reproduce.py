@@ -194,7 +194,7 @@ def test_observer_search_replays_the_engine_exactly_and_improves_on_table3(manip
     import numpy as np
 
     from ftcontrol.reproduction import observer_search as S
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     problem = load_problem("manipulator")
     o = problem.observer

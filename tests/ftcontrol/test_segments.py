@@ -18,7 +18,7 @@ from ftcontrol.simulation.layout import record_slices
 from ftcontrol.simulation.runner import initial_state
 from ftcontrol.simulation.segments import (SEGMENT_TICKS, StreamSummary, check_record, compile_segment_kernel, first_tick_at,
                                            run_segments)
-from symbolic.compiler import find_compiler
+from symbolic.codegen.compiler import find_compiler
 from symbolic.errors import InputError
 
 needs_gcc = pytest.mark.skipif(find_compiler() is None, reason="needs gcc")

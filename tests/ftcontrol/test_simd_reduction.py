@@ -11,7 +11,7 @@ from ftcontrol.simulation.api import apply_overrides
 from ftcontrol.simulation.lockstep import summarise, summary_rows
 from ftcontrol.simulation.runner import initial_state
 from ftcontrol.simulation.simd import CHANNEL_SUMS, cpu_flags, resolve_vector_math
-from symbolic.compiler import find_compiler
+from symbolic.codegen.compiler import find_compiler
 
 pytestmark = pytest.mark.skipif(find_compiler() is None or "avx2" not in cpu_flags(), reason="needs gcc and an AVX2 CPU")
 

@@ -12,8 +12,8 @@ from ftcontrol.simulation.reference_stepper import from_loop_model, simulate_ref
 from ftcontrol.simulation import engine_for, simulate
 from symbolic.errors import InputError
 from symbolic.models import thrust_and_tilt
-from symbolic.problem_file import load_problem, loads_problem
-from symbolic.settings import TriggerSettings
+from symbolic.problem.file import load_problem, loads_problem
+from symbolic.problem.settings import TriggerSettings
 
 DI = """
 [plant]

@@ -124,7 +124,7 @@ def test_killed_worker_chunk_is_named_and_resume_completes_it(problem, cluster, 
 
 
 def test_a_python_built_problem_sweeps_on_dask_through_the_json_form(cluster, tmp_path):
-    """No TOML and no pickle of ours on the wire: the worker rebuilds the problem from symbolic.wire JSON."""
+    """No TOML and no pickle of ours on the wire: the worker rebuilds the problem from symbolic.problem.wire JSON."""
     from test_batch_wire import python_built
 
     p = python_built()

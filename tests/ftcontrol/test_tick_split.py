@@ -18,8 +18,8 @@ from ftcontrol.simulation.api import build_loop
 from ftcontrol.simulation.runner import build_run, initial_state
 from ftcontrol.simulation.runtime import gain_names, gain_values
 from ftcontrol.simulation.tick import CONTROLLER_TICK_INPUTS, CONTROLLER_TICK_OUTPUTS, build_step
-from symbolic.problem_file import load_problem
-from symbolic.settings import TriggerSettings
+from symbolic.problem.file import load_problem
+from symbolic.problem.settings import TriggerSettings
 
 from legacy_tick import legacy_build_step, legacy_state
 from loops import double_integrator_loop

@@ -10,7 +10,7 @@ import pytest
 
 from ftcontrol.simulation import apply_overrides, engine_for
 from ftcontrol.simulation.reference_stepper import from_loop_model, simulate_reference
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 
 
 @pytest.mark.parametrize("hold", ["u", "v"])

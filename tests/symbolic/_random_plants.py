@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from symbolic.plant import TIME, StrictFeedbackPlant
+from symbolic.problem.plant import TIME, StrictFeedbackPlant
 
 
 def random_plant(n: int, seed: int, gains: bool = True) -> StrictFeedbackPlant:

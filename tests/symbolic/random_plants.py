@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from symbolic.plant import TIME, StrictFeedbackPlant
+from symbolic.problem.plant import TIME, StrictFeedbackPlant
 
 A = sp.Symbol("a", real=True)
 

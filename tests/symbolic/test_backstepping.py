@@ -1,4 +1,4 @@
-"""Tests of the backstepping derivation (symbolic/backstepping.py, Eqs. (18)-(25)).
+"""Tests of the backstepping derivation (symbolic/design/backstepping.py, Eqs. (18)-(25)).
 
 Numerical evaluation goes through the derivation graph (one small lambdified
 function per named intermediate); the explicit expressions are checked against it
@@ -14,12 +14,12 @@ import sympy as sp
 from scipy.integrate import solve_ivp
 
 from random_plants import random_plant, random_reference
-from symbolic.backstepping import SingularityWarning, derive, derive_channels
+from symbolic.design.backstepping import SingularityWarning, derive, derive_channels
 from symbolic.errors import DerivationError
-from symbolic.plant import MultiChannelPlant
+from symbolic.problem.plant import MultiChannelPlant
 from symbolic.problem import Problem
-from symbolic.settings import ControllerSettings
-from symbolic.sig import PatchedSig, patched_sig, sig
+from symbolic.problem.settings import ControllerSettings
+from symbolic.design.sig import PatchedSig, patched_sig, sig
 
 STANDARD = ControllerSettings()
 PAPER = ControllerSettings(coupling="paper")

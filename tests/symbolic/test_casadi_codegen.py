@@ -15,7 +15,7 @@ import pytest
 import sympy as sp
 
 from _random_plants import random_plant
-from symbolic.casadi_codegen import (
+from symbolic.codegen.laws import (
     LawFunctions,
     check_identifier,
     derive_ad,
@@ -25,11 +25,11 @@ from symbolic.casadi_codegen import (
     patch_plan,
     stacked_u_star,
 )
-from symbolic.casadi_convert import ConversionError, SympyToCasadi, convert, convert_cse
-from symbolic.compiler import find_compiler
+from symbolic.codegen.convert import ConversionError, SympyToCasadi, convert, convert_cse
+from symbolic.codegen.compiler import find_compiler
 from symbolic.errors import DerivationError, InputError
-from symbolic.plant import TIME, MultiChannelPlant, StrictFeedbackPlant
-from symbolic.settings import ControllerSettings
+from symbolic.problem.plant import TIME, MultiChannelPlant, StrictFeedbackPlant
+from symbolic.problem.settings import ControllerSettings
 
 x, y = sp.symbols("x y", real=True)
 X, Y = ca.SX.sym("x"), ca.SX.sym("y")
@@ -220,7 +220,7 @@ def test_ad_route_gives_the_designed_error_dynamics(n, coupling):
 
 
 def test_hermite_patch_equals_the_audit_cubic_quintic_and_sig_module_coefficients():
-    from symbolic.sig import patch_coefficients
+    from symbolic.design.sig import patch_coefficients
 
     for a, w in ((0.6, 0.02), (1.4, 0.05), (0.3, 0.1)):
         cubic = ((3 - a) / 2 * w ** (a - 1), -(1 - a) / 2 * w ** (a - 3))
@@ -233,7 +233,7 @@ def test_hermite_patch_equals_the_audit_cubic_quintic_and_sig_module_coefficient
 
 
 def test_patch_matches_sig_at_the_band_edge():
-    from symbolic.casadi_codegen import _patch_poly, _sig_raw
+    from symbolic.codegen.laws import _patch_poly, _sig_raw
 
     e = ca.SX.sym("e")
     for smooth in (1, 2, 3, 4):
@@ -295,8 +295,8 @@ def test_ad_route_refuses_filter_mode():
 @pytest.mark.filterwarnings("ignore:singularity='raw'")
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
 def test_sympy_route_and_ad_route_agree(n):
-    backstepping = pytest.importorskip("symbolic.backstepping")
-    from symbolic.casadi_codegen import law_functions
+    backstepping = pytest.importorskip("symbolic.design.backstepping")
+    from symbolic.codegen.laws import law_functions
 
     rng = np.random.default_rng(200 + n)
     for gains, mode, coupling in ((True, "patched", "standard"), (False, "raw", "paper"), (True, "raw", "standard"), (False, "patched", "paper")):
@@ -381,8 +381,8 @@ def test_stacked_u_star_applies_the_input_map():
 # ---------------------------------------------------------------------------- converter on real derived laws
 @pytest.mark.parametrize("mode", ["patched", "filter"])
 def test_law_functions_match_sympy_evaluation_of_the_derived_law(mode):
-    backstepping = pytest.importorskip("symbolic.backstepping")
-    from symbolic.casadi_codegen import law_functions
+    backstepping = pytest.importorskip("symbolic.design.backstepping")
+    from symbolic.codegen.laws import law_functions
 
     plant = random_plant(3, seed=1)
     law = backstepping.derive(plant, 0.5 * sp.sin(TIME), ControllerSettings(singularity=mode))
@@ -404,8 +404,8 @@ def test_law_functions_match_sympy_evaluation_of_the_derived_law(mode):
 
 
 def test_converted_patched_law_has_finite_gradient_at_zero_error():
-    backstepping = pytest.importorskip("symbolic.backstepping")
-    from symbolic.casadi_codegen import law_functions
+    backstepping = pytest.importorskip("symbolic.design.backstepping")
+    from symbolic.codegen.laws import law_functions
 
     plant = random_plant(3, seed=5)
     fns = law_functions(backstepping.derive(plant, sp.Integer(0), ControllerSettings(gamma2=3.0)))

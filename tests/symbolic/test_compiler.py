@@ -9,8 +9,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from symbolic import compiler
-from symbolic.compiler import CompilerNotice, compile_function, find_compiler, jit_options, private_directory
+from symbolic.codegen import compiler
+from symbolic.codegen.compiler import CompilerNotice, compile_function, find_compiler, jit_options, private_directory
 
 needs_gcc = pytest.mark.skipif(find_compiler() is None, reason="needs a C compiler")
 

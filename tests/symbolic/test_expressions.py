@@ -10,9 +10,9 @@ import sympy as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import symbolic.sig  # noqa: F401  (imported up front so that timings do not include it)
+import symbolic.design.sig  # noqa: F401  (imported up front so that timings do not include it)
 from symbolic.errors import ExpressionError, InputError
-from symbolic.expressions import MAX_LENGTH, RESERVED, parse_expression, validate_identifier
+from symbolic.problem.expressions import MAX_LENGTH, RESERVED, parse_expression, validate_identifier
 
 x1, x2, a, t = sp.symbols("x1 x2 a t", real=True)
 NAMES = {"x1": x1, "x2": x2, "a": a, "t": t}
@@ -278,7 +278,7 @@ def test_identifiers_must_be_unique():
 
 def test_only_the_expression_language_is_reserved():
     """SymPy's names (I, E, S, N, O, Q) are the user's: the parser never consults SymPy."""
-    from symbolic.expressions import CONSTANTS, FUNCTIONS
+    from symbolic.problem.expressions import CONSTANTS, FUNCTIONS
 
     assert RESERVED == {"t", *FUNCTIONS, *CONSTANTS}
     x = {n: sp.Symbol(n, real=True) for n in ("I", "E", "S", "N", "O", "Q")}

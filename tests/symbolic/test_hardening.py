@@ -14,8 +14,8 @@ import sys
 import pytest
 
 from symbolic.errors import InputError
-from symbolic.expressions import MAX_EXPRESSION_DEPTH
-from symbolic.problem_file import MAX_TOML_NESTING, load_problem, loads_problem
+from symbolic.problem.expressions import MAX_EXPRESSION_DEPTH
+from symbolic.problem.file import MAX_TOML_NESTING, load_problem, loads_problem
 
 CHAIN = '[plant]\nstates = ["x1", "x2"]\ninput = "u"\nf = ["{f}", "0"]\n[simulation]\nduration = 0.2\nx0 = [0.1, 0.0]\n'
 
@@ -23,7 +23,7 @@ CHAIN = '[plant]\nstates = ["x1", "x2"]\ninput = "u"\nf = ["{f}", "0"]\n[simulat
 def test_a_fifo_as_problem_file_is_refused_without_blocking(tmp_path):
     fifo = tmp_path / "p.toml"
     os.mkfifo(fifo)
-    code = "import sys; from symbolic.problem_file import load_problem; load_problem(sys.argv[1])"
+    code = "import sys; from symbolic.problem.file import load_problem; load_problem(sys.argv[1])"
     proc = subprocess.run([sys.executable, "-c", code, str(fifo)], capture_output=True, text=True, timeout=60,
                           env={**os.environ, "PYTHONPATH": os.getcwd()})
     assert "is a FIFO (named pipe); a problem file must be a regular file" in proc.stderr
@@ -90,8 +90,8 @@ def _chain(n: int, f1: str) -> str:
 
 def test_derivation_work_is_bounded_by_depth_times_derivatives():
     """f_1 of a third-order chain is differentiated twice: depth 50 derives, 51 is refused naming the budget."""
-    from symbolic.backstepping import derive_channels
-    from symbolic.plant import MAX_DEPTH_TIMES_DERIVATIVES
+    from symbolic.design.backstepping import derive_channels
+    from symbolic.problem.plant import MAX_DEPTH_TIMES_DERIVATIVES
 
     limit = MAX_DEPTH_TIMES_DERIVATIVES // 2
     (law,) = derive_channels(loads_problem(_chain(3, _nested(limit))))

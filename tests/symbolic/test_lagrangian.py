@@ -11,7 +11,7 @@ import pytest
 import sympy as sp
 
 from symbolic.errors import DerivationError, InputError
-from symbolic.lagrangian import (
+from symbolic.models.lagrangian import (
     EulerLagrangeModel,
     christoffel_coriolis,
     computed_torque_plant,

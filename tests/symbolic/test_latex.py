@@ -1,12 +1,12 @@
-"""Tests of the LaTeX rendering (symbolic/latex.py)."""
+"""Tests of the LaTeX rendering (symbolic/design/latex.py)."""
 from __future__ import annotations
 
 import pytest
 
 from random_plants import random_plant, random_reference
-from symbolic.backstepping import derive
-from symbolic.latex import render_latex
-from symbolic.settings import ControllerSettings
+from symbolic.design.backstepping import derive
+from symbolic.design.latex import render_latex
+from symbolic.problem.settings import ControllerSettings
 
 
 @pytest.mark.parametrize("singularity", ["patched", "filter"])

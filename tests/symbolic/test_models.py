@@ -10,7 +10,7 @@ import pytest
 import sympy as sp
 
 from symbolic.errors import InputError
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 from symbolic.models import (
     MODEL_PARAMETERS,
     MODELS,
@@ -20,7 +20,7 @@ from symbolic.models import (
     thrust_and_tilt,
 )
 
-PROBLEMS = Path(__file__).resolve().parents[2] / "symbolic" / "problems"
+PROBLEMS = Path(__file__).resolve().parents[2] / "symbolic" / "problem" / "builtin"
 
 
 def _args(plant):
@@ -222,6 +222,6 @@ def test_quadrotor_problem_is_section_6_4():
 
 @pytest.mark.parametrize("stem", ["manipulator", "quadrotor"])
 def test_builtin_problem_files_load(stem):
-    problem_file = pytest.importorskip("symbolic.problem_file")
+    problem_file = pytest.importorskip("symbolic.problem.file")
     problem = problem_file.load_problem(str(PROBLEMS / f"{stem}.toml"))
     assert problem.n_channels == len(problem.references)

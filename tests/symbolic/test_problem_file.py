@@ -13,9 +13,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from symbolic.errors import InputError
-from symbolic.plant import TIME
-from symbolic.problem_file import builtin_problems, dump_problem, load_problem, loads_problem, write_problem
-from symbolic.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
+from symbolic.problem.plant import TIME
+from symbolic.problem.file import builtin_problems, dump_problem, load_problem, loads_problem, write_problem
+from symbolic.problem.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -303,7 +303,7 @@ def test_model_with_parameter_override_matches_build_model():
 def test_model_errors_are_named(monkeypatch):
     import types
 
-    from symbolic.plant import MultiChannelPlant, StrictFeedbackPlant
+    from symbolic.problem.plant import MultiChannelPlant, StrictFeedbackPlant
 
     x, v, k = (sp.Symbol(s, real=True) for s in ("x", "v", "k"))
 

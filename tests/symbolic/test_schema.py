@@ -5,10 +5,10 @@ import dataclasses
 
 import pytest
 
-from symbolic import schema, validation
+from symbolic.problem import schema, validation
 from symbolic.errors import InputError
-from symbolic.problem_file import loads_problem, validate_settings
-from symbolic.settings import SECTIONS, SimulationSettings, TriggerSettings
+from symbolic.problem.file import loads_problem, validate_settings
+from symbolic.problem.settings import SECTIONS, SimulationSettings, TriggerSettings
 
 BASE = """
 [plant]
@@ -24,7 +24,7 @@ ALL_SPECS = [s for cls in SECTIONS.values() for s in schema.specs(cls)]
 def test_every_field_is_declared_with_the_schema():
     for cls in SECTIONS.values():
         for f in dataclasses.fields(cls):
-            assert "schema" in f.metadata, f"{cls.__name__}.{f.name} is not declared with symbolic.schema.setting"
+            assert "schema" in f.metadata, f"{cls.__name__}.{f.name} is not declared with symbolic.problem.schema.setting"
 
 
 def _outside(spec):
@@ -130,7 +130,7 @@ def test_the_fixed_time_kind_keeps_girards_sign():
 
 
 def test_every_trigger_kind_declares_fields_that_exist():
-    from symbolic.settings import TRIGGER_KINDS
+    from symbolic.problem.settings import TRIGGER_KINDS
     names = {s.name for s in schema.specs(TriggerSettings)}
     assert schema.spec_of(TriggerSettings, "kind").choices == tuple(TRIGGER_KINDS)
     for kind in TRIGGER_KINDS.values():
@@ -149,7 +149,7 @@ def test_the_problem_file_reference_documents_every_declared_key_and_choice():
 def test_verification_and_the_settings_import_without_sympy_casadi_or_numpy():
     import subprocess
     import sys
-    code = ("import sys, verification, symbolic.settings, symbolic.schema, symbolic.validation, symbolic.design; "
+    code = ("import sys, verification, symbolic.problem.settings, symbolic.problem.schema, symbolic.problem.validation, symbolic.design; "
             "print(sorted(m for m in ('sympy', 'casadi', 'numpy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == "[]"

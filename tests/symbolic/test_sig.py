@@ -1,4 +1,4 @@
-"""Tests of the signed-power family and its patches (symbolic/sig.py, errata R5)."""
+"""Tests of the signed-power family and its patches (symbolic/design/sig.py, errata R5)."""
 from __future__ import annotations
 
 import warnings
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from symbolic.sig import (
+from symbolic.design.sig import (
     PatchedSig,
     abspow,
     expand_patches,

@@ -11,13 +11,13 @@ from __future__ import annotations
 import pytest
 import sympy as sp
 
-from symbolic.backstepping import derive, derive_channels
-from symbolic.casadi_codegen import derive_ad, law_functions
+from symbolic.design.backstepping import derive, derive_channels
+from symbolic.codegen.laws import derive_ad, law_functions
 from symbolic.errors import NonSmoothTermError
-from symbolic.plant import StrictFeedbackPlant
-from symbolic.problem_file import loads_problem
-from symbolic.settings import ControllerSettings
-from symbolic.sig import sig
+from symbolic.problem.plant import StrictFeedbackPlant
+from symbolic.problem.file import loads_problem
+from symbolic.problem.settings import ControllerSettings
+from symbolic.design.sig import sig
 
 x1, x2, x3, u, t, a = sp.symbols("x1 x2 x3 u t a", real=True)
 

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from symbolic.errors import InputError
-from symbolic.settings import ControllerSettings, ObserverSettings, TriggerSettings
+from symbolic.problem.settings import ControllerSettings, ObserverSettings, TriggerSettings
 from verification import GainConditionError, check
 from verification.lemmas import t_l1, t_star
 from verification.tune import optimal_gains, tune

@@ -11,7 +11,7 @@ import dataclasses
 
 import pytest
 
-from symbolic.settings import ControllerSettings, ObserverSettings, TriggerSettings
+from symbolic.problem.settings import ControllerSettings, ObserverSettings, TriggerSettings
 from verification import check
 from verification.observer import paper_observer_time, positivity_window, theorem1_window
 from verification.trigger import ft_detm

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-from symbolic.problem_file import load_problem, loads_problem
+from symbolic.problem.file import load_problem, loads_problem
 from verification import check
 from verification.domain import enclose, nonzero
 from verification.sampling import contraction_radius, step_rate

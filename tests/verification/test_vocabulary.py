@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from symbolic.problem_file import load_problem
+from symbolic.problem.file import load_problem
 from verification import check
 from verification.findings import BLOCKING_KINDS, KINDS, STATUS_MEANINGS, STATUSES, Finding
 from verification.observer import theorem1_window

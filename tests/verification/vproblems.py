@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import sympy as sp
 
-from symbolic.plant import TIME, MultiChannelPlant, StrictFeedbackPlant
+from symbolic.problem.plant import TIME, MultiChannelPlant, StrictFeedbackPlant
 from symbolic.problem import Problem
-from symbolic.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
+from symbolic.problem.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
 
 
 def double_integrators(n_channels: int = 2, order: int = 2) -> MultiChannelPlant:

@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         exit code 2).
     """
     from ftcontrol.checking import check
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     problem = load_problem(args.problem)
     mode = "compare" if args.compare else args.mode

@@ -121,11 +121,11 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     import warnings
 
-    from symbolic.backstepping import SingularityWarning, derive
-    from symbolic.casadi_codegen import derive_ad, emit_c, law_functions, stacked_u_star
+    from symbolic.design.backstepping import SingularityWarning, derive
+    from symbolic.codegen.laws import derive_ad, emit_c, law_functions, stacked_u_star
     from symbolic.errors import InputError, NonSmoothTermError
-    from symbolic.problem_file import load_problem
-    from symbolic.smoothness import check_law_derivatives, locate
+    from symbolic.problem.file import load_problem
+    from symbolic.problem.smoothness import check_law_derivatives, locate
 
     problem = load_problem(args.problem)
     if args.emit_c is not None:  # before deriving: a bad --emit-c must cost nothing
@@ -177,9 +177,9 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.latex:
         try:
-            from symbolic.latex import render_latex
+            from symbolic.design.latex import render_latex
         except ImportError:
-            raise DerivationError("LaTeX rendering (symbolic.latex) is not available in this installation") from None
+            raise DerivationError("LaTeX rendering (symbolic.design.latex) is not available in this installation") from None
         for law in sympy_laws:
             print(render_latex(law))
     else:

@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     from ftcontrol.export import check_prefix, export_c
     from ftcontrol.export.writer import check_output

@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from ftcontrol.falsify import falsify, first_reaching, random_scores
-    from symbolic.problem_file import load_problem, write_problem
+    from symbolic.problem.file import load_problem, write_problem
 
     from ..paths import OutputPlan
 

@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         The parsed command line.
     """
     from ftcontrol.batch.montecarlo import monte_carlo
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     problem = load_problem(args.problem)
     result = monte_carlo(problem, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,

@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     from ftcontrol.controllers import check_controller_name
     from ftcontrol.result import _json_safe
     from ftcontrol.simulation import simulate
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
     from ftcontrol.loop_evidence import loop_evidence
     from verification.report import check
 

@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from ftcontrol.cli.commands.montecarlo import finish
     from ftcontrol.batch.sweep import sweep
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     grid = parse_grid(args.grid)
     problem = load_problem(args.problem)

@@ -64,7 +64,7 @@ def tuned_text(problem, res) -> str:
     """
     from pathlib import Path
 
-    from symbolic.problem_file import dump_problem
+    from symbolic.problem.file import dump_problem
 
     src = Path(problem.source) if problem.source else None
     if src is None or not src.is_file():
@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         to exit code 2).
     """
     from ftcontrol.tuning import evaluate, smallest_budget
-    from symbolic.problem_file import load_problem, loads_problem
+    from symbolic.problem.file import load_problem, loads_problem
     from verification.findings import fmt
 
     problem = load_problem(args.problem)

@@ -14,7 +14,7 @@ import numpy as np
 
 @lru_cache(maxsize=None)
 def shipped(name: str, **overrides):
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     from ...simulation import apply_overrides
 

@@ -12,7 +12,7 @@ can vanish is smooth except at that zero, where one derivative order is missing:
 * ``sign(x)`` (``sig(x, 0)``): its derivative is ``2 DiracDelta(x)``;
 * integer ``p >= 1`` of the wrong parity (``abs(x)``, ``sig(x, 2)``): the derivative of
   order ``p`` jumps at 0 and the next is a ``DiracDelta`` (SymPy returns ``sign`` and
-  then ``DiracDelta``; the `symbolic.sig` rules return the jump and then silently 0);
+  then ``DiracDelta``; the `symbolic.design.sig` rules return the jump and then silently 0);
 * non-integer ``p`` (``sig(x, 0.5)``, ``abs(x)**0.6``): the derivative of order
   ``ceil(p)`` grows like ``|x|^(p - ceil(p))``, unbounded at 0.
 
@@ -31,8 +31,8 @@ from typing import Iterable, Mapping, Optional, Tuple
 
 import sympy as sp
 
-from .errors import NonSmoothTermError
-from .sig import abspow, sig
+from ..errors import NonSmoothTermError
+from ..design.sig import abspow, sig
 
 
 def _show(expr: sp.Expr) -> str:

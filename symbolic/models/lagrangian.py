@@ -23,8 +23,8 @@ from typing import Mapping, Optional, Sequence
 import sympy as sp
 from sympy.physics import mechanics as me
 
-from .errors import DerivationError, InputError
-from .plant import TIME, MultiChannelPlant, StrictFeedbackPlant
+from ..errors import DerivationError, InputError
+from ..problem.plant import TIME, MultiChannelPlant, StrictFeedbackPlant
 
 #: Largest system for which the inverse inertia is formed as adjugate/determinant;
 #: beyond this, symbolic LU keeps the expressions smaller.
@@ -271,7 +271,7 @@ def euler_lagrange_from_lagrangian(
     to_dynamic = {s: c for s, c in zip(q, coords)}
     to_dynamic.update({v: c.diff(t_mech) for v, c in zip(qd, coords)})
     to_dynamic[time] = t_mech
-    from .expressions import as_sympy
+    from ..problem.expressions import as_sympy
 
     L_dyn = as_sympy(lagrangian, "lagrangian").xreplace(to_dynamic)  # a string is refused, never evaluated
     M, C, G, _, _ = lagranges_equations(L_dyn, coords, q=q, qd=qd, time=time)

@@ -29,9 +29,9 @@ import numpy as np
 import sympy as sp
 from sympy.physics import mechanics as me
 
-from .errors import InputError
+from ..errors import InputError
 from .lagrangian import EulerLagrangeModel, computed_torque_plant, lagranges_equations
-from .plant import TIME, MultiChannelPlant, StrictFeedbackPlant
+from ..problem.plant import TIME, MultiChannelPlant, StrictFeedbackPlant
 
 
 @dataclass(frozen=True)

@@ -35,12 +35,12 @@ from typing import Callable, Dict, List, Literal, Mapping, Optional, Sequence, T
 
 import sympy as sp
 
-from .errors import DerivationError, NonSmoothTermError
-from .plant import StrictFeedbackPlant
-from .design import default_patch_smoothness, patch_plan
-from .settings import ControllerSettings
+from ..errors import DerivationError, NonSmoothTermError
+from ..problem.plant import StrictFeedbackPlant
+from .rules import default_patch_smoothness, patch_plan
+from ..problem.settings import ControllerSettings
 from .sig import PatchedSig, sig
-from .smoothness import check_law_derivatives, locate
+from ..problem.smoothness import check_law_derivatives, locate
 
 Route = Literal["sympy"]
 
@@ -60,7 +60,7 @@ class Intermediate:
     definition : sympy.Expr
         The node in states, reference symbols, filter states, ``Dhat`` and earlier nodes.
     latex : str
-        How `symbolic.latex` prints the name, e.g. ``\\dot{\\alpha}_{1}``.
+        How `symbolic.design.latex` prints the name, e.g. ``\\dot{\\alpha}_{1}``.
     """
 
     symbol: sp.Symbol
@@ -72,7 +72,7 @@ class Intermediate:
 class DerivedLaw:
     """The derived fixed-time backstepping law of one channel.
 
-    The first fifteen fields are the contract with `symbolic.casadi_codegen`; every
+    The first fifteen fields are the contract with `symbolic.codegen.laws`; every
     expression is exact and keeps the plant's parameters symbolic (``parameters``
     gives their nominal values). Expressions are in ``plant.states``, ``ref_symbols``
     (``r_k`` stands for ``y_r^(k)(t)``), ``dhat`` and ``filter_states``.
@@ -155,7 +155,7 @@ class DerivedLaw:
         expr : sympy.Expr
             An expression in the reference symbols ``r_0..r_n``.
         """
-        from .expressions import as_sympy
+        from ..problem.expressions import as_sympy
 
         return as_sympy(expr, "expr").xreplace(dict(zip(self.ref_symbols, self.ref_derivatives)))
 
@@ -352,7 +352,7 @@ def derive(
     settings : ControllerSettings
         Gains, exponents, coupling and singularity mode.
     route : {"sympy"}
-        Derivative route. (The CasADi-AD route is `symbolic.casadi_codegen.derive_ad`.)
+        Derivative route. (The CasADi-AD route is `symbolic.codegen.laws.derive_ad`.)
     cse : bool
         ``True``: derive on the graph of named intermediates (fast, shared sub-trees);
         ``False``: differentiate the explicit expressions (a slow reference).
@@ -373,7 +373,7 @@ def derive(
     NonSmoothTermError
         For a term of ``f``, ``g`` or the reference whose derivatives the law needs
         but which lacks one (``abs``, ``sign``, ``sig(x, p)`` with ``p`` below the
-        order; `symbolic.smoothness`).
+        order; `symbolic.problem.smoothness`).
 
     Warns
     -----
@@ -383,7 +383,7 @@ def derive(
     if route != "sympy":
         raise ValueError(
             f"route: {route!r} is not available here; derive() supports 'sympy' "
-            "(the CasADi-AD route is symbolic.casadi_codegen.derive_ad)"
+            "(the CasADi-AD route is symbolic.codegen.laws.derive_ad)"
         )
     n = plant.n
     t = plant.time
@@ -397,7 +397,7 @@ def derive(
     taken = _plant_names(plant)
     dhat = _fresh_symbol("Dhat", taken)  # never the user's: a parameter named Dhat stays theirs
     refs = tuple(_fresh_symbol(f"r_{k}", taken) for k in range(n + 1))
-    from .expressions import as_sympy
+    from ..problem.expressions import as_sympy
 
     yr = as_sympy(reference, "reference", {"t": t, **{str(p): p for p in plant.parameters}})
     bad = yr.free_symbols - {t}

@@ -267,7 +267,7 @@ def patch_coefficients(a: Number, width: Number, smoothness: int) -> tuple:
     m = int(smoothness)
     if m < 1:
         raise ValueError(f"smoothness must be an integer >= 1, got {smoothness!r}")
-    from .expressions import as_sympy
+    from ..problem.expressions import as_sympy
 
     a, w = as_sympy(a, "a"), as_sympy(width, "width")
     c = (a - 1) / 2
@@ -460,7 +460,7 @@ def patched_sig(x: sp.Expr, a: Number, width: Number, smoothness: int = 1, *, pi
     -------
     sympy.Expr
     """
-    from .expressions import as_sympy
+    from ..problem.expressions import as_sympy
 
     out = PatchedSig(as_sympy(x, "x"), as_sympy(a, "a"), as_sympy(width, "width"), sp.Integer(smoothness), sp.S.Zero)
     if piecewise and isinstance(out, PatchedSig):

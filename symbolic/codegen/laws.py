@@ -2,8 +2,8 @@
 
 Three jobs, one data type (`LawFunctions`):
 
-* `law_functions` converts a SymPy `DerivedLaw` (`symbolic.backstepping`) with the
-  tree-walking converter of `symbolic.casadi_convert`;
+* `law_functions` converts a SymPy `DerivedLaw` (`symbolic.design.backstepping`) with the
+  tree-walking converter of `symbolic.codegen.convert`;
 * `derive_ad` builds the same Functions independently: ``K_i`` and the sig patch are
   written in CasADi directly and every ``alpha_{i-1}'`` is a CasADi forward-mode
   directional derivative along the known dynamics, not a SymPy ``diff``;
@@ -30,11 +30,11 @@ from typing import Any, Mapping, Optional, Sequence, Union
 import casadi as ca
 import sympy as sp
 
-from .casadi_convert import SympyToCasadi
-from .errors import DerivationError, InputError
-from .plant import MultiChannelPlant, StrictFeedbackPlant
-from .design import default_patch_smoothness, patch_plan
-from .settings import ControllerSettings
+from .convert import SympyToCasadi
+from ..errors import DerivationError, InputError
+from ..problem.plant import MultiChannelPlant, StrictFeedbackPlant
+from ..design.rules import default_patch_smoothness, patch_plan
+from ..problem.settings import ControllerSettings
 
 #: What CasADi may be given as a Function or IO name: it does not escape IO names
 #: in generated C (reliability-anchors section 2.3), so only plain identifiers pass.
@@ -221,7 +221,7 @@ def law_functions(law: Any) -> LawFunctions:
 
     Parameters
     ----------
-    law : symbolic.backstepping.DerivedLaw
+    law : symbolic.design.backstepping.DerivedLaw
         Uses ``plant, time, dhat, ref_symbols, ref_derivatives, errors, alphas,
         u_star, filter_states, filter_rhs, filter_initial``. Parameters are replaced
         by their nominal values (``law.plant.parameters``).
@@ -358,7 +358,7 @@ def patch_coefficients_hermite(a: float, w: float, smoothness: int) -> tuple:
     ``d = 0..m`` (errata R5; ``m = 1`` is the errata's cubic, ``m = 2`` its
     quintic). Written with ``c_j = b_j w^(a - 2j - 1)``, the system for ``b`` is
     ``sum_j (2j+1)_d b_j = (a)_d`` with falling factorials, independent of ``w``.
-    This is a separate construction from `symbolic.sig.patch_coefficients` (a Taylor
+    This is a separate construction from `symbolic.design.sig.patch_coefficients` (a Taylor
     polynomial in ``e^2``), so the two routes check each other.
 
     Parameters
@@ -421,7 +421,7 @@ def derive_ad(
 ) -> LawFunctions:
     """Derive the law with CasADi: ``alpha_{i-1}'`` by forward-mode AD.
 
-    An implementation independent of `symbolic.backstepping`: only ``f_i``, ``g_i``
+    An implementation independent of `symbolic.design.backstepping`: only ``f_i``, ``g_i``
     and ``y_r`` are converted from SymPy; the recursion, ``K_i``, the sig patch and
     all derivatives are CasADi. With ``e_1 = x_1 - y_r``, ``e_i = x_i - alpha_{i-1}``::
 
@@ -468,8 +468,8 @@ def derive_ad(
     k1, k2, k3 = settings.gains_for(n)
     g1, g2, w = settings.gamma1, settings.gamma2, settings.patch_width
     c = 1.0 if settings.coupling == "standard" else 0.0
-    from .expressions import as_sympy
-    from .smoothness import check_law_derivatives
+    from ..problem.expressions import as_sympy
+    from ..problem.smoothness import check_law_derivatives
 
     # CasADi's AD would differentiate fabs/sign silently (sign, then 0): refuse at the field
     check_law_derivatives(
@@ -521,7 +521,7 @@ def derive_ad(
 
     tr = ca.SX.sym("t")
     ref_conv = SympyToCasadi({plant.time: tr, **_parameter_values(plant)}, "reference")
-    from .expressions import as_sympy
+    from ..problem.expressions import as_sympy
 
     ref = [ref_conv(as_sympy(reference, "reference", {"t": plant.time, **{str(p): p for p in plant.parameters}}))]
     for _ in range(n):

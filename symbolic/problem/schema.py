@@ -1,6 +1,6 @@
 """The settings schema: each settings field declares its rules once, here they are read.
 
-A field of a settings dataclass (`symbolic.settings`) is declared with `setting`::
+A field of a settings dataclass (`symbolic.problem.settings`) is declared with `setting`::
 
     sample_time: float = setting(0.001, unit="s", range=POSITIVE, equation="Alg. 1",
                                  condition=Condition("S1", POSITIVE))
@@ -13,9 +13,9 @@ id, never refuses it), the *equation* it comes from, and ``per`` when its length
 follows the plant (``"steps"``, ``"states"``, ``"inputs"``, ``"disturbances"``).
 
 Everything that checks a settings value derives from that declaration: the problem
-file loader (`symbolic.problem_file`) converts TOML values with
-`symbolic.validation.convert`; the ``simulate()`` overrides and `verification.inputs`
-check settings objects built in Python with `symbolic.validation.validate`;
+file loader (`symbolic.problem.file`) converts TOML values with
+`symbolic.problem.validation.convert`; the ``simulate()`` overrides and `verification.inputs`
+check settings objects built in Python with `symbolic.problem.validation.validate`;
 `verification.findings.PARAMETER_CONSTRAINTS` is read off the declared conditions by
 `conditions`. Messages name the file (``source``), the dotted field and what is allowed.
 

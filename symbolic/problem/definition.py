@@ -1,6 +1,6 @@
 """A complete control problem: plant, references and every design setting.
 
-`Problem` is what a TOML problem file (``symbolic.problem_file``) or a built-in
+`Problem` is what a TOML problem file (``symbolic.problem.file``) or a built-in
 model (``symbolic.models``) becomes. It is immutable; `Problem.replace` returns a
 modified copy (used by sweeps and by ``ftcontrol tune``).
 """
@@ -29,7 +29,7 @@ class Problem:
     references : tuple of sympy.Expr
         Reference ``y_r(t)`` of each channel, expressions in `plant.time`.
     controller, observer, trigger, simulation : settings dataclasses
-        See `symbolic.settings`.
+        See `symbolic.problem.settings`.
     source : str or None
         The file the problem was read from (for messages).
     raw : mapping
@@ -69,7 +69,7 @@ class Problem:
     def _disturbance_exprs(self) -> tuple:
         if getattr(self.simulation, "disturbance", None) is None:
             return ()
-        from .problem_file import _Reader, settings_to_raw
+        from .file import _Reader, settings_to_raw
 
         params = {str(s): s for s in self.plant.parameters}
         return _Reader(self.source or "<problem>").disturbances(settings_to_raw(self.simulation), self.plant, params)

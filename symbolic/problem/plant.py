@@ -19,7 +19,7 @@ from typing import Iterable, Literal, Mapping, Optional, Sequence
 
 import sympy as sp
 
-from .errors import PlantStructureError
+from ..errors import PlantStructureError
 
 GainStatus = Literal["nonzero", "vanishes", "unknown"]
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Optional
 
-from .errors import DerivationError
+from ..errors import DerivationError
 
 
 def lyapunov_exponents(gamma1: float, gamma2: float) -> tuple[float, float]:

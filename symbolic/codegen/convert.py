@@ -9,7 +9,7 @@ and CasADi's code generator emits them once.
 Two numerical hazards are handled here on purpose:
 
 * Fractional powers. ``b**p`` with non-integer ``p`` is converted only when SymPy
-  proves ``b >= 0``; ``sig``/``abspow`` (`symbolic.sig`) carry their own ``|x|``.
+  proves ``b >= 0``; ``sig``/``abspow`` (`symbolic.design.sig`) carry their own ``|x|``.
   A fractional power of a possibly negative number is an error, never a NaN.
 * Unselected ``Piecewise`` branches. SX ``if_else`` evaluates both branches
   (casadi#1805), and the branch of ``|e| >= varpi`` of a patched law contains
@@ -26,7 +26,7 @@ from typing import Callable, Iterable, Mapping, Optional, Sequence, Union
 import casadi as ca
 import sympy as sp
 
-from .errors import InputError
+from ..errors import InputError
 
 Number = Union[int, float]
 
@@ -65,13 +65,13 @@ _RELATIONAL: dict = {
 
 
 def _sig_classes() -> tuple:
-    """Return ``(sig, abspow, PatchedSig)`` from `symbolic.sig` (None where missing).
+    """Return ``(sig, abspow, PatchedSig)`` from `symbolic.design.sig` (None where missing).
 
     Imported lazily so that this module does not depend on the load order.
     """
     try:
-        from . import sig as sigmod
-    except ImportError:  # pragma: no cover - only while symbolic.sig is being written
+        from ..design import sig as sigmod
+    except ImportError:  # pragma: no cover - only while symbolic.design.sig is being written
         return None, None, None
     return tuple(getattr(sigmod, name, None) for name in ("sig", "abspow", "PatchedSig"))
 
@@ -343,12 +343,12 @@ class SympyToCasadi:
         """``PatchedSig(x, a, w, m, d)``: d-th derivative of the C^m patch of ``sig(x, a)``.
 
         Inside ``|x| < w`` the odd polynomial ``sum_j c_j x^(2j+1)`` (coefficients
-        from `symbolic.sig.patch_coefficients`), differentiated ``d`` times; outside,
+        from `symbolic.design.sig.patch_coefficients`), differentiated ``d`` times; outside,
         ``a(a-1)..(a-d+1)`` times ``sig`` (d even) or ``abspow`` (d odd) of exponent
         ``a - d``, evaluated at ``x`` moved to ``w`` when unselected, so that it is
         finite, with finite derivatives, at ``x = 0``.
         """
-        from .sig import patch_coefficients
+        from ..design.sig import patch_coefficients
 
         xe, a, w, m, d = node.args
         if not (a.is_Number and w.is_Number):

@@ -4,7 +4,7 @@ The schema is documented in ``docs/problem-file.md``. In short: a ``[plant]`` ta
 (a chain, several ``[[plant.channel]]`` chains, or a built-in ``model``), and the
 optional tables ``[reference]``, ``[controller]``, ``[observer]``, ``[trigger]`` and
 ``[simulation]``, whose keys are the field names of the dataclasses in
-`symbolic.settings`.
+`symbolic.problem.settings`.
 
 Reading validates everything that is *structural*: key names (with a did-you-mean
 hint), types (a boolean is not a number; an integer is a fine float), finiteness
@@ -13,7 +13,7 @@ enumerations, and ranges without which nothing can run (``sample_time > 0``, a
 delay that is a whole number of samples, ...). Ranges that are *gain conditions*
 of the paper's theorems (``gamma1 < 1``, observer gain inequalities, ...) are left
 to `verification`, which reports them as findings. Expression strings go through
-the `symbolic.expressions` whitelist parser; nothing in a file is ever executed.
+the `symbolic.problem.expressions` whitelist parser; nothing in a file is ever executed.
 
 Every error is an `InputError` naming the file and the dotted field
 (``plant.f[1]``, ``controller.k1[2]``, ``simulation.x0``) and what is allowed.
@@ -30,11 +30,11 @@ from typing import Any, Mapping, Optional, Union
 
 import sympy as sp
 
-from .errors import InputError
+from ..errors import InputError
 from .expressions import parse_expression, validate_identifier
-from .files import atomic_write, special_file
+from ..files import atomic_write, special_file
 from .plant import TIME, MultiChannelPlant, StrictFeedbackPlant
-from .problem import Problem
+from .definition import Problem
 from . import schema, validation
 from .settings import SECTIONS as SETTINGS_SECTIONS
 
@@ -60,8 +60,8 @@ _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 
 # ---------------------------------------------------------------------- reading
 def builtin_problems() -> tuple[str, ...]:
-    """Names of the problem files shipped in ``symbolic/problems/``."""
-    folder = Path(__file__).with_name("problems")
+    """Names of the problem files shipped in ``symbolic/problem/builtin/``."""
+    folder = Path(__file__).with_name("builtin")
     return tuple(sorted(p.stem for p in folder.glob("*.toml"))) if folder.is_dir() else ()
 
 
@@ -94,7 +94,7 @@ def load_problem(path_or_name: Union[str, os.PathLike]) -> Problem:
                 "problem",
                 f"no file {text_name!r} and no built-in problem of that name; built-in: {', '.join(builtin_problems()) or 'none'}",
             )
-        path = Path(__file__).with_name("problems") / f"{text_name}.toml"
+        path = Path(__file__).with_name("builtin") / f"{text_name}.toml"
     source = str(path)
     return loads_problem(_read_text(path, source), source=source)
 
@@ -429,7 +429,7 @@ class _Reader:
     def model(self, table: dict, label: Optional[str], description: str) -> tuple[MultiChannelPlant, str]:
         name = self.string(table["model"], "plant.model")
         try:
-            from .models import MODELS, build_model
+            from ..models import MODELS, build_model
         except ImportError:
             raise self.error("plant.model", "built-in models are not available in this installation") from None
         if name not in MODELS:
@@ -475,7 +475,7 @@ class _Reader:
 
     # ----------------------------------------------------------- settings tables
     def settings(self, section: str, cls: type, value: Any, plant: MultiChannelPlant):
-        """A settings table checked against its declaration (`symbolic.schema`) and the plant."""
+        """A settings table checked against its declaration (`symbolic.problem.schema`) and the plant."""
         table = self.table(value, section)
         declared = {s.name: s for s in schema.specs(cls)}
         self.keys(table, list(declared), section)
@@ -650,7 +650,7 @@ def settings_to_raw(settings) -> dict:
     Parameters
     ----------
     settings : dataclass instance
-        One of the dataclasses of `symbolic.settings`.
+        One of the dataclasses of `symbolic.problem.settings`.
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""Checking settings values against their declaration (`symbolic.schema`), with clear messages.
+"""Checking settings values against their declaration (`symbolic.problem.schema`), with clear messages.
 
 One job: turn a value read from a problem file, or passed in Python, into the type its
 field declares, or raise `symbolic.errors.InputError` naming the file, the dotted field
@@ -14,7 +14,7 @@ import math
 import warnings
 from typing import Any, Optional
 
-from .errors import InputError
+from ..errors import InputError
 from .schema import Spec, specs
 
 
@@ -221,7 +221,7 @@ def convert(spec: Spec, value: Any, source: Optional[str] = None):
     Accepts what a TOML file holds (a list for a sequence, a scalar meaning one
     entry) and what Python passes (tuples, NumPy scalars). Checks the type, the
     choices and the structural range; not the length against the plant (that is
-    `symbolic.problem_file`'s, which sees the plant) and not the gain condition.
+    `symbolic.problem.file`'s, which sees the plant) and not the gain condition.
 
     Parameters
     ----------

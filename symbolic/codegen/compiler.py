@@ -146,7 +146,7 @@ def build_shared_library(source: Path, library: Path, opt: OptLevel = "-O2") -> 
     cmd = [cc, "-shared", "-fPIC", opt, *MATH_FLAGS, "-o", str(library), str(source), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     if proc.returncode != 0:
-        from .errors import CompilerError
+        from ..errors import CompilerError
 
         first = next((line.strip() for line in proc.stderr.splitlines() if line.strip()), f"exit status {proc.returncode}")
         raise CompilerError(f"C compilation failed ({' '.join(cmd)}):\n{proc.stderr.strip()[:2000]}", reason=f"{cc}: {first[:200]}")

@@ -3,10 +3,10 @@
 These are plain, frozen, validated data. They carry numbers only (no SymPy), so that
 `verification` can read them without building any expression, and so that a problem
 file's sections map one-to-one onto them. The problem-file loader
-(`symbolic.problem_file`) builds them; users may also build them directly.
+(`symbolic.problem.file`) builds them; users may also build them directly.
 
 Every field name is the key used in the TOML problem file (see ``docs/problem-file.md``).
-Each field declares its rules once with `symbolic.schema.setting` (unit, structural
+Each field declares its rules once with `symbolic.problem.schema.setting` (unit, structural
 range, gain condition with its finding id, equation); the loader, the ``simulate()``
 overrides and `verification` all read them from there.
 """
@@ -16,8 +16,8 @@ import warnings
 from dataclasses import dataclass, fields, replace
 from typing import ClassVar, Literal, Optional
 
-from .design import lyapunov_exponents
-from .errors import InputError
+from ..design.rules import lyapunov_exponents
+from ..errors import InputError
 from .schema import AT_LEAST_ONE, NONNEGATIVE, POSITIVE, Condition, Range, Variant, setting
 
 Coupling = Literal["standard", "paper"]
@@ -261,7 +261,7 @@ class TriggerSettings:
 
     @staticmethod
     def upgrade(values: dict) -> tuple[dict, list]:
-        """Old spellings to new: ``sign = "ft"`` is ``kind = "fixed_time"`` (read by `symbolic.validation.upgrade`).
+        """Old spellings to new: ``sign = "ft"`` is ``kind = "fixed_time"`` (read by `symbolic.problem.validation.upgrade`).
 
         Parameters
         ----------

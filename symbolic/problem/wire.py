@@ -26,9 +26,9 @@ from typing import Any
 import sympy as sp
 from sympy.core.assumptions import _assume_defined
 
-from .errors import InputError
+from ..errors import InputError
 from .plant import MultiChannelPlant, StrictFeedbackPlant
-from .problem import Problem
+from .definition import Problem
 from .settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
 
 #: Format tag of a document.
@@ -50,7 +50,7 @@ MAX_NESTING = 400
 
 
 def _patched_sig():
-    from .sig import PatchedSig
+    from ..design.sig import PatchedSig
 
     return PatchedSig
 

@@ -33,7 +33,7 @@ from typing import Callable, Mapping, Optional
 
 import sympy as sp
 
-from .errors import ExpressionError, InputError
+from ..errors import ExpressionError, InputError
 
 #: Longest accepted expression, in characters (checked before parsing).
 MAX_LENGTH = 2000
@@ -57,9 +57,9 @@ MAX_NUMBER_BITS = 1000
 
 
 def _sig(x: sp.Expr, a: sp.Expr) -> sp.Expr:
-    # Imported lazily: `symbolic.sig` is a separate module with its own job, and
+    # Imported lazily: `symbolic.design.sig` is a separate module with its own job, and
     # the parser must stay usable (for every other function) without it.
-    from .sig import sig
+    from ..design.sig import sig
 
     return sig(x, a)
 
@@ -531,7 +531,7 @@ class _Builder:
             try:
                 return make(*args), weight
             except ImportError:
-                raise self.fail("sig(x, a) is not available in this installation (symbolic.sig is missing)") from None
+                raise self.fail("sig(x, a) is not available in this installation (symbolic.design.sig is missing)") from None
         return make(*args), weight
 
 

@@ -3,7 +3,7 @@
 Large laws are printed on their derivation graph: each named intermediate
 (``e_i``, ``alpha_i``, their derivatives, and partial-derivative nodes ``w_k``) is one
 line, so no line is a wall of text. ``sig`` prints as ``\\operatorname{sig}^{a}(x)``
-and the patch as ``\\operatorname{sig}_{\\varpi=w}^{a}(x)`` (hooks in `symbolic.sig`).
+and the patch as ``\\operatorname{sig}_{\\varpi=w}^{a}(x)`` (hooks in `symbolic.design.sig`).
 """
 from __future__ import annotations
 
