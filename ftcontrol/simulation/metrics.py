@@ -52,8 +52,30 @@ def update_reduction(events, samples):
     return float(out) if out.ndim == 0 else out
 
 
+#: Share of the horizon a run must spend inside the band at its end to count as settled
+#: (`settle_hold`). An entry later than that cannot be told from a pass through the
+#: band: on the 10 s manipulator (R = 20, seed 0, run 38) ``|e_1|`` entered the band at
+#: 9.998 s and left it again at 10.1 s (0.39 rad at 10.4 s), while the runs that entered
+#: before 9.5 s stayed in it over a 20 s horizon.
+SETTLE_HOLD_SHARE = 0.05
+
+
+def settle_hold(samples: int) -> int:
+    """Ticks a run must stay inside the band before its last tick: ``ceil(5 % N)``, at least 1.
+
+    Parameters
+    ----------
+    samples : int
+        Ticks ``N`` of the run.
+    """
+    return max(1, int(np.ceil(SETTLE_HOLD_SHARE * int(samples) - 1e-9)))
+
+
 def settling_time(time: np.ndarray, e1: np.ndarray, band: float) -> Optional[float]:
     """First tick time after which ``|e_1| < band`` in every channel for the rest of the run.
+
+    A run counts as settled only if it then stays in the band for at least
+    `settle_hold` ticks (5 % of the horizon) before the horizon ends (`settle_index`).
 
     Parameters
     ----------
@@ -66,7 +88,8 @@ def settling_time(time: np.ndarray, e1: np.ndarray, band: float) -> Optional[flo
     Returns
     -------
     float or None
-        ``None`` if the last tick is outside the band (the run never settled).
+        ``None`` if the run never settled: outside the band at a tick of the last
+        `settle_hold` ticks.
     """
     outside = ~np.all(np.abs(np.atleast_2d(e1)) < band, axis=0)
     if outside.size == 0:
@@ -89,14 +112,32 @@ def settle_index(outside: np.ndarray) -> np.ndarray:
     Returns
     -------
     int or ndarray of int
-        The first tick after the last one outside the band; 0 if never outside;
-        -1 if the last tick is outside (never settled).
+        `settle_index_after` of the last tick outside the band.
     """
     out = np.asarray(outside, dtype=bool)
     N = out.shape[0]
-    last_out = N - 1 - out[::-1].argmax(axis=0)
-    idx = np.where(out.any(axis=0), last_out + 1, 0)
-    return np.where(out[-1], -1, idx)
+    last_out = np.where(out.any(axis=0), N - 1 - out[::-1].argmax(axis=0), -1)
+    return settle_index_after(last_out, N)
+
+
+def settle_index_after(last_outside, samples: int) -> np.ndarray:
+    """The settling tick from the last tick outside the band (what the batch kernels keep).
+
+    Parameters
+    ----------
+    last_outside : int or ndarray of int
+        Last tick with some ``|e_1| >= band``; -1 if never outside.
+    samples : int
+        Ticks ``N`` of the run.
+
+    Returns
+    -------
+    int or ndarray of int
+        ``last_outside + 1`` (0 if never outside) when at least `settle_hold` ticks
+        follow it inside the band; else -1 (never settled).
+    """
+    k = np.asarray(last_outside) + 1
+    return np.where(int(samples) - k >= settle_hold(samples), k, -1)
 
 
 def rms(e1: np.ndarray, mask: Optional[np.ndarray] = None) -> list:
@@ -492,6 +533,9 @@ __all__ = [
     "update_reduction",
     "settling_time",
     "settle_index",
+    "settle_index_after",
+    "settle_hold",
+    "SETTLE_HOLD_SHARE",
     "rms",
     "rms_from_sums",
     "ise",

@@ -41,6 +41,8 @@ from typing import Callable, Optional, Union
 import casadi as ca
 import numpy as np
 
+from .metrics import settle_index_after
+
 __all__ = ["SEGMENT_TICKS", "record_every", "recorded_samples", "record_bytes", "kernel_source", "compile_segment_kernel",
            "run_segments", "StreamSummary", "MAX_TICKS", "available_memory", "check_record", "stream_metrics", "first_tick_at"]
 
@@ -330,10 +332,8 @@ class StreamSummary:
         self.samples = j0 + n
 
     def settle_index(self) -> int:
-        """First tick after the last one outside the band (0: never outside, -1: outside at the end)."""
-        if self.last_outside == self.samples - 1:
-            return -1
-        return self.last_outside + 1
+        """`ftcontrol.simulation.metrics.settle_index_after` of the last tick outside the band (-1: never settled)."""
+        return int(settle_index_after(self.last_outside, self.samples))
 
 
 def run_segments(kernel: SegmentKernel, z0: np.ndarray, samples: int, every: int,

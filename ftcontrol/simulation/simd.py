@@ -35,6 +35,8 @@ from typing import Literal, Optional
 import casadi as ca
 import numpy as np
 
+from .metrics import settle_index_after
+
 __all__ = ["Unsupported", "vector_summary_source", "LIBMVEC", "cpu_flags", "compile_simd", "lane_math_prelude",
            "resolve_vector_math", "reduced_summary", "reduced_rows", "CHANNEL_SUMS"]
 
@@ -426,10 +428,7 @@ def reduced_summary(R: np.ndarray, samples: int, first: int, m: int) -> dict:
     m : int
         Channels.
     """
-    last = R[:, 2].astype(np.int64)
-    # settle index as `ftcontrol.simulation.metrics.settle_index` defines it: 0 if never outside,
-    # -1 if outside at the last tick, else the tick after the last one outside
-    settle = np.where(last == samples - 1, -1, last + 1)
+    settle = settle_index_after(R[:, 2].astype(np.int64), samples)  # the one definition of the settling tick
     out = {"fault_index": R[:, 0].astype(np.int64), "fault_code": R[:, 1].astype(np.int64), "settle_index": settle,
            "events": R[:, 3].astype(np.int64)}
     for q, name in enumerate(CHANNEL_SUMS):

@@ -105,3 +105,23 @@ def test_overshoot_by_hand():
     e = np.array([[0.5, 0.2, -0.1, -0.3, 0.1, -0.2], [0.5, 0.4, 0.3, 0.2, 0.1, 0.05], [0.0, -1.0, 1.0, -1.0, 0.0, 0.0]])
     assert M.overshoot(e) == [0.3, 0.0, 0.0]
     np.testing.assert_array_equal(M.overshoot_lanes(e.T), [0.3, 0.0, 0.0])
+
+
+def test_a_late_pass_through_the_band_is_not_settled():
+    """The run found by `ftcontrol montecarlo manipulator --radius 20` (seed 0, run 38):
+    |e1| enters the band at 9.998 s of the 10 s horizon and leaves it again. It counted
+    as settled at 9.998 s (rms after 3 s 7.7 rad); now it is not, in the batch and in
+    simulate() alike, and a 20 s run shows it was a pass through the band."""
+    problem = ftcontrol.load_problem("manipulator")
+    from ftcontrol.batch.executors import initial_states
+
+    x0 = tuple(initial_states(problem.simulation.x0, 20.0, 0, 38, 39)[0])
+    one = ftcontrol.simulate(problem, x0=x0, verify=False)
+    e = np.abs(one.e1).max(axis=0)
+    inside = np.flatnonzero(e >= problem.simulation.settle_band)
+    assert inside[-1] + 1 == 9998 and one.status == "ok"  # the last exit: 2 ticks before the end
+    assert one.metrics()["settling_time"] is None
+    res = ftcontrol.monte_carlo(problem, runs=1, radius=0.0, **{"simulation.x0": list(x0)})
+    assert np.isnan(res["settling_time"][0]) and res.summary()[0]["settled"] == 0
+    longer = ftcontrol.simulate(problem, x0=x0, verify=False, duration=12.0)
+    assert np.abs(longer.e1[:, longer.time > 10.0]).max() > 0.1  # it left the band again

@@ -124,3 +124,23 @@ def test_settle_index_is_the_one_definition_for_batches_and_single_runs():
         assert M.settling_time(t, e1, 0.5) == expected
     np.testing.assert_allclose(M.update_reduction(np.array([1, 5]), np.array([10, 0])), [90.0, 0.0])
     np.testing.assert_allclose(M.rms_from_sums(np.array([[4.0, 9.0]]), 4), [[1.0, 1.5]])
+
+
+def test_an_entry_into_the_band_in_the_last_5_percent_is_not_settling():
+    """Settling needs evidence: inside the band for the last ceil(5 % N) ticks at least.
+
+    Before, a run inside the band only at its last two ticks "settled" there: on the
+    10 s manipulator (R = 20, seed 0) a run settled at 9.998 s and left the band again
+    at 10.1 s (see test_batch_metrics for that run)."""
+    N = 200  # hold = 10 ticks
+    assert M.settle_hold(N) == 10 and M.settle_hold(6) == 1 and M.settle_hold(20) == 1 and M.settle_hold(21) == 2
+    t = np.arange(N) * 0.01
+    for last_out, expected in ((N - 12, t[N - 11]), (N - 11, t[N - 10]), (N - 10, None), (N - 2, None), (N - 1, None)):
+        e1 = np.zeros((1, N))
+        e1[0, : last_out + 1] = 1.0
+        assert M.settling_time(t, e1, 0.5) == expected, last_out
+    outside = np.zeros((N, 3), dtype=bool)
+    outside[: N - 11, 0] = True  # settles at N - 11: 11 ticks in the band
+    outside[: N - 9, 1] = True  # 9 ticks in the band: not settled
+    np.testing.assert_array_equal(M.settle_index(outside), [N - 11, -1, 0])
+    np.testing.assert_array_equal(M.settle_index_after(np.array([N - 12, N - 10, -1]), N), [N - 11, -1, 0])
