@@ -5,8 +5,8 @@ Every page of ``docs/`` and the markdown cells of every tutorial are scanned
 ``{num}`key``` role (computed at build time by `ftcontrol.reproduction.doc_numbers`), a
 ``{glue}`` role of its notebook, a ``{paper}`...``` quotation of a value listed in
 `ftcontrol.reproduction.paper_values`, or sit inside a phrase that ``docs/number-inputs.toml``
-declares an input (with the reason) or a measurement (with the command that reproduces
-it). The build-time values are recomputed here against independent formulas.
+declares an input (with the reason), a measurement (with the command that reproduces
+it) or a result that a named test recomputes. The build-time values are recomputed here against independent formulas.
 """
 from __future__ import annotations
 
@@ -24,7 +24,14 @@ DECLARED = tomllib.loads((DOCS / "number-inputs.toml").read_text(encoding="utf-8
 #: Every docs page and every tutorial notebook (their markdown cells).
 ALL_PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts) + sorted((DOCS / "tutorials").glob("*.ipynb"))
 #: The pages converted so far (the rest follow page by page).
-PAGES = [p for p in ALL_PAGES if p.parent.name == "explanation" or p.name == "reproduction.md"]
+CONVERTED = {"reproduction.md", "verification.md", "simulation.md", "how-to/sweeps.md", "how-to/export-c.md", "codegen.md",
+             "derivation.md", "models.md", "getting-started.md", "how-to/choose-a-trigger.md"}
+PAGES = [p for p in ALL_PAGES if p.parent.name == "explanation" or p.relative_to(DOCS).as_posix() in CONVERTED]
+
+
+#: What a declared phrase may be: an input (with its reason), a measurement (with the command that
+#: reproduces it) or a result a named test recomputes (``path::test_function``).
+KINDS = ("inputs", "measurements", "checked")
 
 
 def _rel(page: Path) -> str:
@@ -33,7 +40,7 @@ def _rel(page: Path) -> str:
 
 def _declared(page: Path) -> dict:
     rel = _rel(page)
-    return {**DECLARED.get("inputs", {}).get(rel, {}), **DECLARED.get("measurements", {}).get(rel, {})}
+    return {phrase: why for kind in KINDS for phrase, why in DECLARED.get(kind, {}).get(rel, {}).items()}
 
 
 def _paper_numbers() -> list:
@@ -60,17 +67,25 @@ def test_no_typed_results(page):
 
 def test_declarations_are_for_pages_and_give_reasons():
     pages = {_rel(p) for p in ALL_PAGES}
-    for kind in ("inputs", "measurements"):
+    for kind in DECLARED:
+        assert kind in KINDS, f"docs/number-inputs.toml: unknown table [{kind}]; allowed: {KINDS}"
+    for kind in KINDS:
         for rel, phrases in DECLARED.get(kind, {}).items():
             assert rel in pages, f"docs/number-inputs.toml [{kind}]: no page {rel!r}"
             for phrase, reason in phrases.items():
                 assert any(c.isdigit() for c in phrase), f"{rel}: {phrase!r} declares no number"
-                assert isinstance(reason, str) and len(reason.split()) >= 2, f"{rel}: {phrase!r} needs a reason"
+                assert isinstance(reason, str) and (kind != "inputs" or len(reason.split()) >= 2), f"{rel}: {phrase!r} needs a reason"
     # A measurement names the command that reproduces it, and the page shows that command.
     for rel, phrases in DECLARED.get("measurements", {}).items():
         text = (DOCS / rel).read_text(encoding="utf-8")
         for phrase, command in phrases.items():
             assert command.split(" (")[0] in text, f"{rel}: measurement {phrase!r}: the page does not show {command!r}"
+    # A checked result names the test that recomputes it, and that test exists.
+    for rel, phrases in DECLARED.get("checked", {}).items():
+        for phrase, where in phrases.items():
+            path, _, name = where.partition("::")
+            source = (DOCS.parent / path).read_text(encoding="utf-8")
+            assert f"def {name}(" in source, f"{rel}: {phrase!r} is checked by {where!r}, which does not exist"
 
 
 def test_scanner_can_fail():

@@ -14,6 +14,7 @@ hand-written RK4 loop of `c_closed_loop` (module-scoped fixtures). The checks:
 """
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 from pathlib import Path
@@ -317,3 +318,89 @@ def test_start_state_is_the_simulators_initial_state():
         np.testing.assert_array_equal(z0[k : k + n], engine[name], err_msg=name)
         k += n
     assert z0[0] == 0.9  # xi = x_n(0)
+
+
+def _docs_rows() -> dict:
+    """The fidelity table of docs/how-to/export-c.md: (problem, precision) -> its cells."""
+    text = (ROOT / "docs" / "how-to" / "export-c.md").read_text(encoding="utf-8")
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 6 and cells[1] in ("double", "float"):
+            rows[(cells[0].split(" (")[0], cells[1])] = cells[2:]
+    return rows
+
+
+def _same_as_printed(value: float, printed: str) -> bool:
+    """``value`` rounds to the number the page prints; at rounding level (<= 1e-12) the page gives its order."""
+    token = printed.split(" ")[0]
+    shown = float(token)
+    if shown <= 1e-12:
+        return value <= 10 * shown
+    digits = len(token.split("e")[0].replace(".", "").lstrip("0"))
+    return math.isclose(float(f"{value:.{digits}g}"), shown, rel_tol=1e-9)
+
+
+def test_docs_fidelity_table_is_this_run(store):
+    """Every cell of the docs' C-vs-simulate table is what this test's closed loops give (issue 15)."""
+    rows = _docs_rows()
+    assert len(rows) == 6
+    counts, rms_float = [], []
+    for (key, precision), (first, rel, events, rms) in rows.items():
+        problem, result = store["problem"](key), store["sim"](key)
+        a = agreement(problem, result, store["run"](key, precision))
+        where = f"docs/how-to/export-c.md row {key} {precision}"
+        if first == "none":
+            assert a["first"] == problem.simulation.samples, where
+        else:
+            assert f"{a['time']:.4g}" == first.removeprefix("t = ").removesuffix(" s"), (where, a["time"])
+        # Over the whole run (for float, past the first differing decision too).
+        xs, xc = result.states, store["run"](key, precision)["x"]
+        whole = float(np.max(np.max(np.abs(xc - xs), axis=0) / np.maximum(np.max(np.abs(xs), axis=0), 1e-300)))
+        assert _same_as_printed(whole, rel), (where, whole, rel)
+        assert events == f"{a['events'][0]} / {a['events'][1]}", (where, a["events"])
+        diff = float(np.max(np.abs(a["rms"][0] - a["rms"][1]) / a["rms"][1]))
+        assert _same_as_printed(diff, rms), (where, diff, rms)
+        if precision == "float":
+            counts.append(abs(a["events"][0] - a["events"][1]) / a["events"][1])
+            rms_float.append(diff)
+    text = " ".join((ROOT / "docs" / "how-to" / "export-c.md").read_text(encoding="utf-8").split())
+    count_pct = re.search(r"event sequences differ \(up to ([0-9.]+) % in count\)", text).group(1)
+    rms_pct = re.search(r"agrees with double to within ([0-9.]+) %", text).group(1)
+    assert _same_as_printed(100 * max(counts), count_pct) and _same_as_printed(100 * max(rms_float), rms_pct), (counts, rms_float)
+
+
+def test_docs_variant_event_counts_are_this_run(store):
+    """The event counts of the four further loops the docs name (identical in C and simulate)."""
+    text = " ".join((ROOT / "docs" / "how-to" / "export-c.md").read_text(encoding="utf-8").split())
+    for key, phrase in (("arm_dwell_vector", r"`scope = \"vector\"` \((\d+) events\)"), ("chain4_fixed_time", r"fixed-time trigger \((\d+) events\)"),
+                        ("pendulum_static", r"acts \((\d+) events\)"), ("example_filter", r"command-filter mode \((\d+) events\)")):
+        a = agreement(store["problem"](key), store["sim"](key), store["run"](key))
+        assert a["events"][0] == a["events"][1] == int(re.search(phrase, text).group(1)), (key, a["events"])
+
+
+def test_docs_default_arithmetic_paragraph_is_this_run(store):
+    """The docs' paragraph on C against ``simulate`` with its default (libmvec) arithmetic, all seven loops.
+
+    The states are compared up to the first differing trigger decision (after it, the two runs are different runs).
+    """
+    from ftcontrol.simulation import simulate
+
+    text = " ".join((ROOT / "docs" / "how-to" / "export-c.md").read_text(encoding="utf-8").split())
+    m = re.search(r"the seven loops give the same event counts and RMS of \$e_1\$ within ([0-9.e-]+) \(relative\); "
+                  r"the states differ by up to ([0-9.e-]+) \(relative, before a loop's first different trigger decision; "
+                  r"([0-9.e-]+) on the manipulator\)", text)
+    firsts = dict(re.findall(r"(quadrotor|chain4 with the fixed-time trigger) at \$t = ([0-9.]+)\$ s", text))
+    rms_bound, state_max, state_arm = float(m.group(1)), m.group(2), m.group(3)
+    rels, decisions = {}, {}
+    for key in [*PROBLEMS, *VARIANTS]:
+        problem, run = store["problem"](key), store["run"](key)
+        result = simulate(problem, verify=False)
+        a = agreement(problem, result, run)
+        assert a["events"][0] == a["events"][1], key
+        assert float(np.max(np.abs(a["rms"][0] - a["rms"][1]) / a["rms"][1])) <= rms_bound, key
+        rels[key] = a["rel"]  # up to the first differing decision
+        if a["first"] < problem.simulation.samples:
+            decisions[key] = f"{a['time']:.4g}"
+    assert _same_as_printed(max(rels.values()), state_max) and _same_as_printed(rels["manipulator"], state_arm), rels
+    assert decisions == {"quadrotor": firsts["quadrotor"], "chain4_fixed_time": firsts["chain4 with the fixed-time trigger"]}, decisions

@@ -97,6 +97,7 @@ TRIGGER_MODES = {
     "girard": {},
     "girard-raw": {"controller.singularity": "raw"},
     "girard-m": {"trigger.m": 1e-4},
+    "integral": {"trigger.kind": "integral"},
 }
 
 

@@ -21,7 +21,8 @@ class Number:
     compute : callable
         ``() -> float``: the value.
     fmt : str
-        Format spec for `format` (e.g. ``".6g"``, ``"d"``).
+        Format spec for `format` (e.g. ``".6g"``, ``"d"``), ``"s"`` for a word, or
+        ``"sciN"`` for N significant digits in compact scientific notation (``7.1e-4``).
     what : str
         What it is, in a few words (shown by ``python -m ftcontrol.reproduction.doc_numbers``).
     slow : bool
@@ -48,6 +49,9 @@ NUMBERS: dict[str, Number] = {
     "manip.a2_paper": _n(lambda: q.bound_of("manipulator", "a2", "paper"), ".6g", "paper's a2 (no N factor)"),
     "manip.T_L1": _n(lambda: q.bound_of("manipulator", "T_L1"), ".7g", "Lemma 1 bound (2), corrected constants"),
     "manip.T_star": _n(lambda: q.bound_of("manipulator", "T_star"), ".6g", "tight bound T*"),
+    "manip.T_L1.short": _n(lambda: q.bound_of("manipulator", "T_L1"), ".3g", "T_L1 to 3 digits"),
+    "manip.T_star.short": _n(lambda: q.bound_of("manipulator", "T_star"), ".3g", "T* to 3 digits"),
+    "manip.T_paper.short": _n(lambda: q.bound_of("manipulator", "T_L1", "paper"), ".3g", "paper's Eq. (30) T_max to 3 digits"),
     "manip.T_L1_N4": _n(lambda: q.bound_of("manipulator", "stacked")["T_L1"], ".6g", "T_L1 with N = 4"),
     "manip.T_star_N4": _n(lambda: q.bound_of("manipulator", "stacked")["T_star"], ".6g", "T* with N = 4"),
     "manip.T_paper": _n(lambda: q.bound_of("manipulator", "T_L1", "paper"), ".6g", "paper's Eq. (30) T_max"),
@@ -65,6 +69,7 @@ NUMBERS: dict[str, Number] = {
     "obs.window_hi": _n(lambda: q.bound_of("manipulator", "observer_window")[1], ".6g", "Theorem 1 window, upper end"),
     "obs.pos_lo": _n(lambda: q.pos_window()[0], ".6g", "c1, c2 > 0 window, lower end"),
     "obs.pos_hi": _n(lambda: q.pos_window()[1], ".6g", "c1, c2 > 0 window, upper end"),
+    "obs.T_pap_1": _n(lambda: q.paper_formula_time(1.0), ".4g", "paper-intended formula at D_bar = 1"),
     "obs.T_pap_min": _n(lambda: q.paper_observer_min()[1], ".5g", "min over D_bar of the paper-intended formula"),
     "obs.T_pap_argmin": _n(lambda: q.paper_observer_min()[0], ".5g", "D_bar of that minimum"),
     "obs.young_lhs": _n(lambda: q.young_step(0.1, 0.1, 1.0)[0], ".3g", "Step 3 left side at e_z = e_D = 0.1"),
@@ -148,10 +153,22 @@ NUMBERS.update({
     **{f"search.best_{g}": _n(lambda g=g: q.best_gain(g), ".4g", f"best {g}", True) for g in ("l1", "l2", "l3", "l4")},
 })
 
+#: The six triggers of the how-to's table (one loop, only the trigger changes).
+_HOWTO_MODES = ("periodic", "static", "paper", "paper-proj", "girard", "girard-m")
+NUMBERS["trig.rms_spread_pct"] = _n(lambda: 100 * (max(q.trigger_run(m)["rms_after"] for m in _HOWTO_MODES)
+                                                   / min(q.trigger_run(m)["rms_after"] for m in _HOWTO_MODES) - 1), ".1g",
+                                    "spread of the worst RMS after 3 s across the how-to's six triggers [%]")
+
 for _mode in q.TRIGGER_MODES:
     NUMBERS[f"trig.{_mode}.events"] = _n(lambda m=_mode: q.trigger_run(m)["events"], "d", f"events, trigger mode {_mode}")
     NUMBERS[f"trig.{_mode}.theta_min"] = _n(lambda m=_mode: q.trigger_run(m)["theta_min"], ".3g", f"min theta, mode {_mode}")
     NUMBERS[f"trig.{_mode}.theta_neg"] = _n(lambda m=_mode: q.trigger_run(m)["theta_negative"], "d", f"ticks with theta < 0, mode {_mode}")
+
+
+# The user-guide pages' numbers (falsification table, tuning example), registered by topic.
+from . import guide  # noqa: E402  (needs Number, defined above)
+
+NUMBERS.update(guide.numbers())
 
 
 def value(key: str) -> float:
@@ -184,5 +201,8 @@ def text(key: str) -> str:
     spec = NUMBERS[key].fmt
     if spec == "s":
         return str(v)
+    if spec.startswith("sci"):  # "sci2": 7.1e-4, two significant digits, exponent without padding
+        mantissa, exponent = format(float(v), f".{int(spec[3:]) - 1}e").split("e")
+        return f"{mantissa}e{int(exponent)}"
     return format(int(v), spec) if spec == "d" else format(float(v), spec)
 

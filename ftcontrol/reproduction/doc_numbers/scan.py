@@ -9,11 +9,12 @@ A number is **tracked** when it is
 * ``{num}`key```: computed by `ftcontrol.reproduction.doc_numbers.text` at build time;
 * ``{glue}`key``` (any ``{glue:...}`` role): glued by a code cell of the same notebook;
 * ``{paper}`1.82```: the paper's value, checked against `ftcontrol.reproduction.paper_values`;
-* inside a phrase of the page's *inputs*: an explicit, reviewed list of phrases with the
-  reason each is an input (``docs/number-inputs.toml``), e.g. ``"1 ms" = "the sample time"``.
+* inside a phrase the page declares (``docs/number-inputs.toml``): an input with its
+  reason (``"1 ms" = "the sample time"``), a measurement with the command that reproduces
+  it, or a result with the test that recomputes it.
 
 Not numbers about a computation, by form: code (fences and inline), link targets, labels,
-comments, years, references (``Eq. (12)``, ``Table 3``, ``Sections 6.1-6.3``, ``§2.2``, a
+comments, years, names (``SHA-256``, ``AVX-512``), references (``Eq. (12)``, ``Table 3``, ``Sections 6.1-6.3``, ``§2.2``, a
 bare equation number ``(38)``), list and heading ordinals, and formula constants (a number
 with fewer than three significant digits inside ``$...$``).
 
@@ -40,7 +41,7 @@ _MASKED = [re.compile(p, f) for p, f in (
     (r"^\s*:(?:width|height|scale|name|alt|align|class):.*$", re.M),  # directive options
 )]
 MATH = re.compile(r"\$\$.*?\$\$|\$[^$\n]+\$", re.S)
-NUMBER = re.compile(r"(?<![A-Za-z_\d.])\d+(?:\.\d+)?(?:[eE][-+]?\d+)?(?=[x×](?![A-Za-z])|(?![A-Za-z_\d]))")
+NUMBER = re.compile(r"(?<![A-Za-z]-)(?<![A-Za-z_\d.])\d+(?:\.\d+)?(?:[eE][-+]?\d+)?(?=[x×](?![A-Za-z])|(?![A-Za-z_\d]))")
 _REFERENCE = re.compile(
     r"(?:\b(?:Eqs?\.|Equations?|Tables?|Lemmas?|Theorems?|Thm|Sections?|Sec\.|Steps?|Figs?\.|Figures?|Remarks?|"
     r"Assumptions?|Corollary|Propositions?|Appendix|Definition|Algorithm|Alg\.|issues?|Parts?|[Tt]utorials?)|§)"
@@ -104,6 +105,8 @@ def _is_result(text: str, m: re.Match, math_spans: list) -> bool:
     token, start, end = m.group(0), m.start(), m.end()
     if token.isdigit() and len(token) == 4 and 1900 <= int(token) <= 2099:
         return False  # a year
+    if text[start - 1:start] == "#":
+        return False  # an issue number, casadi#1805
     before = text[max(0, start - 60):start]
     if _REFERENCE.search(before):
         return False
@@ -131,7 +134,7 @@ def _masked(markdown: str, inputs: dict | None) -> tuple[str, dict, list]:
     for pat in _MASKED:
         text = pat.sub(_blank, text)
     stale = []
-    for phrase in (inputs or {}):
+    for phrase in sorted(inputs or {}, key=len, reverse=True):  # the longest first: phrases may overlap
         # A phrase may wrap across a line of the source.
         pattern = re.compile(r"\s+".join(re.escape(w) for w in phrase.split()))
         text, count = pattern.subn(_blank, text)
