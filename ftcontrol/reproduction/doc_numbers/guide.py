@@ -83,7 +83,7 @@ def manipulator_disturbance_sups() -> dict:
     """
     import numpy as np
 
-    from symbolic.casadi_codegen import expr_function
+    from symbolic.codegen.laws import expr_function
 
     problem = q.shipped("manipulator")
     plant = problem.plant

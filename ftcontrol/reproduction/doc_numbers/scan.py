@@ -105,8 +105,8 @@ def _is_result(text: str, m: re.Match, math_spans: list) -> bool:
     token, start, end = m.group(0), m.start(), m.end()
     if token.isdigit() and len(token) == 4 and 1900 <= int(token) <= 2099:
         return False  # a year
-    if text[start - 1:start] == "#":
-        return False  # an issue number, casadi#1805
+    if text[start - 1:start] in ("#", "^"):
+        return False  # an issue number (casadi#1805) or a unit's exponent (s^2)
     before = text[max(0, start - 60):start]
     if _REFERENCE.search(before):
         return False
