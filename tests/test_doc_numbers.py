@@ -22,11 +22,7 @@ from ftcontrol.reproduction.paper_values import ALL, QUOTED
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 DECLARED = tomllib.loads((DOCS / "number-inputs.toml").read_text(encoding="utf-8"))
 #: Every docs page and every tutorial notebook (their markdown cells).
-ALL_PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts) + sorted((DOCS / "tutorials").glob("*.ipynb"))
-#: The pages converted so far (the rest follow page by page).
-CONVERTED = {"reproduction.md", "verification.md", "simulation.md", "how-to/sweeps.md", "how-to/export-c.md", "codegen.md",
-             "derivation.md", "models.md", "getting-started.md", "how-to/choose-a-trigger.md"}
-PAGES = [p for p in ALL_PAGES if p.parent.name == "explanation" or p.relative_to(DOCS).as_posix() in CONVERTED]
+PAGES = sorted(p for p in DOCS.rglob("*.md") if "_build" not in p.parts) + sorted((DOCS / "tutorials").glob("*.ipynb"))
 
 
 #: What a declared phrase may be: an input (with its reason), a measurement (with the command that
@@ -66,7 +62,7 @@ def test_no_typed_results(page):
 
 
 def test_declarations_are_for_pages_and_give_reasons():
-    pages = {_rel(p) for p in ALL_PAGES}
+    pages = {_rel(p) for p in PAGES}
     for kind in DECLARED:
         assert kind in KINDS, f"docs/number-inputs.toml: unknown table [{kind}]; allowed: {KINDS}"
     for kind in KINDS:

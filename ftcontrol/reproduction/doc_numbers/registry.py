@@ -106,6 +106,7 @@ NUMBERS: dict[str, Number] = {
     "quad.eta_margin": _n(lambda: q.finding("quadrotor", "D3[quadrotor:x].eta").margin, ".2g", "eta < k_n3 margin, quadrotor"),
     "quad.c39_margin": _n(lambda: q.finding("quadrotor", "D3.39").margin, ".2g", "(39) margin, quadrotor"),
     "quad.C3_margin": _n(lambda: q.finding("quadrotor", "C3[quadrotor:x].2").margin, ".3g", "C3 margin, shipped (standard) coupling"),
+    "quad.c_n": _n(lambda: (lambda f: f.value - f.margin)(q.finding("quadrotor", "C3[quadrotor:x].2")), ".4g", "C3 cost c_n of the quadrotor's x channel (standard coupling)"),
     "quad.C3_margin_paper": _n(lambda: q.c3_paper_margin(), ".3g", "C3 margin with the paper's coupling (before absorption)"),
     "quad.T_L1_paper_coupling": _n(lambda: q.report("quadrotor", "corrected", "paper").bounds["T_L1"], ".5g", "quadrotor T_L1, paper coupling, absorbed"),
     "quad.T_L1": _n(lambda: q.bound_of("quadrotor", "T_L1"), ".5g", "quadrotor T_L1, shipped coupling"),
