@@ -196,41 +196,18 @@ class BatchResult:
             matplotlib.use("Agg", force=False)
         import matplotlib.pyplot as plt
 
+        from ..simulation.plots import keep_span
+
         fig, ax = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
-        ok = self.columns["status"] == "ok"
-        ts, ev = self.columns["settling_time"], self.columns["events"]
-        keys = self.grid_keys
-        if keys:
-            x = self.columns[keys[0]]
-            others = keys[1:]
-            combos = {}
-            for p, values, mask in self.groups():
-                label = ", ".join(f"{k} = {values[k]:g}" for k in others) or "runs"
-                combos.setdefault(label, np.zeros(len(self), bool))
-                combos[label] |= mask
-            for label, mask in combos.items():
-                m = mask & ok
-                ax[0].plot(x[m], ts[m], "o", alpha=0.6, label=label)
-                ax[1].plot(x[m], ev[m], "o", alpha=0.6, label=label)
-            for a in ax:
-                a.set_xlabel(keys[0])
-                a.legend(fontsize="small")
+        if self.grid_keys:
+            self._plot_sweep(ax)
         else:
-            finite = ts[np.isfinite(ts)]
-            ax[0].hist(finite, bins=min(40, max(5, finite.size // 5 or 5)), label=f"settled: {finite.size} of {len(self)} runs")
-            ax[1].hist(ev[ok], bins=min(40, max(5, int(ok.sum()) // 5 or 5)), label=f"{int(ok.sum())} ok runs")
-            ax[0].set_xlabel("settling time [s]")
-            ax[1].set_xlabel("events (transmissions) per run")
-            ax[0].set_ylabel("runs")
-            ax[1].set_ylabel("runs")
-            for a in ax:
-                a.legend(fontsize="small")
-        if keys:
-            ax[0].set_ylabel("settling time [s]")
-            ax[1].set_ylabel("events (transmissions) per run")
+            self._plot_histograms(ax)
         for a in ax:
+            keep_span(a)  # never a zoom into a few % of the values (a 2 % change drawn as a jump)
             a.grid(True, alpha=0.3)
-        bad = int((~ok).sum())
+            a.legend(fontsize="small")
+        bad = int((self.columns["status"] != "ok").sum())
         fig.suptitle(f"{self.meta.get('problem', '')}: {self.meta.get('kind', '')} of {len(self)} runs"
                      f" ({self.meta.get('controller', '')}; {bad} diverged or non-finite)")
         if path is not None:
@@ -241,6 +218,41 @@ class BatchResult:
             for fmt in suffixes:
                 _atomic_write(target.with_suffix("." + fmt), lambda fh, fmt=fmt: fig.savefig(fh, format=fmt))
         return fig
+
+    def _plot_histograms(self, ax) -> None:
+        """A Monte Carlo: histograms of the settling times and of the events per run."""
+        ok = self.columns["status"] == "ok"
+        ts, ev = self.columns["settling_time"], self.columns["events"]
+        finite = ts[np.isfinite(ts)]
+        ax[0].hist(finite, bins=min(40, max(5, finite.size // 5 or 5)), label=f"settled: {finite.size} of {len(self)} runs")
+        ax[1].hist(ev[ok], bins=min(40, max(5, int(ok.sum()) // 5 or 5)), label=f"{int(ok.sum())} ok runs")
+        ax[0].set_xlabel("settling time [s]")
+        ax[1].set_xlabel("events (transmissions) per run [-]")
+        for a in ax:
+            a.set_ylabel("runs [-]")
+
+    def _plot_sweep(self, ax) -> None:
+        """A sweep: settling time and events of every run against the first grid key."""
+        from ..simulation.plots import setting_unit
+
+        ok = self.columns["status"] == "ok"
+        ts, ev = self.columns["settling_time"], self.columns["events"]
+        keys = self.grid_keys
+        x = self.columns[keys[0]]
+        combos: dict = {}
+        for _, values, mask in self.groups():
+            label = ", ".join(f"{k} = {values[k]:g}" for k in keys[1:]) or "runs"
+            combos.setdefault(label, np.zeros(len(self), bool))
+            combos[label] |= mask
+        for label, mask in combos.items():
+            m = mask & ok
+            unsettled = int(np.count_nonzero(m & ~np.isfinite(ts)))
+            ax[0].plot(x[m], ts[m], "o", alpha=0.6, label=label + (f" ({unsettled} runs never settled)" if unsettled else ""))
+            ax[1].plot(x[m], ev[m], "o", alpha=0.6, label=label)
+        for a in ax:
+            a.set_xlabel(f"{keys[0]} [{setting_unit(keys[0])}]")
+        ax[0].set_ylabel("settling time [s]")
+        ax[1].set_ylabel("events (transmissions) per run [-]")
 
 
 def _cell(v) -> str:

@@ -10,6 +10,8 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from ..simulation.plots import figure_problems  # noqa: F401  (the rules every figure keeps; re-exported)
+
 #: One colour per controller, stable across figures.
 COLORS = {
     "proposed": "C0", "ft-cont": "C1", "finite-time": "C2", "set-ft": "C3", "smc-do": "C4", "proposed-paper-sign": "C5",
@@ -328,70 +330,6 @@ def sweep(x: Sequence[float], ys: dict, xlabel: str, ylabel: str, title: str, lo
     ax.legend(handles, names, loc="best", fontsize="small")
     fig.suptitle(title)
     return fig
-
-
-def _y_data(ax) -> np.ndarray:
-    """Finite y values of the data drawn in data coordinates on ``ax`` (lines, markers, bars)."""
-    vals = []
-    for line in ax.get_lines():
-        if line.get_transform().contains_branch_seperately(ax.transData)[1]:
-            vals.append(np.asarray(line.get_ydata(), dtype=float).ravel())
-    for coll in ax.collections:
-        off = np.asarray(coll.get_offsets(), dtype=float)
-        if off.size:
-            vals.append(off[:, 1])
-    for patch in ax.patches:
-        bb = patch.get_bbox()
-        vals.append(np.array([bb.y0, bb.y1], dtype=float))
-    v = np.concatenate(vals) if vals else np.array([])
-    return v[np.isfinite(v)]
-
-
-def figure_problems(fig, min_span: float = 0.05) -> list[str]:
-    """What makes a report figure mislead: missing labels or units, or a zoomed y axis.
-
-    Checked on every axes that shows data: a y label with a unit in brackets
-    (``[rad]``, ``[-]`` for a pure number); an x label with a unit on the axes, or on
-    another axes sharing its x axis; and, for a linear y axis, a range at least
-    ``min_span`` of the largest ``|y|`` drawn, unless the label says ``zoom``.
-
-    Parameters
-    ----------
-    fig : matplotlib.figure.Figure
-    min_span : float
-        Smallest allowed ``(y_max - y_min) / max |y|`` of a linear axis.
-
-    Returns
-    -------
-    list of str
-        One message per problem; empty when the figure is fine.
-    """
-    import re
-
-    unit = re.compile(r"\[[^\]]+\]")
-    out = []
-    axes = [a for a in fig.axes if a.get_visible() and (a.get_lines() or a.collections or a.patches)]
-    for a in axes:
-        name = a.get_title() or fig.get_suptitle() or "axes"
-        ylabel = a.get_ylabel()
-        if not unit.search(ylabel):
-            # A twin axis (same x) with no data of its own is not drawn here; a shared-y
-            # panel takes its label from the first panel of the row.
-            shared_y = [b for b in a.get_shared_y_axes().get_siblings(a) if b is not a and unit.search(b.get_ylabel())]
-            if not shared_y:
-                out.append(f"{name}: y label {ylabel!r} has no unit in brackets")
-        xlabels = [b.get_xlabel() for b in a.get_shared_x_axes().get_siblings(a)] + [a.get_xlabel()]
-        twins = [b.get_xlabel() for b in fig.axes if b is not a and b.bbox.bounds == a.bbox.bounds]
-        colorbar = getattr(a, "_colorbar", None) is not None  # a colour scale has only its value axis
-        if not colorbar and not any(unit.search(x) for x in xlabels + twins):
-            out.append(f"{name}: no x label with a unit")
-        if a.get_yscale() == "linear" and "zoom" not in ylabel.lower():
-            y = _y_data(a)
-            lo, hi = a.get_ylim()
-            mag = float(np.max(np.abs(y))) if y.size else 0.0
-            if mag > 0 and abs(hi - lo) < min_span * mag:
-                out.append(f"{name}: y axis {ylabel!r} spans {abs(hi - lo):.3g}, less than {min_span:.0%} of the data's magnitude {mag:.3g}")
-    return out
 
 
 __all__ = ["COLORS", "event_rate", "figure_problems", "tracking", "errors", "inputs", "observer", "triggering", "cumulative_events", "inter_event_histogram", "sweep"]

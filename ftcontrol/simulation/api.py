@@ -447,13 +447,17 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
     plant = problem.plant
     cut = {k: v[:, :kept] for k, v in rec.items()}
     time = np.arange(kept) * step * model.sample_time
+    from .plots import rate_unit
+
     out_units = [plant.state_units[idx[0]] if plant.state_units else "" for idx in plant.channel_state_index]
+    # D_j enters the derivative of the channel's last state (strict-feedback form), so it has that rate's unit
+    dist_units = [rate_unit(plant.state_units[idx[-1]]) if plant.state_units else "" for idx in plant.channel_state_index]
     return SimulationResult(
         time=time, states=cut["x"], inputs=cut["u"], u_star=cut["u_star"], dhat=cut["dhat"], disturbance=cut["D"],
         theta=cut["theta"], events=cut["event"] > 0.5, e1=cut["e1"],
         state_labels=[str(s) for s in plant.states], input_labels=[str(u) for u in plant.inputs],
         channel_labels=[ch.name for ch in plant.channels], state_units=list(plant.state_units), input_units=list(plant.input_units),
-        output_units=out_units, status=status, message=message, status_time=when, sample_time=model.sample_time,
+        output_units=out_units, disturbance_units=dist_units, status=status, message=message, status_time=when, sample_time=model.sample_time,
         settle_band=problem.simulation.settle_band, metrics_from=problem.simulation.metrics_from, planned_samples=N,
         name=problem.name, controller=controller, problem_hash=digest or problem_hash(problem), seed=seed, info=info,
     )

@@ -48,6 +48,9 @@ class SimulationResult:
         Tracking errors ``y_j - y_{r,j}``.
     state_labels, input_labels, channel_labels : list of str
     state_units, input_units, output_units : list of str
+    disturbance_units : list of str
+        Unit of each channel's lumped disturbance ``D_j`` (that of the derivative of
+        the channel's last state); ``""`` where the problem declares no unit.
     status : {"ok", "diverged", "non-finite"}
     message : str
     status_time : float or None
@@ -77,6 +80,7 @@ class SimulationResult:
     state_units: list = field(default_factory=list)
     input_units: list = field(default_factory=list)
     output_units: list = field(default_factory=list)
+    disturbance_units: list = field(default_factory=list)
     status: Status = "ok"
     message: str = "completed"
     status_time: Optional[float] = None
@@ -135,14 +139,19 @@ class SimulationResult:
 
     # ------------------------------------------------------------------ plots
     def plot(self, path: Optional[str] = None, *, show_events: bool = True):
-        """Plot states, applied inputs, tracking errors, D-hat vs D and events.
+        """Plot states, applied inputs, tracking errors, D-hat vs D and the events.
+
+        One panel per quantity and unit (the problem's declared units; ``[units of
+        x_i]`` where it declares none), then the cumulative event count per channel
+        (each event marked when there are few) and the inter-event times against time
+        (`ftcontrol.simulation.plots.result_figure`).
 
         Parameters
         ----------
         path : str, optional
             Save the figure there; the suffix picks the format (``.png`` or ``.pdf``).
         show_events : bool
-            Add an event raster.
+            Add the two event panels.
 
         Returns
         -------
@@ -152,36 +161,9 @@ class SimulationResult:
 
         if path is not None:
             matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
+        from .plots import result_figure
 
-        rows = 5 if show_events else 4
-        fig, ax = plt.subplots(rows, 1, figsize=(8, 2.2 * rows), sharex=True, constrained_layout=True)
-        units = self.state_units or [""] * len(self.state_labels)
-        for k, lab in enumerate(self.state_labels):
-            ax[0].plot(self.time, self.states[k], label=f"{lab} [{units[k]}]" if units[k] else lab)
-        ax[0].set_ylabel("state")
-        iu = self.input_units or [""] * len(self.input_labels)
-        for k, lab in enumerate(self.input_labels):
-            ax[1].step(self.time, self.inputs[k], where="post", label=lab)
-        ax[1].set_ylabel(f"applied input [{iu[0]}]" if iu and iu[0] else "applied input")
-        ou = self.output_units or [""] * len(self.channel_labels)
-        for k, lab in enumerate(self.channel_labels):
-            ax[2].plot(self.time, self.e1[k], label=f"e1 {lab}")
-        ax[2].set_ylabel(f"tracking error e1 [{ou[0]}]" if ou and ou[0] else "tracking error e1")
-        for k, lab in enumerate(self.channel_labels):
-            ax[3].plot(self.time, self.disturbance[k], "--", label=f"D {lab}")
-            ax[3].plot(self.time, self.dhat[k], label=f"D-hat {lab}")
-        ax[3].set_ylabel("disturbance D, estimate")
-        if show_events:
-            for k, times in enumerate(self.event_times):
-                ax[4].plot(times, np.full(times.size, k), "|", markersize=6)
-            ax[4].set_yticks(range(len(self.channel_labels)), self.channel_labels)
-            ax[4].set_ylabel("events")
-        ax[-1].set_xlabel("time t [s]")
-        for a in ax[:4]:
-            a.legend(loc="upper right", fontsize="small")
-            a.grid(True, alpha=0.3)
-        fig.suptitle(f"{self.name}: {self.controller} ({self.status})")
+        fig = result_figure(self, show_events)
         if path is not None:
             _atomic_write(Path(path), lambda fh: fig.savefig(fh, format=Path(path).suffix.lstrip(".") or "png"))
         return fig
@@ -206,6 +188,8 @@ class SimulationResult:
             "channel_labels": list(self.channel_labels),
             "state_units": list(self.state_units),
             "input_units": list(self.input_units),
+            "output_units": list(self.output_units),
+            "disturbance_units": list(self.disturbance_units),
             "problem_hash": self.problem_hash,
             "seed": self.seed,
             "versions": package_versions(),

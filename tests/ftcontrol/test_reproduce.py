@@ -158,7 +158,7 @@ def test_figure_check_can_fail():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ftcontrol.reproduction.figures import figure_problems
+    from ftcontrol.simulation.plots import figure_problems
 
     fig, ax = plt.subplots()
     ax.plot([0, 1, 2], [4120, 4150, 4170])  # a 1.2 % change drawn as a jump

@@ -85,8 +85,11 @@ def plot_comparison(path, search_scores, random_scores, sample_time: float, boun
         ax.step(np.arange(1, s.size + 1), s, where="post", label=label)
     if bound is not None:
         ax.axhline(bound, color="k", ls="--", lw=1, label=f"certified bound {bound:.4g} s")
-    ax.set_xlabel("simulations spent")
+    ax.set_xlabel("simulations spent [-]")
     ax.set_ylabel(f"worst settling time so far [s] (dt = {sample_time:g} s)")
+    from ftcontrol.simulation.plots import keep_span
+
+    keep_span(ax)  # worst times within a few % of each other are not drawn as a jump
     ax.set_title(title)
     ax.grid(True, alpha=0.3)
     ax.legend()
