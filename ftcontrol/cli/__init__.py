@@ -1,8 +1,9 @@
 """The ``ftcontrol`` command line.
 
-Each subcommand lives in its own module under `ftcontrol.cli.commands` and exposes
-``add_parser(subparsers)`` and ``run(args) -> int``. Modules are imported only when
-their command runs, so ``ftcontrol check`` does not pay for CasADi or Matplotlib.
+Each subcommand lives in its own module under `ftcontrol.cli.commands` (the protocol
+is described there); the options several commands share are built by
+`ftcontrol.cli.options`. Modules are imported only when their command runs, so
+``ftcontrol check`` does not pay for CasADi or Matplotlib.
 
 Exit codes: 0 success; 1 a check failed (``check``) or a run diverged; 2 bad input or
 usage; 3 the machine refused (disk full, read-only file system, permission denied, a
@@ -95,10 +96,13 @@ _PARSERS: dict = {}
 
 
 def _register(sub, name: str, module: str, helptext: str) -> None:
-    """Add one subcommand's parser, plus the ``--debug`` option every command has."""
-    p = importlib.import_module(module).add_parser(sub, name, helptext)
-    if p is not None and "--debug" not in p._option_string_actions:
-        p.add_argument("--debug", action="store_true", help="on failure, print the Python traceback too")
+    """Add one subcommand's parser (the module's ``add_arguments``), plus ``--debug``."""
+    from . import options
+
+    command = importlib.import_module(module)
+    p = options.parser(sub, name, helptext, getattr(command, "DESCRIPTION", None), getattr(command, "EPILOG", None))
+    command.add_arguments(p)
+    options.debug(p)
     _PARSERS[name] = p
 
 
@@ -214,16 +218,17 @@ def failure(exc: BaseException) -> tuple[int, str]:
     Returns
     -------
     (int, str)
-        2 for an `InputError`; `EXIT_INTERRUPTED` for Ctrl-C; `EXIT_ENVIRONMENT`
+        2 for an `InputError` or a `DerivationError` (the problem cannot be
+        derived as asked); `EXIT_INTERRUPTED` for Ctrl-C; `EXIT_ENVIRONMENT`
         for an `OSError` (the file and the system's reason, with what to do for a
         full disk or a read-only place) or a compiler failure; `EXIT_INTERNAL`
         otherwise (the exception type and message; ``--debug`` shows where).
     """
     import errno
 
-    from symbolic.errors import InputError
+    from symbolic.errors import DerivationError, InputError
 
-    if isinstance(exc, InputError):
+    if isinstance(exc, (InputError, DerivationError)):
         return 2, f"error: {exc}"
     if isinstance(exc, KeyboardInterrupt):
         return EXIT_INTERRUPTED, "interrupted"

@@ -152,4 +152,6 @@ def test_cli_montecarlo_writes_table_summary_and_plots(tmp_path, capsys):
     assert header.startswith("point,run,x0[q1]") and "settling_time" in header
     assert main(["montecarlo", str(toml), "--runs", "3", "--radius", "0.3", "--out", str(out), "--no-progress"]) == 2
     assert "--resume" in capsys.readouterr().err
-    assert main(["montecarlo", str(toml), "--runs", "3", "--radius", "-1", "--out", str(tmp_path / "z"), "--no-progress"]) == 2
+    with pytest.raises(SystemExit) as usage:  # argparse refuses it, naming the option, before any work
+        main(["montecarlo", str(toml), "--runs", "3", "--radius", "-1", "--out", str(tmp_path / "z"), "--no-progress"])
+    assert usage.value.code == 2 and "argument --radius: must be >= 0, got -1" in capsys.readouterr().err

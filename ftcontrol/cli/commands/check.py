@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+from .. import options
+
 EPILOG = """\
 verdict: certified (every gating condition holds for this problem at its sample
 time), conditional (it holds under the assumptions listed below the table), or
@@ -22,58 +24,31 @@ exit codes: 0 certified or conditional; 1 failed; 2 bad input or usage. With
 CONFLICTS = (("--compare", "--mode", "--compare already shows the corrected and the paper verdicts; leave --mode out"),)
 
 
-def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``check`` with its options.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The object returned by ``ArgumentParser.add_subparsers``.
-    name : str
-        The subcommand's name (``"check"`` in `ftcontrol.cli.COMMANDS`).
-    helptext : str
-        One-line help shown in ``ftcontrol --help``.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The subcommand's parser.
-    """
-    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``check`` (the protocol: `ftcontrol.cli.commands`)."""
+    options.problem(p)
     p.add_argument("--mode", choices=("corrected", "paper"), default="corrected", help="corrected conditions (default) or the paper's literal ones")
     p.add_argument("--compare", action="store_true", help="show corrected and paper verdicts side by side")
-    p.add_argument("--format", choices=("table", "markdown", "json"), default="table", dest="fmt", help="output format (default: table)")
+    options.output_format(p, ("table", "markdown", "json"))
     p.add_argument("--ignore", nargs="+", default=[], metavar="ID", help="finding ids to drop, e.g. D4 S1")
-    p.add_argument("--phi", type=float, default=0.9, help="factor of the practical bound T(phi), 0 < phi < 1 (default 0.9)")
-    p.add_argument("--rho-d", type=float, default=1.0, dest="rho_D", help="Young weight of e_n*e_D (default 1)")
-    p.add_argument("--settling-time", type=float, default=None, help="fail C5 if the bound exceeds this budget (seconds)")
-    p.add_argument("--bound", choices=("star", "L1"), default="star", help="bound compared with --settling-time (default star)")
-    p.add_argument("--theta-bar", type=float, default=None, help="sup of theta after T_obs, for the residual set")
+    p.add_argument("--phi", type=options.number(options.UNIT_INTERVAL, "phi"), default=0.9,
+                   help="factor of the practical bound T(phi), 0 < phi < 1 (default 0.9)")
+    p.add_argument("--rho-d", type=options.number(options.POSITIVE), default=1.0, dest="rho_D", help="Young weight of e_n*e_D, > 0 (default 1)")
+    options.settling_time(p, "fail C5 if the bound exceeds this budget (seconds, > 0)")
+    options.bound(p, "compared with --settling-time")
+    p.add_argument("--theta-bar", type=options.number(options.NONNEGATIVE), default=None, help="sup of theta after T_obs, >= 0, for the residual set")
     p.add_argument("--observer-estimate", action="store_true", help="also simulate the observer error system for an empirical T_obs (slow)")
     p.add_argument("--failures-only", action="store_true", help="show only the rows that decide the verdict (failed, unknown, conditional)")
     p.add_argument("--no-run", action="store_true", help="skip the compiled nominal run (the verdict is then at best conditional)")
-    return p
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the check; print the report; return the exit code (0 ok, 1 failed).
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of the parser made by `add_parser`.
+    """Run the check and print the report.
 
     Returns
     -------
     int
         0 when the verdict is certified or conditional, 1 when it is failed.
-
-    Raises
-    ------
-    symbolic.errors.InputError
-        For a bad problem file or option value (`ftcontrol.cli.main` maps it to
-        exit code 2).
     """
     from ftcontrol.checking import check
     from symbolic.problem.file import load_problem

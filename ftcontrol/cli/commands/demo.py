@@ -2,36 +2,31 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 
+from .. import options
 
-def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``demo``.
 
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-    name : str
-        The subcommand name.
-    helptext : str
-        One-line help.
-    """
-    desc = ("Run `ftcontrol reproduce manipulator --out DIR/manipulator`: the paper's two-link manipulator under five "
-            "controllers and the paper's theta sign, with figures and report.md (well under a minute).")
-    p = subparsers.add_parser(name, help=helptext, description=desc)
-    p.add_argument("--out", default="out", metavar="DIR", help="output directory (default: ./out)")
-    p.add_argument("--overwrite", action="store_true", help="replace the results of an earlier demo in DIR/manipulator/")
-    return p
+DESCRIPTION = """\
+Run `ftcontrol reproduce manipulator --out DIR/manipulator`: the paper's two-link
+manipulator under five controllers and the paper's theta sign, with figures and
+report.md (well under a minute).
+"""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``demo`` (the protocol: `ftcontrol.cli.commands`)."""
+    options.output(p, "output directory (default: ./out)", default="out",
+                   overwrite="replace the results of an earlier demo in DIR/manipulator/")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the manipulator reproduction and print the report's path and a summary.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of `add_parser`.
+    Returns
+    -------
+    int
+        0 when done.
     """
     from pathlib import Path
 

@@ -9,6 +9,8 @@ import sys
 import time
 from typing import Any, List
 
+from .. import options
+
 #: Channels of this order and above use the CasADi-AD route under ``--route auto``
 #: Measured with ``benchmarks/derive.py`` (gcc -O1, 2 cores): the SymPy route meets the
 #: goals through n = 6 (2.7 s) and its u* has 2-3x fewer instructions (n = 6: 4866 vs
@@ -48,32 +50,13 @@ exit codes: 0 success; 2 bad input or usage (the message names the file and fiel
 """
 
 
-def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``derive`` with its options.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The object returned by ``ArgumentParser.add_subparsers``.
-    name : str
-        The subcommand's name (``"derive"`` in `ftcontrol.cli.COMMANDS`).
-    helptext : str
-        One-line help shown in ``ftcontrol --help``.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The subcommand's parser.
-    """
-    p = subparsers.add_parser(
-        name, help=helptext, description=DESCRIPTION, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``derive`` (the protocol: `ftcontrol.cli.commands`)."""
+    options.problem(p)
     p.add_argument("--latex", action="store_true", help="print every derived quantity in LaTeX")
     p.add_argument("--emit-c", metavar="DIR", default=None, help="write standalone C for u_star into DIR (created if missing)")
     p.add_argument("--route", choices=("auto", "sympy", "ad"), default="auto", help="derivative route (default: auto)")
     p.add_argument("--overwrite", action="store_true", help="replace existing files in the --emit-c directory (default: refuse them)")
-    return p
 
 
 def _route_for(requested: str, n: int, singularity: str, latex: bool) -> str:
@@ -88,92 +71,80 @@ def _fmt_gains(values) -> str:
     return ", ".join(f"{v:g}" for v in values)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Derive, print the summary or the LaTeX, optionally emit C; return the exit code.
+def _derive_channel(args: argparse.Namespace, problem, j: int) -> tuple:
+    """Derive channel ``j``: ``(CasADi law functions, the SymPy law or None, summary lines)``."""
+    import warnings
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of the parser made by `add_parser`.
+    from symbolic.design.backstepping import SingularityWarning, derive
+    from symbolic.codegen.laws import derive_ad, law_functions
+    from symbolic.errors import InputError, NonSmoothTermError
+    from symbolic.problem.smoothness import check_law_derivatives, locate
+
+    settings, plant = problem.controller, problem.plant
+    channel, ref = plant.channels[j], problem.references[j]
+    route = _route_for(args.route, channel.n, settings.singularity, args.latex)
+    if args.route == "ad" and route != "ad":
+        raise InputError("--route", f"'ad' cannot derive singularity = {settings.singularity!r}; use sympy")
+    start = time.perf_counter()
+    notes: List[str] = []
+    law = None
+    try:  # the user's field, as the file names it, for a term lacking a needed derivative
+        check_law_derivatives(channel, ref, settings.singularity)
+    except NonSmoothTermError as exc:
+        raise locate(exc, j, len(plant.channels), problem.source) from None
+    if route == "ad":
+        fns = derive_ad(channel, ref, settings)
+        if settings.singularity == "raw" and channel.n >= 2:
+            notes.append("singularity='raw' (paper-literal): u* is unbounded near e_1 = 0 (errata R5)")
+    else:
+        with warnings.catch_warnings():
+            # The warning is reported in the summary below, not as a Python warning.
+            warnings.simplefilter("ignore", SingularityWarning)
+            law = derive(channel, ref, settings)
+        notes.extend(law.warnings)
+        fns = law_functions(law)
+    elapsed = time.perf_counter() - start
+    k1, k2, k3 = settings.gains_for(channel.n)
+    lines = [f"channel {j + 1}: {channel.name}, order n = {channel.n}, states {', '.join(map(str, channel.states))}, input {channel.input}",
+             f"  reference y_r = {ref}",
+             f"  modes: singularity = {settings.singularity}, coupling = {settings.coupling}, route = {route}",
+             f"  gains: k1 = ({_fmt_gains(k1)}), k2 = ({_fmt_gains(k2)}), k3 = ({_fmt_gains(k3)}), "
+             f"gamma1 = {settings.gamma1:g}, gamma2 = {settings.gamma2:g}"]
+    for proof in channel.gain_proofs():
+        lines.append(f"  {proof.term} = {channel.g[int(proof.term[2:-1])]}: {proof.status} ({proof.reason})")
+    sizes = ", ".join(f"{f.name()} {f.n_instructions()}" for f in (*fns.alphas, fns.u_star))
+    lines.append(f"  size (CasADi instructions): {sizes}")
+    lines.append(f"  derived and converted in {elapsed:.2f} s")
+    lines.extend(f"  warning: {note}" for note in notes)
+    return fns, law, lines
+
+
+def run(args: argparse.Namespace) -> int:
+    """Derive, print the summary or the LaTeX, optionally emit C.
 
     Returns
     -------
     int
-        0 on success; 2 when the derivation fails (`DerivationError`, printed to
-        stderr).
-
-    Raises
-    ------
-    symbolic.errors.InputError
-        For a bad problem file, ``--route ad`` where the route resolves to
-        SymPy, or a bad ``--emit-c`` directory (`ftcontrol.cli.main` maps it to
-        exit code 2).
+        0 on success. A derivation that fails raises `DerivationError` (exit 2).
     """
+    from symbolic.codegen.laws import emit_c, stacked_u_star
     from symbolic.errors import DerivationError
-
-    try:
-        return _run(args)
-    except DerivationError as exc:
-        print(f"ftcontrol derive: error: {exc}", file=sys.stderr)
-        return 2
-
-
-def _run(args: argparse.Namespace) -> int:
-    import warnings
-
-    from symbolic.design.backstepping import SingularityWarning, derive
-    from symbolic.codegen.laws import derive_ad, emit_c, law_functions, stacked_u_star
-    from symbolic.errors import InputError, NonSmoothTermError
     from symbolic.problem.file import load_problem
-    from symbolic.problem.smoothness import check_law_derivatives, locate
 
     problem = load_problem(args.problem)
     if args.emit_c is not None:  # before deriving: a bad --emit-c must cost nothing
         from ..paths import OutputPlan
 
         OutputPlan(args.overwrite, [args.problem]).directory(args.emit_c, "--emit-c", ["u_star.c", "u_star.h"])
-    settings = problem.controller
     plant = problem.plant
     laws: List[Any] = []
     sympy_laws: List[Any] = []
     lines = [f"problem {problem.name}" + (f" ({problem.source})" if problem.source else ""), f"channels: {len(plant.channels)}"]
-    for j, (channel, ref) in enumerate(zip(plant.channels, problem.references)):
-        route = _route_for(args.route, channel.n, settings.singularity, args.latex)
-        if args.route == "ad" and route != "ad":
-            raise InputError("--route", f"'ad' cannot derive singularity = {settings.singularity!r}; use sympy")
-        start = time.perf_counter()
-        notes: List[str] = []
-        try:  # the user's field, as the file names it, for a term lacking a needed derivative
-            check_law_derivatives(channel, ref, settings.singularity)
-        except NonSmoothTermError as exc:
-            raise locate(exc, j, len(plant.channels), problem.source) from None
-        if route == "ad":
-            fns = derive_ad(channel, ref, settings)
-            if settings.singularity == "raw" and channel.n >= 2:
-                notes.append("singularity='raw' (paper-literal): u* is unbounded near e_1 = 0 (errata R5)")
-        else:
-            with warnings.catch_warnings():
-                # The warning is reported in the summary below, not as a Python warning.
-                warnings.simplefilter("ignore", SingularityWarning)
-                law = derive(channel, ref, settings)
-            sympy_laws.append(law)
-            notes.extend(law.warnings)
-            fns = law_functions(law)
-        elapsed = time.perf_counter() - start
+    for j in range(len(plant.channels)):
+        fns, law, channel_lines = _derive_channel(args, problem, j)
         laws.append(fns)
-        k1, k2, k3 = settings.gains_for(channel.n)
-        lines.append(f"channel {j + 1}: {channel.name}, order n = {channel.n}, states {', '.join(map(str, channel.states))}, input {channel.input}")
-        lines.append(f"  reference y_r = {ref}")
-        lines.append(f"  modes: singularity = {settings.singularity}, coupling = {settings.coupling}, route = {route}")
-        lines.append(f"  gains: k1 = ({_fmt_gains(k1)}), k2 = ({_fmt_gains(k2)}), k3 = ({_fmt_gains(k3)}), "
-                     f"gamma1 = {settings.gamma1:g}, gamma2 = {settings.gamma2:g}")
-        for proof in channel.gain_proofs():
-            lines.append(f"  {proof.term} = {channel.g[int(proof.term[2:-1])]}: {proof.status} ({proof.reason})")
-        sizes = ", ".join(f"{f.name()} {f.n_instructions()}" for f in (*fns.alphas, fns.u_star))
-        lines.append(f"  size (CasADi instructions): {sizes}")
-        lines.append(f"  derived and converted in {elapsed:.2f} s")
-        for note in notes:
-            lines.append(f"  warning: {note}")
+        sympy_laws.extend([law] if law is not None else [])
+        lines.extend(channel_lines)
 
     if args.latex:
         try:

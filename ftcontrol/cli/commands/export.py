@@ -7,6 +7,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .. import options
+
 DESCRIPTION = """\
 Write the complete controller of a problem as plain C99 for an embedded target:
 one call of NAME_step per sample runs the whole controller tick of ftcontrol
@@ -35,67 +37,29 @@ or the file and field).
 """
 
 
-def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``export`` with its options.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The object returned by ``ArgumentParser.add_subparsers``.
-    name : str
-        The subcommand's name (``"export"`` in `ftcontrol.cli.COMMANDS`).
-    helptext : str
-        One-line help shown in ``ftcontrol --help``.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The subcommand's parser.
-    """
-    p = subparsers.add_parser(name, help=helptext, description=DESCRIPTION, epilog=EPILOG,
-                              formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``export`` (the protocol: `ftcontrol.cli.commands`)."""
+    options.problem(p)
     p.add_argument("--target", default="c", choices=("c",), help="what to write; only c (the default)")
     p.add_argument("--prefix", required=True, metavar="NAME",
                    help="C prefix of every symbol and file name: a letter, then letters, digits or '_' (e.g. arm_ctl)")
-    p.add_argument("--out", required=True, metavar="DIR", help="directory to create (refused if it exists, unless --overwrite)")
     p.add_argument("--precision", default="double", choices=("double", "float"),
                    help="NAME_real: double (default) or float, for targets without a double FPU")
     p.add_argument("--reference", default="compiled", choices=("compiled", "input"),
                    help="compiled: y_r(t) and its derivatives are computed inside from t (default); "
                         "input: NAME_step reads y_r and its first n derivatives per channel from ref")
-    p.add_argument("--overwrite", action="store_true", help="replace the controller's files in an existing DIR")
-    return p
+    options.output(p, "directory to create (refused if it exists, unless --overwrite)", required=True,
+                   overwrite="replace the controller's files in an existing DIR")
 
 
 def run(args: argparse.Namespace) -> int:
-    """Validate the options, export, print the files written; return the exit code.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of the parser made by `add_parser`.
+    """Check every option, export, print the files written.
 
     Returns
     -------
     int
-        0 on success; 2 when the derivation fails (`DerivationError`, printed to stderr).
-
-    Raises
-    ------
-    symbolic.errors.InputError
-        A bad option (named) or problem file; `ftcontrol.cli.main` maps it to exit 2.
+        0 on success. A derivation that fails raises `DerivationError` (exit 2).
     """
-    from symbolic.errors import DerivationError
-
-    try:
-        return _run(args)
-    except DerivationError as exc:
-        print(f"ftcontrol export: error: {exc}", file=sys.stderr)
-        return 2
-
-
-def _run(args: argparse.Namespace) -> int:
     from symbolic.problem.file import load_problem
 
     from ftcontrol.export import check_prefix, export_c

@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from .. import options
+
 EPILOG = """\
 The search is SciPy's differential evolution over the ball of radius R around
 the problem's x0, seeded with the first Monte Carlo states of the same seed; it
@@ -23,34 +25,16 @@ example:
 """
 
 
-def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``falsify`` with its options.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The object returned by ``ArgumentParser.add_subparsers``.
-    name : str
-        The subcommand's name.
-    helptext : str
-        One-line help.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The subcommand's parser.
-    """
-    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
-    p.add_argument("--radius", type=float, default=0.5, metavar="R", help="ball radius around x0, state units (default 0.5)")
-    p.add_argument("--runs", type=int, default=256, metavar="N", help="exact number of simulations, >= 8 (default 256)")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed; the same seed gives the same result (default 0)")
-    p.add_argument("--bound", choices=("star", "L1"), default="star", help="certified bound compared with (default star)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``falsify`` (the protocol: `ftcontrol.cli.commands`)."""
+    options.problem(p)
+    options.radius(p, "ball radius around x0, state units, > 0 (default 0.5)", default=0.5, allowed=options.POSITIVE)
+    options.runs(p, "exact number of simulations, >= 8 (default 256)", low=8, default=256)
+    options.seed(p, "seed, >= 0; the same seed gives the same result (default 0)")
+    options.bound(p, "certified as T* or T_L1, compared with")
     p.add_argument("--compare-random", action="store_true", help="also run Monte Carlo of the same N and seed and compare")
-    p.add_argument("--out", default=None, metavar="DIR", help="write worst.toml, falsify.json (and the plot) into DIR")
-    p.add_argument("--overwrite", action="store_true", help="replace existing output files (default: refuse them)")
-    p.add_argument("--format", choices=("table", "json"), default="table", dest="fmt", help="output format (default: table)")
-    return p
+    options.output(p, "write worst.toml, falsify.json (and the plot) into DIR")
+    options.output_format(p)
 
 
 def _fmt(x) -> str:
@@ -106,12 +90,7 @@ def plot_comparison(path, search_scores, random_scores, sample_time: float, boun
 
 
 def run(args: argparse.Namespace) -> int:
-    """Search, print the worst case, write the replay; 1 on a counterexample.
-
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of the parser made by `add_parser`.
+    """Search, print the worst case, write the replay.
 
     Returns
     -------

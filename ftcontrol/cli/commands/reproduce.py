@@ -4,6 +4,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from .. import options
+
 EPILOG = """\
 experiments:
   manipulator   Sections 6.1-6.3: five controllers + the paper's theta sign, Table 5
@@ -19,35 +21,24 @@ exit codes: 0 done; 2 bad input.
 """
 
 
-def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``reproduce`` with its options.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-    name : str
-        The subcommand name.
-    helptext : str
-        One-line help.
-    """
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``reproduce`` (the protocol: `ftcontrol.cli.commands`)."""
     from ftcontrol.reproduction import EXPERIMENTS
 
-    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("experiment", choices=(*EXPERIMENTS, "all"), help="which experiment to run (see below)")
-    p.add_argument("--out", default="out", metavar="DIR", help="output directory (default: ./out); each experiment writes DIR/<experiment>/")
+    options.output(p, "output directory (default: ./out); each experiment writes DIR/<experiment>/", default="out",
+                   overwrite="replace the results of an earlier run in DIR/<experiment>/")
     p.add_argument("--quick", action="store_true", help="shorter horizons and fewer runs (minutes -> seconds; not the paper's setup)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.add_argument("--overwrite", action="store_true", help="replace the results of an earlier run in DIR/<experiment>/")
-    return p
+    options.progress(p)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the experiment(s); print where the report is.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of `add_parser`.
+    Returns
+    -------
+    int
+        0 when done.
     """
     from pathlib import Path
 

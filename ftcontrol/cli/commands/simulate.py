@@ -10,6 +10,8 @@ import argparse
 import json
 import sys
 
+from .. import options
+
 EPILOG = """\
 exit codes: 0 the run completed (status ok); 1 the run diverged or became
 non-finite, or --strict refused a problem whose verdict is failed (nothing is
@@ -17,28 +19,14 @@ written then); 2 bad input.
 """
 
 
-def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``simulate`` with its options.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-    name : str
-        The subcommand name.
-    helptext : str
-        One-line help.
-    """
-    from ftcontrol.controllers import CONTROLLERS
-
-    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
-    p.add_argument("--controller", default="proposed", metavar="NAME", help=f"one of: {', '.join(CONTROLLERS)} (default: proposed)")
-    p.add_argument("--out", default=None, metavar="DIR", help="write result.npz and result.json (and the plot) into DIR")
-    p.add_argument("--format", choices=("table", "json"), default="table", dest="fmt", help="metrics output format (default: table)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``simulate`` (the protocol: `ftcontrol.cli.commands`)."""
+    options.problem(p)
+    options.controller(p)
+    options.output(p, "write result.npz and result.json (and the plot) into DIR")
+    options.output_format(p, what="metrics output")
     p.add_argument("--plot", action="store_true", help="save a plot (DIR/result.png with --out, else ./<problem>-<controller>.png)")
     p.add_argument("--strict", action="store_true", help="refuse to simulate (and write nothing) when the verdict of `ftcontrol check` is failed")
-    p.add_argument("--overwrite", action="store_true", help="replace existing output files (default: refuse them)")
-    return p
 
 
 def _fmt(value) -> str:
@@ -85,12 +73,13 @@ def _outputs(args: argparse.Namespace, name: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    """Load, verify, simulate; print metrics; return the exit code.
+    """Load, verify, simulate; print the metrics.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The parsed command line.
+    Returns
+    -------
+    int
+        0 when the run completed, 1 when it diverged or became non-finite or
+        ``--strict`` refused it.
     """
     from ftcontrol.controllers import check_controller_name
     from ftcontrol.result import _json_safe

@@ -10,6 +10,8 @@ import argparse
 
 from symbolic.errors import InputError
 
+from .. import options
+
 EPILOG = """\
 examples:
   ftcontrol sweep manipulator --set trigger.eta=0.1,0.2,0.3 --set trigger.sigma=0.5,0.9 --out sw/
@@ -22,29 +24,16 @@ exit codes: 0 every chunk done; 1 a chunk failed (rerun with --resume);
 
 
 #: Options that must not be given together (checked by `ftcontrol.cli.check_usage`).
-CONFLICTS = (("--resume", "--overwrite", "--resume completes the batch in DIR, --overwrite replaces it"),)
+CONFLICTS = options.BATCH_CONFLICTS
 
 
-def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``sweep``.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-    name : str
-        The subcommand name.
-    helptext : str
-        One-line help.
-    """
-    from ftcontrol.cli.commands.montecarlo import add_common, whole
-
-    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common(p)
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``sweep`` (the protocol: `ftcontrol.cli.commands`)."""
+    options.batch(p)
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...", dest="grid", required=True,
                    help="a dotted setting and its values, e.g. trigger.eta=0.1,0.2 (repeat for more axes)")
-    p.add_argument("--runs", type=whole(1), default=1, metavar="N", help="runs per grid point (default: 1)")
-    p.add_argument("--radius", type=float, default=0.0, metavar="R", help="ball of initial states around x0 (default: 0)")
-    return p
+    options.runs(p, "runs per grid point (default: 1)", default=1)
+    options.radius(p, "ball of initial states around x0, >= 0 (default: 0)", default=0.0)
 
 
 def parse_grid(items: list) -> dict:
@@ -80,14 +69,14 @@ def parse_grid(items: list) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the sweep; return the exit code.
+    """Run the sweep.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-        The parsed command line.
+    Returns
+    -------
+    int
+        As `ftcontrol.cli.commands.montecarlo.finish`.
     """
-    from ftcontrol.cli.commands.montecarlo import finish
+    from .montecarlo import finish
     from ftcontrol.batch.sweep import sweep
     from symbolic.problem.file import load_problem
 

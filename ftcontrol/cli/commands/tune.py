@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+from .. import options
+
 EPILOG = """\
 The gains come from closed forms (the Lagrange optimum of the bound); they are
 accepted only if, at the problem's sample time and input limit, `ftcontrol check`
@@ -18,33 +20,16 @@ exit codes: 0 accepted; 1 refused (nothing written); 2 bad input or usage.
 """
 
 
-def add_parser(subparsers, name: str, helptext: str) -> argparse.ArgumentParser:
-    """Register ``tune`` with its options.
-
-    Parameters
-    ----------
-    subparsers : argparse._SubParsersAction
-        The object returned by ``ArgumentParser.add_subparsers``.
-    name : str
-        The subcommand's name (``"tune"`` in `ftcontrol.cli.COMMANDS`).
-    helptext : str
-        One-line help shown in ``ftcontrol --help``.
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The subcommand's parser.
-    """
-    p = subparsers.add_parser(name, help=helptext, description=helptext, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
-    p.add_argument("--settling-time", type=float, required=True, metavar="T", help="budget in seconds for the controller phase")
-    p.add_argument("--bound", choices=("star", "L1"), default="star", help="bound that must meet the budget (default star)")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``tune`` (the protocol: `ftcontrol.cli.commands`)."""
+    options.problem(p)
+    options.settling_time(p, "budget in seconds for the controller phase, > 0", required=True, metavar="T")
+    options.bound(p, "that must meet the budget")
     p.add_argument("--stacked", action="store_true", help="size the gains for one stacked Lyapunov function (N = sum of orders)")
-    p.add_argument("--radius", type=float, default=0.1, metavar="R", help="radius of the falsification ball around x0 (default 0.1)")
-    p.add_argument("--falsify-runs", type=int, default=32, metavar="N", help="simulations of the falsification, >= 8 (default 32)")
-    p.add_argument("--out", metavar="NEW.toml", default=None, help="write the tuned problem here (default: print the gains)")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file (default: refuse it)")
-    return p
+    options.radius(p, "radius of the falsification ball around x0, > 0 (default 0.1)", default=0.1, allowed=options.POSITIVE)
+    options.runs(p, "simulations of the falsification, >= 8 (default 32)", low=8, default=32, option="--falsify-runs")
+    options.output(p, "write the tuned problem here (default: print the gains)", metavar="NEW.toml",
+                   overwrite="replace an existing --out file (default: refuse it)")
 
 
 def tuned_text(problem, res) -> str:
@@ -86,22 +71,11 @@ def tuned_text(problem, res) -> str:
 def run(args: argparse.Namespace) -> int:
     """Tune, test on the loop that runs, print; write ``--out`` only when accepted.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Parsed arguments of the parser made by `add_parser`.
-
     Returns
     -------
     int
         0 when the proposal is accepted, 1 when it is refused (then nothing is
         written and the smallest accepted budget is printed).
-
-    Raises
-    ------
-    symbolic.errors.InputError
-        For a bad problem file, budget or ``--out`` (`ftcontrol.cli.main` maps it
-        to exit code 2).
     """
     from ftcontrol.tuning import evaluate, smallest_budget
     from symbolic.problem.file import load_problem, loads_problem
@@ -112,13 +86,6 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         from ..paths import OutputPlan
 
-        from pathlib import Path
-
-        from symbolic.errors import InputError
-
-        parent = Path(args.out).parent
-        if not parent.is_dir():
-            raise InputError("--out", f"the directory {parent} does not exist")
         out = OutputPlan(overwrite=args.overwrite, inputs=[args.problem]).file(args.out, "--out")  # before any work
     lt = evaluate(problem, args.settling_time, bound=args.bound, stacked=args.stacked, radius=args.radius, runs=args.falsify_runs)
     res = lt.result
