@@ -63,3 +63,21 @@ def test_diverged_run_exit_1(tmp_path, capsys):
     path.write_text(DI.replace('"0.5*sin(3*t)"', '"1000*t"') + "saturation = 1.0\ndivergence_bound = 50.0\n")
     assert main(["simulate", str(path)]) == 1
     assert "diverged" in capsys.readouterr().err
+
+
+def test_a_time_not_reached_names_the_horizon_not_never(problem_file, capsys):
+    # Review finding: observer_convergence_time printed "never" beside status ok. With the
+    # time-varying D = 0.5 sin(3t) the FTDO error is ultimately bounded, not convergent
+    # (errata B7): within the 1 s horizon the 5 % band is not held to the end.
+    from ftcontrol.simulation import simulate
+    from symbolic.problem_file import load_problem
+
+    res = simulate(load_problem(problem_file))
+    assert res.status == "ok" and res.metrics()["observer_convergence_time"] is None
+    err = abs(res.dhat - res.disturbance)[0]
+    assert err[-1] > 0.05 * abs(res.disturbance).max()  # outside the band at the end: really not reached
+    assert main(["simulate", str(problem_file)]) == 0
+    out = capsys.readouterr().out
+    line = next(ln for ln in out.splitlines() if ln.startswith("observer_convergence_time"))
+    assert "not reached within the horizon 1 s" in line and "errata B7" in line
+    assert "never" not in out

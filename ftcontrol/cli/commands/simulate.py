@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import Optional
 
 from .. import options
 
@@ -31,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def _fmt(value) -> str:
     if value is None:
-        return "never"
+        return "none"
     if isinstance(value, float):
         return f"{value:.6g}"
     if isinstance(value, list):
@@ -39,19 +40,37 @@ def _fmt(value) -> str:
     return str(value)
 
 
-def metrics_table(metrics: dict) -> str:
+def _missing(key: str, metrics: dict, horizon: Optional[float]) -> str:
+    """What a metric of ``None`` means for this run, in words (never a bare "never")."""
+    within = f" within the horizon {horizon:g} s" if horizon is not None else " within the run"
+    if metrics.get("status") not in (None, "ok") and key in ("settling_time", "observer_convergence_time"):
+        return f"none (the run stopped: {metrics.get('status')})"
+    if key == "settling_time":
+        return f"not reached{within} (|e1| is outside settle_band at the end)"
+    if key == "observer_convergence_time":
+        return (f"not reached{within} (|Dhat - D| <= 5 % of sup|D| does not hold to the end; with a time-varying D "
+                "the FTDO error is ultimately bounded, not convergent, errata B7)")
+    if key in ("mean_inter_event", "min_inter_event"):
+        return "none (fewer than two events)"
+    return "none"
+
+
+def metrics_table(metrics: dict, horizon: Optional[float] = None) -> str:
     """The metrics as aligned ``key  value`` lines (the histogram summarised).
 
     Parameters
     ----------
     metrics : dict
         As `SimulationResult.metrics` returns.
+    horizon : float, optional
+        The simulated duration in seconds: a time not reached is reported as
+        "not reached within the horizon ... s", with the reason.
     """
     rows = []
     for key, value in metrics.items():
         if key == "inter_event_histogram":
             value = f"{len(value['counts'])} bins" if value["counts"] else "none"
-        rows.append((key, _fmt(value)))
+        rows.append((key, _missing(key, metrics, horizon) if value is None else _fmt(value)))
     width = max(len(k) for k, _ in rows)
     return "".join(f"{k.ljust(width)}  {v}\n" for k, v in rows)
 
@@ -110,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps({"metrics": _json_safe(metrics)}, indent=2, allow_nan=False))
     else:
         print(f"{problem.name} / {args.controller}: {result.status} ({result.message})")
-        print(metrics_table(metrics), end="")
+        print(metrics_table(metrics, float(problem.simulation.duration)), end="")
     if out is not None:
         result.save(out / "result")
     if plot is not None:
