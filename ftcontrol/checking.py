@@ -59,4 +59,22 @@ def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), *, run: 
     return check_numbers(problem, mode=mode, ignore=ignore, **options)
 
 
-__all__ = ["check"]
+def verdict_line(report) -> str:
+    """The one-line verdict ``ftcontrol simulate`` prints and `ftcontrol.simulate` stores.
+
+    Parameters
+    ----------
+    report : verification.report.GainReport
+        From `check`.
+
+    Returns
+    -------
+    str
+        ``"verification: certified"`` / ``"conditional"``, or ``"verification:
+        FAILED <ids of the blocking findings>"``.
+    """
+    verdict = report.verdict if report.ok else "FAILED " + ", ".join(f.id for f in report.failures)
+    return f"verification: {verdict}"
+
+
+__all__ = ["check", "verdict_line"]

@@ -262,11 +262,11 @@ def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, contro
     rep = check(problem, bound=bound, sampled=loop_evidence(problem, controller))
     key = "T_star" if bound == "star" else "T_L1"
     bnd = {"name": key, "value": rep.bounds.get(key), "verdict": rep.verdict,
-           "note": "controller-phase bound of `ftcontrol check` (T_obs uncertified); a run settling later is a counterexample; under a box input limit active at t = 0 the bound counts from its release, as in check's S3"}
+           "note": "controller-phase bound of `ftcontrol check` (T_obs uncertified); a run settling later is a counterexample; under an input limit active at t = 0 the bound counts from its release, as in check's S3"}
     replay = problem.replace(simulation=dataclasses.replace(sim, x0=tuple(float(v) for v in worst_x0)))
     settle = _opt(state["settling"][best])
     bnd["limit_active_until"] = None
-    if settle is not None and bnd["value"] is not None and settle > bnd["value"] and sim.saturation:
+    if settle is not None and sim.saturation:  # reported whenever a settled worst run met an input limit
         bnd["limit_active_until"] = _release(eng, replay, controller, worst_x0)
     return FalsifyResult(worst_x0, _opt(state["settling"][best]), state["status"][best], float(state["scores"][best]), state["used"],
                          state["history"], np.asarray(state["scores"]), bnd, replay)
@@ -316,7 +316,7 @@ class _Budget:
 
 
 def _release(eng, replay, controller: str, x0: np.ndarray) -> Optional[float]:
-    """When a box input limit active at ``t = 0`` releases on the worst run (None otherwise).
+    """When an input limit (box, norm or thrust-tilt) active at ``t = 0`` releases on the worst run (None otherwise).
 
     The same numbers as check's S3 row (`ftcontrol.loop_evidence.run_summary`), on the
     engine already compiled (one more run, not a new compilation).
@@ -325,7 +325,7 @@ def _release(eng, replay, controller: str, x0: np.ndarray) -> Optional[float]:
     from .simulation import make_result
 
     summ = run_summary(replay, make_result(replay, controller, eng.model, eng.run(x0)))
-    if summ["limit_kind"] == "box" and summ["saturated_at_start"] and summ["saturation_release"]:
+    if summ["saturated_at_start"] and summ["saturation_release"]:
         return float(summ["saturation_release"])
     return None
 

@@ -28,7 +28,7 @@ from typing import Optional
 import numpy as np
 
 #: Bumped when the content of the evidence changes (old cache entries are ignored).
-VERSION = 2
+VERSION = 3
 
 
 def _finite(x) -> Optional[float]:
@@ -36,7 +36,7 @@ def _finite(x) -> Optional[float]:
     return x if math.isfinite(x) else None
 
 
-def at_initial_state(problem, controller: str = "proposed") -> dict:
+def at_initial_state(problem, controller: str = "proposed", model=None) -> dict:
     """Errors and command at ``t = 0``, ``x = x0`` from the control law (no compilation).
 
     Parameters
@@ -45,6 +45,9 @@ def at_initial_state(problem, controller: str = "proposed") -> dict:
         The problem; ``simulation.x0`` is the state.
     controller : str
         A name of `ftcontrol.controllers.CONTROLLERS`.
+    model : LoopModel, optional
+        The loop of ``problem`` and ``controller``, already built (`ftcontrol.simulate`
+        has it); default: built here.
 
     Returns
     -------
@@ -57,7 +60,7 @@ def at_initial_state(problem, controller: str = "proposed") -> dict:
 
     from .simulation import build_loop
 
-    model = build_loop(problem, controller)
+    model = model if model is not None else build_loop(problem, controller)
     x0 = np.asarray(model.x0, dtype=float)
     c0 = model.c_init(x0) if model.c_init is not None else ca.DM.zeros(model.nc, 1)
     v, e1, en, _ = (np.asarray(o, dtype=float).ravel() for o in model.law(0.0, x0, np.zeros(model.m), c0))
@@ -139,18 +142,41 @@ def run_summary(problem, res) -> dict:
     return out
 
 
-def _limited(problem, u: np.ndarray) -> np.ndarray:
-    """Per tick: is the input limit active? (box limits: some ``|u_i|`` at its limit).
+#: Relative tolerance of "at the limit": the saturation puts the applied input on the
+#: boundary of the admissible set exactly when it acts (it is a projection onto that set).
+LIMIT_TOL = 1e-9
 
-    For the norm and thrust-tilt limits the applied input alone does not tell
-    whether the limit acted, so no tick is flagged (the report says it did not
-    determine it; see ``limit_kind``).
+
+def _limited(problem, u: np.ndarray) -> np.ndarray:
+    """Per tick: is the input limit active, i.e. did the saturation change the command?
+
+    Every limit here maps a command outside the admissible set onto its boundary
+    and leaves one inside unchanged, so the limit acted at a tick exactly when the
+    applied input lies on the boundary (within `LIMIT_TOL`): for ``"box"`` some
+    ``|u_i| = s_i``; for ``"norm"`` ``||u|| = s_1``; for ``"thrust-tilt"`` the thrust
+    ``T = ||u|| = s_1`` or a roll/pitch command ``|phi|``, ``|theta|`` (recovered from the
+    force as the actuator does, `ftcontrol.simulation.actuator.saturate_thrust_tilt`)
+    at ``tilt_limit``. Comparing the applied input with ``u*`` instead would count the
+    trigger's held command (and a delay) as saturation.
     """
     s = problem.simulation
-    if not s.saturation or getattr(s, "saturation_kind", "box") != "box":
-        return np.zeros(u.shape[1], dtype=bool)
+    u = np.asarray(u, dtype=float)
+    if not s.saturation or u.size == 0:
+        return np.zeros(u.shape[1] if u.ndim == 2 else 0, dtype=bool)
     lim = np.asarray(s.saturation, dtype=float).reshape(-1, 1)
-    return np.any(np.abs(u) >= lim * (1 - 1e-9), axis=0)
+    at = 1 - LIMIT_TOL
+    kind = getattr(s, "saturation_kind", "box")
+    if kind == "box":
+        return np.any(np.abs(u) >= lim * at, axis=0)
+    thrust = np.linalg.norm(u, axis=0)
+    active = thrust >= float(lim[0, 0]) * at
+    if kind == "thrust-tilt" and s.tilt_limit is not None:
+        safe = np.where(thrust > 0, thrust, 1.0)
+        phi = np.arcsin(np.clip(-u[1] / safe, -1.0, 1.0))
+        theta = np.arctan2(u[0], u[2])
+        tilt = float(s.tilt_limit) * at
+        active |= (thrust > 0) & ((np.abs(phi) >= tilt) | (np.abs(theta) >= tilt))
+    return active
 
 
 def _cache_file(problem, controller: str):
@@ -163,7 +189,7 @@ def _cache_file(problem, controller: str):
     return root / f"evidence-v{VERSION}-{controller}-{problem_hash(problem)[:32]}.json"
 
 
-def loop_evidence(problem, controller: str = "proposed", run: bool = True, result=None) -> dict:
+def loop_evidence(problem, controller: str = "proposed", run: bool = True, result=None, model=None) -> dict:
     """The numbers `verification.check` takes as ``sampled=``: `at_initial_state` and `nominal_run`.
 
     Parameters
@@ -178,6 +204,8 @@ def loop_evidence(problem, controller: str = "proposed", run: bool = True, resul
     result : ftcontrol.result.SimulationResult, optional
         The nominal run, already made (`ftcontrol.explore` simulates anyway): its
         `run_summary` is used instead of running (or reading the cache) again.
+    model : LoopModel, optional
+        The loop, already built (see `at_initial_state`).
 
     Returns
     -------
@@ -185,7 +213,7 @@ def loop_evidence(problem, controller: str = "proposed", run: bool = True, resul
         ``sample_time``, ``channels`` (see `at_initial_state`) and ``run`` (see
         `nominal_run`, or None).
     """
-    ev = {"version": VERSION, "sample_time": float(problem.simulation.sample_time), **at_initial_state(problem, controller), "run": None}
+    ev = {"version": VERSION, "sample_time": float(problem.simulation.sample_time), **at_initial_state(problem, controller, model), "run": None}
     if not run:
         return ev
     if result is not None:

@@ -336,9 +336,6 @@ def _limit_findings(run: dict) -> list[Finding]:
     kind = run.get("limit_kind")
     if kind is None:
         return []
-    if kind != "box":
-        return [Finding("S3", "conditional", None, "input limit inactive", None, eq, "necessary",
-                        f"a {kind} input limit is declared; whether it acts is not determined from the applied input, and the bound assumes it does not")]
     if run.get("saturated_at_end"):
         return [Finding("S3", "fail", None, "input limit releases", None, eq, "necessary",
                         "the input limit is still active at the end of the nominal run: the unsaturated certificate never applies")]

@@ -321,16 +321,18 @@ def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", 
 
 
 # ---------------------------------------------------------------------------- result
-def _verdict(problem: Problem) -> str:
-    try:
-        from verification.report import check
-    except ImportError:  # pragma: no cover
-        return "verification: not available"
-    report = check(problem)
-    if report.ok:
-        # Analytic rows only here (the sampled loop is examined by `ftcontrol check`), so at best conditional.
-        return f"verification: {report.verdict} ({len(report.findings)} findings, none blocking; sampled loop not examined here)"
-    return "verification: FAILED " + ", ".join(f.id for f in report.failures)
+def _verdict(problem: Problem, controller: str, result: SimulationResult, nominal: bool, model: LoopModel) -> str:
+    """The verdict line of `ftcontrol.check` on the loop that ran (``ftcontrol check``'s verdict).
+
+    ``nominal``: the run is the problem's own nominal loop (nominal parameters, the
+    default hold and vector math, every tick recorded, compiled), so it is the
+    nominal run of check's S2.run and is summarised instead of run again; any other
+    run leaves check to make (or read from its cache) the nominal run itself.
+    """
+    from ..checking import check, verdict_line
+    from ..loop_evidence import loop_evidence
+
+    return verdict_line(check(problem, controller=controller, sampled=loop_evidence(problem, controller, result=result if nominal else None, model=model)))
 
 
 def simulate(problem: Problem, controller: str = "proposed", **overrides) -> SimulationResult:
@@ -389,10 +391,13 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
                                                          first_tick_at(s.metrics_from, model.sample_time))
     rec = eng.run(s.x0, p, record=record, vector_math=vector_math, summary=summary)
     math = eng.kernel(vector_math).math
-    return make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, parameters=p, info={"hold": hold_name, "compiled": eng.compiled,
-                       "verification": _verdict(problem) if opts.get("verify", True) else None,
-                       "trigger": dataclasses.asdict(eng.model.trigger.settings), "vector_math": math},
-                       summary=summary, every=record_every(record))
+    res = make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, parameters=p, info={"hold": hold_name, "compiled": eng.compiled,
+                      "verification": None, "trigger": dataclasses.asdict(eng.model.trigger.settings), "vector_math": math},
+                      summary=summary, every=record_every(record))
+    if opts.get("verify", True):
+        nominal = p is None and hold == "u" and record == "all" and vector_math == "libmvec" and eng.compiled
+        res.info["verification"] = _verdict(problem, controller, res, nominal, model)
+    return res
 
 
 def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, seed=None, info=None, digest: Optional[str] = None,

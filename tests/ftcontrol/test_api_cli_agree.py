@@ -65,3 +65,32 @@ def test_nominal_run_that_never_settles_fails():
     assert row.status == "fail" and rep.verdict == "failed" and not rep.ok
     assert "does not settle" in row.message and "10 s" in row.message and row.value > problem.simulation.settle_band
     assert ftcontrol.check(base).verdict != "failed"  # its own x0 settles
+
+
+def test_simulate_reports_the_verdict_check_gives_for_that_loop(tmp_path, capsys):
+    # Review finding: simulate() used the numbers-only check (no S2.run), so on this start,
+    # whose loop never settles, it said 'conditional' while `ftcontrol check` said failed.
+    import dataclasses
+
+    import ftcontrol
+    from ftcontrol.checking import verdict_line
+    from ftcontrol.cli import main
+
+    base = ftcontrol.load_problem("quadrotor")
+    x0 = (2.0834, -0.198082, -0.362239, 0.0967359, 1.13402, -0.0360463)
+    problem = base.replace(simulation=dataclasses.replace(base.simulation, x0=x0))
+    rep = ftcontrol.check(problem)
+    assert rep.verdict == "failed" and "S2.run" in {f.id for f in rep.failures}
+    res = ftcontrol.simulate(problem)
+    assert res.info["verification"] == verdict_line(rep) == "verification: FAILED " + ", ".join(f.id for f in rep.failures)
+    # an override is the loop that runs, too: the shipped x0 through simulate(x0=...) is judged as check judges it
+    moved = ftcontrol.simulate(base, x0=x0, record=10)  # a thinned record: check makes its own nominal run
+    assert moved.info["verification"] == res.info["verification"]
+    assert ftcontrol.simulate(base).info["verification"] == verdict_line(ftcontrol.check(base))
+    # and `ftcontrol simulate` prints the same line
+    from symbolic.problem.file import write_problem
+
+    path = write_problem(tmp_path / "start.toml", problem)
+    capsys.readouterr()
+    assert main(["simulate", str(path), "--format", "json"]) == 0  # it runs; the verdict is reported, not enforced
+    assert capsys.readouterr().err.splitlines()[0] == res.info["verification"]

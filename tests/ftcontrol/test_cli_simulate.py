@@ -70,7 +70,7 @@ def test_a_time_not_reached_names_the_horizon_not_never(problem_file, capsys):
     # time-varying D = 0.5 sin(3t) the FTDO error is ultimately bounded, not convergent
     # (errata B7): within the 1 s horizon the 5 % band is not held to the end.
     from ftcontrol.simulation import simulate
-    from symbolic.problem_file import load_problem
+    from symbolic.problem.file import load_problem
 
     res = simulate(load_problem(problem_file))
     assert res.status == "ok" and res.metrics()["observer_convergence_time"] is None

@@ -103,3 +103,31 @@ def test_bound_counts_from_the_limit_release_as_in_check(tmp_path):
     again = subprocess.run([sys.executable, "-m", "ftcontrol", "falsify", "manipulator", "--runs", "16", "--out", str(out)],
                            capture_output=True, text=True, cwd=ROOT, env=dict(os.environ), timeout=300)
     assert again.returncode == 2 and "--overwrite" in again.stderr
+
+
+def test_thrust_tilt_limit_release_counts_as_for_a_box_limit():
+    # Review finding: the release shift (bound counted from the release of an input limit active
+    # at t = 0) was applied only to box limits; the quadrotor's thrust-tilt limit got none and
+    # check's S3 said its activity was "not determined".
+    import ftcontrol
+    from ftcontrol.simulation import build_loop, simulate
+
+    quad = load_problem("quadrotor")
+    assert quad.simulation.saturation_kind == "thrust-tilt" and quad.simulation.delay == 0
+    r = falsify(quad, radius=0.1, runs=16, seed=0)
+    release = r.bound["limit_active_until"]
+    assert r.status == "ok" and release is not None and not r.counterexample
+    # Independent of the boundary rule: at a tick where every channel transmits (no delay) the
+    # applied force is the saturated image of the unsaturated command input_map(x, u*); the limit
+    # acts there exactly when the two differ. It acts at t = 0 and last just before the release.
+    res = simulate(r.problem, verify=False)
+    model = build_loop(r.problem)
+    ev = np.flatnonzero(res.events.all(axis=0))
+    cmd = np.column_stack([np.asarray(model.input_map(t, x, v), dtype=float).ravel()
+                           for t, x, v in zip(res.time[ev], res.states[:, ev].T, res.u_star[:, ev].T)])
+    differs = np.linalg.norm(res.inputs[:, ev] - cmd, axis=0) > 1e-9 * np.maximum(1.0, np.linalg.norm(cmd, axis=0))
+    assert ev[0] == 0 and differs[0]
+    last = ev[differs][-1] * res.sample_time
+    assert last < release <= res.time[ev[np.flatnonzero(ev > ev[differs][-1])[0]]] + 1e-12  # released before the next event
+    s3 = ftcontrol.check(r.problem)["S3"]
+    assert s3.status == "conditional" and f"t = {release:.6g} s" in s3.message

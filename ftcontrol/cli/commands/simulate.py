@@ -104,8 +104,7 @@ def run(args: argparse.Namespace) -> int:
     from ftcontrol.result import _json_safe
     from ftcontrol.simulation import simulate
     from symbolic.problem.file import load_problem
-    from ftcontrol.loop_evidence import loop_evidence
-    from verification.report import check
+    from ftcontrol.checking import check, verdict_line
 
     check_controller_name(args.controller)
     problem = load_problem(args.problem)
@@ -116,14 +115,15 @@ def run(args: argparse.Namespace) -> int:
 
     check_recorded_run(problem, problem.source)  # before allocating the record
     # The verdict on the loop that runs (sampled-data rows included), before any output exists.
-    report = check(problem, sampled=loop_evidence(problem))
-    verdict = report.verdict if report.ok else "FAILED " + ", ".join(f.id for f in report.failures)
-    print(f"verification: {verdict}", file=sys.stderr)
+    # The same report and line as `ftcontrol.simulate` gives for this controller's loop.
+    report = check(problem, controller=args.controller)
+    line = verdict_line(report)
+    print(line, file=sys.stderr)
     if args.strict and not report.ok:
         print("ftcontrol simulate: --strict: not simulating a problem whose verdict is failed (see `ftcontrol check`)", file=sys.stderr)
         return 1
     result = simulate(problem, args.controller, verify=False)
-    result.info["verification"] = f"verification: {verdict}"
+    result.info["verification"] = line
     metrics = result.metrics()
     if args.fmt == "json":
         print(json.dumps({"metrics": _json_safe(metrics)}, indent=2, allow_nan=False))
