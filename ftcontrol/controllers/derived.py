@@ -64,8 +64,13 @@ def fixed_time_law(problem, controller_settings, name: str) -> tuple:
     from symbolic.design.backstepping import derive_channels
     from symbolic.codegen.laws import law_functions
 
+    from symbolic.problem.setup_values import check_law
+
     laws = derive_channels(problem.replace(controller=controller_settings))
     funcs = [law_functions(law) for law in laws]
+    x_start = problem.simulation.x0 or (0.0,) * len(problem.plant.states)
+    for law, lf, idx in zip(laws, funcs, problem.plant.channel_state_index):  # before compiling: a singular u* at x0
+        check_law(lf, [x_start[i] for i in idx], law.plant.name, problem.source, law.plant.states)
     per_channel, nc_list, warns = [], [], []
     x0 = ca.SX.sym("x0", len(problem.plant.states))
     c0 = []

@@ -215,7 +215,9 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
         What the actuator holds (see `ftcontrol.simulation.actuator`).
     """
     from symbolic.codegen.laws import expr_function
+    from symbolic.problem.setup_values import check_problem
 
+    check_problem(problem)  # problems built in Python too: a term singular at the start is refused, not run
     plant = problem.plant
     t = plant.time
     xs, us, ds, vs = list(plant.states), list(plant.inputs), list(plant.disturbances), list(plant.channel_inputs)

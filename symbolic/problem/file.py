@@ -157,7 +157,11 @@ def loads_problem(text: str, source: str = "<string>") -> Problem:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError("toml", f"not valid TOML ({_toml_message(exc, text)})", source) from None
-    return _Reader(source).problem(raw)
+    problem = _Reader(source).problem(raw)
+    from .setup_values import check_problem
+
+    check_problem(problem)  # a term singular where the run starts is bad input, named at its field
+    return problem
 
 
 def _toml_message(exc: Exception, text: str) -> str:

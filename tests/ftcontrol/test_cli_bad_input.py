@@ -49,5 +49,7 @@ def test_montecarlo_refuses_bad_execution_options(tmp_path, extra, word, capsys)
 def test_a_law_that_is_non_finite_at_the_first_tick_reports_instead_of_crashing(tmp_path, capsys):
     bad = tmp_path / "nan.toml"
     bad.write_text('[plant]\nstates = ["x1", "x2"]\ninput = "u"\nf = ["0", "log(x1 - 1)"]\n[simulation]\nduration = 0.1\nx0 = [0.5, 0.0]\n')
-    assert main(["simulate", str(bad), "--format", "json"]) == 1
-    assert '"status": "non-finite"' in capsys.readouterr().out
+    # log(x1 - 1) at x1(0) = 0.5 is refused at set-up now (symbolic.problem.setup_values), naming the field
+    assert main(["simulate", str(bad), "--format", "json"]) == 2
+    err = capsys.readouterr().err
+    assert "plant.f[1]: 'log(x1 - 1)' is not finite at x1 = 0.5, x2 = 0 (x0, t = 0)" in err and "Traceback" not in err

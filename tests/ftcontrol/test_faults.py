@@ -31,9 +31,19 @@ def run(f2="0", ref="sin(t)", T=2.0, x0=0.0, extra=""):
 
 
 def test_a_non_finite_reference_is_named():
-    res = run(ref="log(1.5 - t)")
+    # A reference whose value is not finite within the run is refused at set-up
+    # (symbolic.problem.setup_values samples [0, duration]) ...
+    import pytest
+
+    from symbolic.errors import InputError
+
+    with pytest.raises(InputError, match=r"reference\.y: 'log\(1\.5 - t\)' is not finite at t = 1\.5 s"):
+        run(ref="log(1.5 - t)")
+    # ... one with finite values but a derivative that is not (atan(inf) = pi/2 at t = 1.5 s,
+    # its derivative inf/inf) runs into it and the fault names the reference and the order.
+    res = run(ref="atan(1/(1.5 - t))")
     assert res.status == "non-finite"
-    assert res.message.startswith("reference.y = 'log(1.5 - t)' is -inf at t = 1.5 s")
+    assert res.message.startswith("reference.y = 'atan(1/(1.5 - t))' (its derivative of order 1) is nan at t = 1.5 s")
 
 
 def test_a_non_finite_plant_field_is_named_with_time_and_state():

@@ -130,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
     from symbolic.codegen.laws import emit_c, stacked_u_star
     from symbolic.errors import DerivationError
     from symbolic.problem.file import load_problem
+    from symbolic.problem.setup_values import check_law
 
     problem = load_problem(args.problem)
     if args.emit_c is not None:  # before deriving: a bad --emit-c must cost nothing
@@ -140,8 +141,11 @@ def run(args: argparse.Namespace) -> int:
     laws: List[Any] = []
     sympy_laws: List[Any] = []
     lines = [f"problem {problem.name}" + (f" ({problem.source})" if problem.source else ""), f"channels: {len(plant.channels)}"]
+    x_start = problem.simulation.x0 or (0.0,) * len(plant.states)
     for j in range(len(plant.channels)):
         fns, law, channel_lines = _derive_channel(args, problem, j)
+        ch = plant.channels[j]  # before any C is emitted: the derived u* must be finite at x0
+        check_law(fns, [x_start[i] for i in plant.channel_state_index[j]], ch.name, problem.source, ch.states)
         laws.append(fns)
         sympy_laws.extend([law] if law is not None else [])
         lines.extend(channel_lines)
