@@ -177,6 +177,23 @@ def _plain(obj):
     return obj
 
 
+def section(title: str, table: tuple, *paragraphs: str) -> list:
+    """Lines of a report section: ``## title``, the paragraphs, then the table, each followed by a blank line.
+
+    Parameters
+    ----------
+    title : str
+    table : tuple
+        ``(header, rows)`` of `markdown_table`.
+    *paragraphs : str
+        Text before the table.
+    """
+    lines = [f"## {title}", ""]
+    for text in paragraphs:
+        lines += [text, ""]
+    return lines + [markdown_table(*table), ""]
+
+
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
     """A GitHub-flavoured Markdown table; numbers through `fmt`.
 
@@ -270,4 +287,4 @@ def comparison_rows(values: Sequence[PaperValue], ours: dict, reason: Callable[[
     return rows
 
 
-__all__ = ["Artefacts", "COMPARE_HEADER", "INDEX_HEADER", "index_header", "index_rows", "comparison_rows", "fmt", "markdown_table", "progress"]
+__all__ = ["Artefacts", "COMPARE_HEADER", "INDEX_HEADER", "index_header", "index_rows", "comparison_rows", "fmt", "markdown_table", "progress", "section"]

@@ -15,7 +15,7 @@ import numpy as np
 from symbolic.problem.file import load_problem
 
 from . import ablations, figures, observer_search
-from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
+from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress, section
 from .paper_values import PaperValue, values_for
 from .runs import CONTROLLERS, PAPER_SIGN, commanded_inputs, observer_error, run, steady_state_error
 
@@ -74,7 +74,7 @@ def ours_values(results: dict, duration: float) -> dict:
 
 
 def _measured(abl: dict, pv: PaperValue) -> str:
-    """The ablation result that names the measured cause of one gap (empty without ablations)."""
+    """The ablation run that names the measured cause of one gap, appended to `_reason` (empty without ablations)."""
     c, k = pv.controller, pv.metric
     if not abl:
         return ""
@@ -94,20 +94,8 @@ def _measured(abl: dict, pv: PaperValue) -> str:
     return ""
 
 
-def reason(pv: PaperValue, abl: Optional[dict] = None) -> str:
-    """Why our value differs from the paper's, for one manipulator number.
-
-    Parameters
-    ----------
-    pv : PaperValue
-    abl : dict, optional
-        `ablations.ablate` results; when given, the reason quotes the run that
-        isolates the cause.
-    """
-    return _reason(pv) + _measured(abl or {}, pv)
-
-
 def _reason(pv: PaperValue) -> str:
+    """Why our value of one manipulator number differs from the paper's."""
     c, k = pv.controller, pv.metric
     if k == "settling_time":
         return ("first time after which |e1| stays inside the settle band on both joints (the paper does not define its criterion); "
@@ -168,22 +156,18 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
 
     Parameters
     ----------
-    out : str or path-like
-        Output directory (created).
-    quick : bool
-        4 s instead of the problem's 10 s (for tests); the report says so.
-    progress_bar : bool
-        Show progress bars.
+    out, quick, progress_bar
+        As `ftcontrol.reproduction.run_experiment`; ``quick`` runs 4 s instead of the
+        problem's 10 s (for tests), and the report says so.
 
     Returns
     -------
     dict
-        ``{"metrics": ..., "ours": ..., "report": Path}``.
+        ``{"metrics": ..., "ours": ..., "report": Path, "observer": ...}``.
     """
     art = Artefacts(out)
     problem = load_problem("manipulator")
-    sim = problem.simulation
-    duration = 4.0 if quick else float(sim.duration)
+    duration = 4.0 if quick else float(problem.simulation.duration)
     results, ran = {}, {}
     for name in progress(RUNS, len(RUNS), "manipulator runs", progress_bar):
         results[name], ran[name] = run(problem, name, duration=duration)
@@ -191,15 +175,35 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
     art.json("metrics.json", metrics)
     ours = ours_values(results, duration)
     art.json("ours.json", ours)
+    tabs = _run_tables(art, results, ran, metrics, ours)
+    obs_rows, obs_data = _observer_study(problem, quick, progress_bar)
+    tabs["observer"] = _table(art, "observer", OBSERVER_HEADER, obs_rows)
+    abl = ablations.ablate(problem, ablations.MANIPULATOR, duration, compiled=False if quick else None, show=progress_bar)
+    art.json("ablations.json", abl)
+    tabs["ablations"] = _table(art, "ablations", ablations.header("rad", "N m"), ablations.rows(ablations.MANIPULATOR, abl))
+    grid, found = _observer_search(art, problem, duration, quick, metrics, tabs)
+    _figures(art, problem, results, ran)
+    lines = _report(problem, duration, quick, results, metrics, ours, abl, tabs) + _search_section(problem, grid, found, tabs)
+    report = art.text("report.md", "\n".join(lines))
+    return {"metrics": metrics, "ours": ours, "report": report, "observer": obs_data}
 
-    # Table 5 for every run.
+
+#: Header of the observer-accuracy table (`_observer_study`).
+OBSERVER_HEADER = ("case", "joint", "k1", "k2", "sup |D|", "sup |D - D-hat|", "RMS D", "RMS (D - D-hat)")
+
+
+def _table(art: Artefacts, stem: str, header: tuple, rows: list) -> tuple:
+    """Write a table and keep ``(header, rows)`` for the report."""
+    art.table(stem, header, rows)
+    return header, rows
+
+
+def _run_tables(art: Artefacts, results: dict, ran: dict, metrics: dict, ours: dict) -> dict:
+    """Table 5 for every run, the trigger-sign comparison and the performance indices."""
     t5_keys = ("settling_time", "rms_error_q1", "rms_error_q2", "peak_input", "energy", "events", "update_reduction", "mean_inter_event")
     t5_header = ("controller", "settling [s]", "RMS e1 q1 [rad]", "RMS e1 q2 [rad]", "peak |tau| [N m]", "energy [N^2 m^2 s]",
                  "events", "update reduction [%]", "mean inter-event [s]")
-    t5_rows = [(n, *[ours[f"{n}|{k}"] for k in t5_keys]) for n in RUNS]
-    art.table("table5", t5_header, t5_rows)
-
-    # Trigger sign side by side.
+    tabs = {"table5": _table(art, "table5", t5_header, [(n, *[ours[f"{n}|{k}"] for k in t5_keys]) for n in RUNS])}
     ts_header = ("run", "theta sign", "events", "update reduction [%]", "min theta", "samples with theta < 0", "settling [s]")
     ts_rows = []
     for n in ("proposed", PAPER_SIGN, "set-ft"):
@@ -207,22 +211,13 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         sign = ran[n].trigger.sign if n != "set-ft" else "none (static)"
         ts_rows.append((n, sign, metrics[n]["events"], metrics[n]["update_reduction"], float(r.theta.min()),
                         int(np.sum(np.any(r.theta < 0, axis=0))), metrics[n]["settling_time"]))
-    art.table("trigger_sign", ts_header, ts_rows)
+    tabs["trigger_sign"] = _table(art, "trigger_sign", ts_header, ts_rows)
+    tabs["indices"] = _table(art, "indices", index_header("rad", "N m"), index_rows(metrics, ["q1", "q2"], ["tau1", "tau2"]))
+    return tabs
 
-    idx_header = index_header("rad", "N m")
-    idx_rows = index_rows(metrics, ["q1", "q2"], ["tau1", "tau2"])
-    art.table("indices", idx_header, idx_rows)
 
-    obs_header = ("case", "joint", "k1", "k2", "sup |D|", "sup |D - D-hat|", "RMS D", "RMS (D - D-hat)")
-    obs_rows, obs_data = _observer_study(problem, quick, progress_bar)
-    art.table("observer", obs_header, obs_rows)
-
-    abl = ablations.ablate(problem, ablations.MANIPULATOR, duration, compiled=False if quick else None, show=progress_bar)
-    art.json("ablations.json", abl)
-    abl_header = ablations.header("rad", "N m")
-    abl_rows = ablations.rows(ablations.MANIPULATOR, abl)
-    art.table("ablations", abl_header, abl_rows)
-
+def _observer_search(art: Artefacts, problem, duration: float, quick: bool, metrics: dict, tabs: dict) -> tuple:
+    """The FTDO gain search (`observer_search.search`): its JSON, table and figure; ``(grid, found)``."""
     grid = (observer_search.A_GRID[::3], observer_search.B_GRID[::3]) if quick else (observer_search.A_GRID, observer_search.B_GRID)
     found = observer_search.search(problem, duration, grid=grid, compiled=False if quick else None)
     art.json("observer_search.json", {k: v for k, v in found.items() if k not in ("replay", "results", "base")})
@@ -234,18 +229,22 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
     search_rows += [(f"best #{i + 1} (a = {b['a']:.3g}, b = {b['b']:.3g})", b["l1"], b["l2"], b["l3"], b["l4"],
                      100 * b["replay_relative_error"], 100 * b["closed_loop_relative_error"], b["settling_time"])
                     for i, b in enumerate(found["best"])]
-    art.table("observer_search", search_header, search_rows)
+    tabs["observer_search"] = _table(art, "observer_search", search_header, search_rows)
     art.figure(observer_search.figure(found), "observer_search")
+    return grid, found
 
-    # Figures.
+
+def _figures(art: Artefacts, problem, results: dict, ran: dict) -> None:
+    """Write the figures of `FIGURES` except the observer search's."""
+    sim = problem.simulation
     p = results["proposed"]
     idx = [ix[0] for ix in problem.plant.channel_state_index]
     labels = ["q1", "q2"]
     art.figure(figures.tracking(results, idx, labels, "rad", "Manipulator: joint tracking (Section 6.3)"), "tracking")
     art.figure(figures.errors(results, labels, "rad", "Manipulator: tracking errors", sim.settle_band), "errors")
     cmd = commanded_inputs(ran["proposed"], "proposed", p)
-    lim = float(sim.saturation[0]) if sim.saturation else None
-    art.figure(figures.inputs(p.time, p.inputs, cmd, ["tau1", "tau2"], "N m", "Manipulator (proposed): torques", lim, t_max=2.0), "torques")
+    art.figure(figures.inputs(p.time, p.inputs, cmd, ["tau1", "tau2"], "N m", "Manipulator (proposed): torques", _limit(sim),
+                              t_max=2.0), "torques")
     art.figure(figures.observer(p, labels, "rad/s^2", "Manipulator (proposed): FTDO estimate vs true D = M(q)^-1 d"), "observer")
     art.figure(figures.triggering({"proposed": p, PAPER_SIGN: results[PAPER_SIGN]}, labels,
                                   "Manipulator: transmission rate and theta (Girard vs paper sign)"), "triggering")
@@ -253,62 +252,55 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
     art.figure(figures.inter_event_histogram({"proposed": p, "set-ft": results["set-ft"]}, p.sample_time,
                                              "Manipulator: inter-event times, DETM vs static trigger"), "inter_event_histogram")
 
-    from verification.report import check
 
-    rep = check(problem)
-    b = rep.bounds
-    paper = values_for("manipulator")
-    cmp_rows = comparison_rows(paper, ours, lambda pv: reason(pv, abl))
-    theta_min = float(results[PAPER_SIGN].theta.min())
-    lines = [
+def _limit(sim) -> Optional[float]:
+    return float(sim.saturation[0]) if sim.saturation else None
+
+
+def _report(problem, duration: float, quick: bool, results: dict, metrics: dict, ours: dict, abl: dict, tabs: dict) -> list:
+    """``report.md`` up to the observer-search section, as lines."""
+    sim = problem.simulation
+    cmp_rows = comparison_rows(values_for("manipulator"), ours, lambda pv: _reason(pv) + _measured(abl, pv))
+    p = results["proposed"]
+    return [
         "# Manipulator (Sections 6.1-6.3): paper vs ftcontrol",
         "",
         f"Problem `manipulator` (Table 3 gains), {fmt(duration)} s at {fmt(sim.sample_time * 1e3)} ms, torque limit "
-        f"{fmt(lim)} N m, q(0) = [{fmt(sim.x0[0])}, {fmt(sim.x0[2])}] rad." + (" **Quick run: shortened horizon; not the paper's setup.**" if quick else ""),
+        f"{fmt(_limit(sim))} N m, q(0) = [{fmt(sim.x0[0])}, {fmt(sim.x0[2])}] rad." + (" **Quick run: shortened horizon; not the paper's setup.**" if quick else ""),
         "Every number in the *ours* column is computed by this run (`ours.json`, derived from `metrics.json`); the *paper* column "
         "is the paper's own (ftcontrol/reproduction/paper_values.py).",
         "",
-        "## Every number the paper reports, beside ours",
-        "",
-        markdown_table(COMPARE_HEADER, cmp_rows),
-        "",
-        "## Table 5 for all runs (ours)",
-        "",
-        markdown_table(t5_header, t5_rows),
-        "",
-        "## Ablations: the measured cause of each difference",
-        "",
-        "Each row changes one modelling choice of the shipped problem, everything else equal (same duration, gains, "
-        "disturbance). The reason column above quotes these runs.",
-        "",
-        markdown_table(abl_header, abl_rows),
-        "",
-        "## Performance indices (ours)",
-        "",
-        "ISE, IAE and ITAE of e1 and the control total variation (the chattering index) over [metrics_from, T]; overshoot "
-        "past the reference after the first crossing, over the whole run (definitions: `ftcontrol.simulation.metrics`). The paper "
-        "reports none of them.",
-        "",
-        markdown_table(idx_header, idx_rows),
-        "",
-        "## Trigger sign: Girard vs the paper's Eq. (28)",
-        "",
-        markdown_table(ts_header, ts_rows),
-        "",
-        f"With the paper's sign theta goes negative (minimum {fmt(theta_min)}), the threshold sigma*theta + eta*e_n^2 drops below zero "
+        *section("Every number the paper reports, beside ours", (COMPARE_HEADER, cmp_rows)),
+        *section("Table 5 for all runs (ours)", tabs["table5"]),
+        *section("Ablations: the measured cause of each difference", tabs["ablations"],
+                 "Each row changes one modelling choice of the shipped problem, everything else equal (same duration, gains, "
+                 "disturbance). The reason column above quotes these runs."),
+        *section("Performance indices (ours)", tabs["indices"],
+                 "ISE, IAE and ITAE of e1 and the control total variation (the chattering index) over [metrics_from, T]; overshoot "
+                 "past the reference after the first crossing, over the whole run (definitions: `ftcontrol.simulation.metrics`). "
+                 "The paper reports none of them."),
+        *section("Trigger sign: Girard vs the paper's Eq. (28)", tabs["trigger_sign"]),
+        f"With the paper's sign theta goes negative (minimum {fmt(float(results[PAPER_SIGN].theta.min()))}), the threshold "
+        f"sigma*theta + eta*e_n^2 drops below zero "
         f"and the loop transmits on more ticks than the static trigger ({metrics[PAPER_SIGN]['events']} vs {metrics['set-ft']['events']}); "
         f"with Girard's sign theta stays >= {fmt(float(p.theta.min()))} and the dynamic trigger transmits least "
         f"({metrics['proposed']['events']}). Errata D1, D2.",
         "",
-        "## Observer accuracy (after metrics_from)",
-        "",
-        markdown_table(obs_header, obs_rows),
-        "",
+        *section("Observer accuracy (after metrics_from)", tabs["observer"]),
         "`verification.tune` tunes the *controller* gains (here: the smallest gains with the same verified T*); the FTDO gains are "
         "unchanged, so its accuracy changes only through the trajectory. With a time-varying D and continuous injection the FTDO "
         "error is ultimately bounded, not zero (errata B7, B10): it cannot track D = M(q)^-1 d exactly with any finite gains, and "
         "faster gains shrink the residual (last rows).",
         "",
+    ]
+
+
+def _search_section(problem, grid: tuple, found: dict, tabs: dict) -> list:
+    """``report.md`` from the observer-search section to the end, as lines."""
+    from verification.report import check
+
+    b = check(problem).bounds
+    return [
         "## Beyond the paper: can the FTDO converge within 0.5 s?",
         "",
         f"The gains (l1, l2) = a (8, 5), (l3, l4) = b (10, 6) were searched on a {len(grid[0])} x {len(grid[1])} log grid: every "
@@ -316,11 +308,11 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         "of the shipped run; candidates inside Theorem 1's window for D_bar = sup|D| = "
         f"{fmt(found['D_bar'])} (errata B6); the best {len(found['best'])} then run in closed loop. "
         f"**{'Reachable' if found['reachable'] else 'Not reached'}**: the smallest closed-loop error after 0.5 s is "
-        f"{fmt(100 * min([b['closed_loop_relative_error'] for b in found['best']] or [float('nan')]))} % of sup|D| "
+        f"{fmt(100 * min([c['closed_loop_relative_error'] for c in found['best']] or [float('nan')]))} % of sup|D| "
         f"(band {fmt(100 * found['band'])} %); Table 3's gains leave {fmt(100 * found['table3']['closed_loop_relative_error'])} % "
         "and lie outside Theorem 1's window for this disturbance.",
         "",
-        markdown_table(search_header, search_rows),
+        markdown_table(*tabs["observer_search"]),
         "",
         "## Verified bound and what it covers",
         "",
@@ -333,8 +325,6 @@ def manipulator(out, quick: bool = False, progress_bar: bool = True) -> dict:
         *[f"- `{stem}.png` / `{stem}.pdf`: {cap}" for stem, cap in FIGURES.items()],
         "",
     ]
-    report = art.text("report.md", "\n".join(lines))
-    return {"metrics": metrics, "ours": ours, "report": report, "observer": obs_data}
 
 
-__all__ = ["RUNS", "FIGURES", "manipulator", "ours_values", "reason"]
+__all__ = ["RUNS", "FIGURES", "manipulator", "ours_values"]

@@ -158,12 +158,9 @@ def monte_carlo(out, quick: bool = False, progress_bar: bool = True, radii=RADII
 
     Parameters
     ----------
-    out : str or path-like
-        Output directory.
-    quick : bool
-        Fewer samples per radius (3 instead of 20) and fewer fine-step checks.
-    progress_bar : bool
-        Show progress bars.
+    out, quick, progress_bar
+        As `ftcontrol.reproduction.run_experiment`; ``quick`` takes 3 samples per
+        radius instead of 20 and fewer fine-step checks.
     radii : sequence of float
         Radii ``R`` of the initial-condition spheres.
     samples : int, optional
@@ -172,7 +169,7 @@ def monte_carlo(out, quick: bool = False, progress_bar: bool = True, radii=RADII
     Returns
     -------
     dict
-        ``{"summary": ..., "bounds": ..., "follows": ..., "report": Path}``.
+        ``{"summary": ..., "fine": ..., "follows": ..., "bounds": ..., "below": ..., "report": Path}``.
     """
     from verification.report import check
 
@@ -180,43 +177,68 @@ def monte_carlo(out, quick: bool = False, progress_bar: bool = True, radii=RADII
     problem = load_problem("manipulator")
     sim = problem.simulation
     n = samples or (3 if quick else 20)
-    n_fine = 2 if quick else 4
     dt = float(sim.sample_time)
-    dt_fine = dt / 50
-    horizon, horizon_fine = 4.0, 1.5
     rep = check(problem)
     b = rep.bounds
     s1 = {f.id: f.value for f in rep.findings if f.id.startswith("S1")}
-    band, residual = float(sim.settle_band), float(b["residual_level"])
+    levels = (float(sim.settle_band), float(b["residual_level"]))
     rng = np.random.default_rng(SEED)
     x0s = {R: initial_states(problem, R, n, rng) for R in radii}
+    summary, raw = _study(problem, x0s, radii, n, dt, levels, progress_bar)
+    fine, follows = _sampling_check(problem, x0s, radii, 2 if quick else 4, dt / 50, levels, raw)
+    header, rows = _tables(art, summary, fine, follows, radii)
+    data = {"summary": summary, "fine": fine, "follows": follows, "bounds": {k: b[k] for k in ("T_star", "T_L1", "T_phi", "phi", "residual_level", "residual_error")},
+            "S1": s1, "sample_time": dt, "fine_sample_time": dt / 50, "samples_per_radius": n, "seed": SEED}
+    art.json("metrics.json", data)
+    art.figure(_figure(summary, fine, radii, b, dt, dt / 50), "settling_vs_radius")
+    nominal = summary["ft-cont/nominal"]
+    below = {R: nominal[R]["t_e1"]["max"] is not None and nominal[R]["t_e1"]["max"] <= b["T_star"] for R in radii}
+    lines = _report(n, dt, b, levels[1], s1, markdown_table(header, rows), summary, fine, follows, below, radii)
+    report = art.text("report.md", "\n".join(lines))
+    return {"summary": summary, "fine": fine, "follows": follows, "bounds": data["bounds"], "below": below, "report": report}
+
+
+#: Horizons of the study and of its fine-step check, in seconds.
+HORIZON, HORIZON_FINE = 4.0, 1.5
+
+
+def _study(problem, x0s: dict, radii, n: int, dt: float, levels: tuple, show: bool) -> tuple:
+    """Every law and case over every radius: ``(summary, raw)`` settle times (`settle_times`)."""
     summary, raw = {}, {}
     jobs = [(law, case) for law in LAWS for case in CASES]
-    for law, case in progress(jobs, len(jobs), "monte carlo", progress_bar):
-        eng = _engine(problem, law, case, dt, horizon)
-        stack = np.vstack([x0s[R] for R in radii])
-        recs = eng.run_batch(stack)
-        per = [settle_times(eng, r, band, residual) for r in recs]
+    for law, case in progress(jobs, len(jobs), "monte carlo", show):
+        eng = _engine(problem, law, case, dt, HORIZON)
+        recs = eng.run_batch(np.vstack([x0s[R] for R in radii]))
+        per = [settle_times(eng, r, *levels) for r in recs]
         key = f"{law}/{case}"
-        raw[key] = {}
-        summary[key] = {}
+        raw[key], summary[key] = {}, {}
         for i, R in enumerate(radii):
             chunk = per[i * n:(i + 1) * n]
             raw[key][R] = chunk
-            summary[key][R] = {"t_e1": _summary([c["t_e1"] for c in chunk], horizon), "t_V": _summary([c["t_V"] for c in chunk], horizon),
+            summary[key][R] = {"t_e1": _summary([c["t_e1"] for c in chunk], HORIZON), "t_V": _summary([c["t_V"] for c in chunk], HORIZON),
                                "faults": sum(1 for c in chunk if c["fault"])}
-    # Does the sampled loop follow the continuous one? Re-run the first samples of the
-    # nominal fixed-time case at dt/50 and compare the e1 settling times.
-    eng_fine = _engine(problem, "ft-cont", "nominal", dt_fine, horizon_fine)
+    return summary, raw
+
+
+def _sampling_check(problem, x0s: dict, radii, n_fine: int, dt_fine: float, levels: tuple, raw: dict) -> tuple:
+    """Does the sampled loop follow the continuous one? ``(fine, follows)`` per radius.
+
+    Re-runs the first samples of the nominal fixed-time case at ``dt_fine`` and
+    compares the e1 settling times (within 0.05 s).
+    """
+    eng_fine = _engine(problem, "ft-cont", "nominal", dt_fine, HORIZON_FINE)
     fine_recs = eng_fine.run_batch(np.vstack([x0s[R][:n_fine] for R in radii]))
     follows, fine = {}, {}
     for i, R in enumerate(radii):
-        f = [settle_times(eng_fine, r, band, residual) for r in fine_recs[i * n_fine:(i + 1) * n_fine]]
+        f = [settle_times(eng_fine, r, *levels) for r in fine_recs[i * n_fine:(i + 1) * n_fine]]
         c = raw["ft-cont/nominal"][R][:n_fine]
-        fine[R] = {"t_e1": _summary([x["t_e1"] for x in f], horizon_fine), "faults": sum(1 for x in f if x["fault"])}
-        agree = all(a["t_e1"] is not None and b_["t_e1"] is not None and abs(a["t_e1"] - b_["t_e1"]) <= 0.05 for a, b_ in zip(c, f))
-        follows[R] = bool(agree)
+        fine[R] = {"t_e1": _summary([x["t_e1"] for x in f], HORIZON_FINE), "faults": sum(1 for x in f if x["fault"])}
+        follows[R] = bool(all(a["t_e1"] is not None and b["t_e1"] is not None and abs(a["t_e1"] - b["t_e1"]) <= 0.05 for a, b in zip(c, f)))
+    return fine, follows
 
+
+def _tables(art: Artefacts, summary: dict, fine: dict, follows: dict, radii) -> tuple:
+    """Write ``montecarlo`` and ``sampling_check``; return the first's ``(header, rows)``."""
     header = ("law", "case", "R", "runs", "faults", "median t_e1 [s]", "max t_e1 [s]", "max t_V [s]", "sampled loop follows (dt vs dt/50)")
     rows = []
     for key, per_r in summary.items():
@@ -229,19 +251,19 @@ def monte_carlo(out, quick: bool = False, progress_bar: bool = True, radii=RADII
                   summary["ft-cont/nominal"][R]["t_e1"]["max"], follows[R]) for R in radii]
     fine_header = ("R", "runs at dt/50", "faults at dt/50", "median t_e1 at dt/50 [s]", "max t_e1 at dt/50 [s]", "max t_e1 at dt [s]", "follows")
     art.table("sampling_check", fine_header, fine_rows)
-    data = {"summary": summary, "fine": fine, "follows": follows, "bounds": {k: b[k] for k in ("T_star", "T_L1", "T_phi", "phi", "residual_level", "residual_error")},
-            "S1": s1, "sample_time": dt, "fine_sample_time": dt_fine, "samples_per_radius": n, "seed": SEED}
-    art.json("metrics.json", data)
-    art.figure(_figure(summary, fine, radii, b, dt, dt_fine), "settling_vs_radius")
+    return header, rows
 
+
+def _report(n: int, dt: float, b: dict, residual: float, s1: dict, table: str, summary: dict, fine: dict, follows: dict,
+            below: dict, radii) -> list:
+    """``report.md`` as lines."""
     broken = [R for R in radii if not follows[R]]
     nominal = summary["ft-cont/nominal"]
-    below = {R: nominal[R]["t_e1"]["max"] is not None and nominal[R]["t_e1"]["max"] <= b["T_star"] for R in radii}
-    lines = [
+    return [
         "# Monte Carlo over initial conditions (beyond the paper)",
         "",
         f"Manipulator, x(0) = x_r(0) + R w, w uniform on the unit sphere of (q1, q1d, q2, q2d), {n} runs per radius (seed {SEED}), "
-        f"{fmt(horizon)} s at {fmt(dt * 1e3)} ms. The paper reports no number for this study; it claims settling independent of the "
+        f"{fmt(HORIZON)} s at {fmt(dt * 1e3)} ms. The paper reports no number for this study; it claims settling independent of the "
         "initial condition, which ignores the torque limit (errata C8).",
         "",
         f"Verified bounds (`verification.check`, corrected): T* = {fmt(b['T_star'])} s (no residual), T(phi = {fmt(b['phi'])}) = "
@@ -249,7 +271,7 @@ def monte_carlo(out, quick: bool = False, progress_bar: bool = True, radii=RADII
         "t_e1: |e1| < settle band on both joints for good (the settling metric); t_V: V_j inside the residual set for good. "
         "None/n/a in a max column: at least one run never settled or faulted.",
         "",
-        markdown_table(header, rows),
+        table,
         "",
         "## Nominal case: below the bound while the sampled loop follows the continuous one",
         "",
@@ -274,8 +296,6 @@ def monte_carlo(out, quick: bool = False, progress_bar: bool = True, radii=RADII
         "- `settling_vs_radius.png` / `.pdf`: median and max t_e1 against R for each law and case, with T* and T(phi).",
         "",
     ]
-    report = art.text("report.md", "\n".join(lines))
-    return {"summary": summary, "fine": fine, "follows": follows, "bounds": data["bounds"], "below": below, "report": report}
 
 
 def _figure(summary: dict, fine: dict, radii, b: dict, dt: float, dt_fine: float):

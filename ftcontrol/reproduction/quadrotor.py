@@ -8,15 +8,13 @@ that the Section 6.4 gains violate the paper's own conditions (errata F7).
 """
 from __future__ import annotations
 
-from typing import Optional
-
 import numpy as np
 
 from symbolic.models import thrust_and_tilt
 from symbolic.problem.file import load_problem
 
 from . import ablations, figures
-from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
+from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, progress, section
 from .paper_values import PaperValue, values_for
 from .runs import CONTROLLERS, run
 
@@ -29,30 +27,23 @@ FIGURES = {
 }
 
 
-def reason(pv: PaperValue, abl: Optional[dict] = None) -> str:
-    """Why our quadrotor number differs from the paper's.
-
-    Parameters
-    ----------
-    pv : PaperValue
-    abl : dict, optional
-        `ablations.ablate` results; when given, the reason quotes the run that
-        isolates the cause.
-    """
-    text = _reason(pv)
-    if abl and pv.controller == "proposed" and pv.errata != "F3":
-        a = lambda key, unit, **ov: ablations.cause(abl, "proposed", key, unit, **ov)  # noqa: E731
-        if pv.metric == "settling_time":
-            text += (f"; ablation: {a('settling_time', ' s')} with the +-0.4 rad tilt limit, "
-                     f"{a('settling_time', ' s', saturation_kind='norm')} with the thrust-norm limit only: our tilt limit "
-                     "causes most of this gap")
-        elif pv.metric in ("events", "update_reduction"):
-            text += (f"; ablation: {a('events', '')} events, {a('events', '', **{'trigger.error_units': 'physical'})} with the "
-                     f"hold error in force units, {a('events', '', **{'controller.singularity': 'raw'})} with the raw sig")
-    return text
+def _measured(abl: dict, pv: PaperValue) -> str:
+    """The ablation run that names the measured cause of one gap, appended to `_reason` (empty without ablations)."""
+    if not abl or pv.controller != "proposed" or pv.errata == "F3":
+        return ""
+    a = lambda key, unit, **ov: ablations.cause(abl, "proposed", key, unit, **ov)  # noqa: E731
+    if pv.metric == "settling_time":
+        return (f"; ablation: {a('settling_time', ' s')} with the +-0.4 rad tilt limit, "
+                f"{a('settling_time', ' s', saturation_kind='norm')} with the thrust-norm limit only: our tilt limit "
+                "causes most of this gap")
+    if pv.metric in ("events", "update_reduction"):
+        return (f"; ablation: {a('events', '')} events, {a('events', '', **{'trigger.error_units': 'physical'})} with the "
+                f"hold error in force units, {a('events', '', **{'controller.singularity': 'raw'})} with the raw sig")
+    return ""
 
 
 def _reason(pv: PaperValue) -> str:
+    """Why our value of one quadrotor number differs from the paper's."""
     k = pv.metric
     if pv.errata == "F3":
         return "one of Table 4's duplicated rows; they look like misplaced manipulator rows (F3)"
@@ -79,12 +70,8 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
 
     Parameters
     ----------
-    out : str or path-like
-        Output directory.
-    quick : bool
-        5 s instead of 10 s.
-    progress_bar : bool
-        Show progress bars.
+    out, quick, progress_bar
+        As `ftcontrol.reproduction.run_experiment`; ``quick`` runs 5 s instead of 10 s.
 
     Returns
     -------
@@ -95,13 +82,37 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
 
     art = Artefacts(out)
     problem = load_problem("quadrotor")
-    sim = problem.simulation
-    duration = 5.0 if quick else float(sim.duration)
-    results, ran = {}, {}
+    duration = 5.0 if quick else float(problem.simulation.duration)
+    results = {}
     for name in progress(CONTROLLERS, len(CONTROLLERS), "quadrotor runs", progress_bar):
-        results[name], ran[name] = run(problem, name, duration=duration, metrics_from=3.0)
+        results[name], _ = run(problem, name, duration=duration, metrics_from=3.0)
     metrics = {n: r.metrics() for n, r in results.items()}
     art.json("metrics.json", metrics)
+    ours = _ours(results, metrics)
+    art.json("ours.json", ours)
+    keys = ("settling_time", "rms_error", "peak_input", "energy", "events", "update_reduction", "mean_inter_event")
+    header = ("controller", "settling [s]", "RMS e1 after 3 s, worst axis [m]", "peak thrust ||u_pos|| [N]", "energy [N^2 s]", "events",
+              "update reduction [%]", "mean inter-event [s]")
+    tabs = {"table4": (header, [(n, *[ours[f"{n}|{k}"] for k in keys]) for n in CONTROLLERS]),
+            "indices": (index_header("m", "N"), index_rows(metrics, ["x", "y", "z"], ["F_x", "F_y", "F_z"]))}
+    paper_rep, corr_rep = check(problem, mode="paper"), check(problem)
+    tabs["paper_conditions"] = (("id", "status", "requirement", "message"),
+                                [(f.id, f.status, f.requirement, f.message) for f in paper_rep.failures])
+    abl = ablations.ablate(problem, ablations.QUADROTOR, duration, compiled=False if quick else None, show=progress_bar,
+                           metrics_from=3.0)
+    art.json("ablations.json", abl)
+    tabs["ablations"] = (ablations.header("m", "N"), ablations.rows(ablations.QUADROTOR, abl))
+    for stem in ("table4", "indices", "paper_conditions", "ablations"):
+        art.table(stem, *tabs[stem])
+    ours["proposed|max_tilt"] = _figures(art, problem, results)
+    art.json("ours.json", ours)
+    lines = _report(problem, duration, quick, ours, abl, tabs, paper_rep, corr_rep)
+    report = art.text("report.md", "\n".join(lines))
+    return {"metrics": metrics, "ours": ours, "report": report, "paper_check_ok": paper_rep.ok}
+
+
+def _ours(results: dict, metrics: dict) -> dict:
+    """The numbers the report compares with the paper, keyed ``"controller|metric"``."""
     ours = {}
     for n, m in metrics.items():
         vals = {k: m[k] for k in ("settling_time", "energy", "events", "update_reduction", "mean_inter_event", "observer_convergence_time")}
@@ -110,30 +121,12 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
         # largest component that the generic `peak_input` metric reports.
         vals["peak_input"] = float(np.linalg.norm(results[n].inputs, axis=0).max())
         ours.update({f"{n}|{k}": v for k, v in vals.items()})
-    art.json("ours.json", ours)
-    keys = ("settling_time", "rms_error", "peak_input", "energy", "events", "update_reduction", "mean_inter_event")
-    header = ("controller", "settling [s]", "RMS e1 after 3 s, worst axis [m]", "peak thrust ||u_pos|| [N]", "energy [N^2 s]", "events",
-              "update reduction [%]", "mean inter-event [s]")
-    rows = [(n, *[ours[f"{n}|{k}"] for k in keys]) for n in CONTROLLERS]
-    art.table("table4", header, rows)
+    return ours
 
-    idx_header = index_header("m", "N")
-    idx_rows = index_rows(metrics, ["x", "y", "z"], ["F_x", "F_y", "F_z"])
-    art.table("indices", idx_header, idx_rows)
 
-    paper_rep = check(problem, mode="paper")
-    corr_rep = check(problem)
-    fail_header = ("id", "status", "requirement", "message")
-    fail_rows = [(f.id, f.status, f.requirement, f.message) for f in paper_rep.failures]
-    art.table("paper_conditions", fail_header, fail_rows)
-
-    abl = ablations.ablate(problem, ablations.QUADROTOR, duration, compiled=False if quick else None, show=progress_bar,
-                           metrics_from=3.0)
-    art.json("ablations.json", abl)
-    abl_header = ablations.header("m", "N")
-    abl_rows = ablations.rows(ablations.QUADROTOR, abl)
-    art.table("ablations", abl_header, abl_rows)
-
+def _figures(art: Artefacts, problem, results: dict) -> float:
+    """Write the figures of `FIGURES`; return the largest roll/pitch command of ``proposed`` [rad]."""
+    sim = problem.simulation
     p = results["proposed"]
     idx = [ix[0] for ix in problem.plant.channel_state_index]
     labels = ["x", "y", "z"]
@@ -145,54 +138,36 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
     art.figure(figures.triggering({"proposed": p}, labels, "Quadrotor (proposed): transmission rate and theta"), "triggering")
     art.figure(figures.inter_event_histogram({"proposed": p, "set-ft": results["set-ft"]}, p.sample_time,
                                              "Quadrotor: inter-event times, DETM vs static trigger"), "inter_event_histogram")
-    tilt_max = float(np.max(np.abs(np.concatenate([phi, theta]))))
-    ours["proposed|max_tilt"] = tilt_max
-    art.json("ours.json", ours)
+    return float(np.max(np.abs(np.concatenate([phi, theta]))))
 
-    cmp_rows = comparison_rows(values_for("quadrotor"), ours, lambda pv: reason(pv, abl))
-    lines = [
+
+def _report(problem, duration: float, quick: bool, ours: dict, abl: dict, tabs: dict, paper_rep, corr_rep) -> list:
+    """``report.md`` as lines."""
+    sim = problem.simulation
+    cmp_rows = comparison_rows(values_for("quadrotor"), ours, lambda pv: _reason(pv) + _measured(abl, pv))
+    return [
         "# Quadrotor (Section 6.4): paper vs ftcontrol",
         "",
         f"Problem `quadrotor` (Section 6.4 gains), {fmt(duration)} s at {fmt(sim.sample_time * 1e3)} ms, thrust limit "
         f"{fmt(sim.saturation[0] if sim.saturation else None)} N, tilt limit {fmt(sim.tilt_limit)} rad, metrics over [3, T]." + (" **Quick run: shortened horizon.**" if quick else ""),
         "The *ours* column comes from `ours.json` (derived from `metrics.json`); the *paper* column from paper_values.py.",
         "",
-        "## The Section 6.4 gains fail the paper's own conditions",
-        "",
-        f"`verification.check(problem, mode='paper')`: **{'OK' if paper_rep.ok else 'FAILED'}**, {len(paper_rep.failures)} failures "
-        f"(corrected mode: {'OK' if corr_rep.ok else 'FAILED'}). errata F7.",
-        "",
-        markdown_table(fail_header, fail_rows),
-        "",
-        "## Every number the paper reports, beside ours",
-        "",
-        markdown_table(COMPARE_HEADER, cmp_rows),
-        "",
-        "## Table 4 for all controllers (ours)",
-        "",
-        markdown_table(header, rows),
-        "",
-        "## Ablations: the measured cause of each difference",
-        "",
-        "Each row changes one modelling choice of the shipped problem, everything else equal.",
-        "",
-        markdown_table(abl_header, abl_rows),
-        "",
-        "## Performance indices (ours)",
-        "",
-        "Over [3 s, T] except the overshoot (whole run); definitions in `ftcontrol.simulation.metrics`.",
-        "",
-        markdown_table(idx_header, idx_rows),
-        "",
-        f"Largest roll/pitch command of `proposed` (from `thrust_and_tilt` of the applied force): {fmt(tilt_max)} rad.",
+        *section("The Section 6.4 gains fail the paper's own conditions", tabs["paper_conditions"],
+                 f"`verification.check(problem, mode='paper')`: **{'OK' if paper_rep.ok else 'FAILED'}**, {len(paper_rep.failures)} "
+                 f"failures (corrected mode: {'OK' if corr_rep.ok else 'FAILED'}). errata F7."),
+        *section("Every number the paper reports, beside ours", (COMPARE_HEADER, cmp_rows)),
+        *section("Table 4 for all controllers (ours)", tabs["table4"]),
+        *section("Ablations: the measured cause of each difference", tabs["ablations"],
+                 "Each row changes one modelling choice of the shipped problem, everything else equal."),
+        *section("Performance indices (ours)", tabs["indices"],
+                 "Over [3 s, T] except the overshoot (whole run); definitions in `ftcontrol.simulation.metrics`."),
+        f"Largest roll/pitch command of `proposed` (from `thrust_and_tilt` of the applied force): {fmt(ours['proposed|max_tilt'])} rad.",
         "",
         "## Figures",
         "",
         *[f"- `{stem}.png` / `{stem}.pdf`: {cap}" for stem, cap in FIGURES.items()],
         "",
     ]
-    report = art.text("report.md", "\n".join(lines))
-    return {"metrics": metrics, "ours": ours, "report": report, "paper_check_ok": paper_rep.ok}
 
 
 def _tilt_figure(time, thrust, phi, theta, limit):
@@ -216,4 +191,4 @@ def _tilt_figure(time, thrust, phi, theta, limit):
     return fig
 
 
-__all__ = ["FIGURES", "quadrotor", "reason"]
+__all__ = ["FIGURES", "quadrotor"]

@@ -12,7 +12,7 @@ import numpy as np
 from symbolic.problem.file import load_problem
 
 from . import ablations, figures
-from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress
+from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress, section
 from .paper_values import DELAYS_MS, PaperValue, values_for
 from .runs import run
 
@@ -44,12 +44,9 @@ def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
 
     Parameters
     ----------
-    out : str or path-like
-        Output directory.
-    quick : bool
-        4 s runs and delays 0, 2, 5 ms only.
-    progress_bar : bool
-        Show progress bars.
+    out, quick, progress_bar
+        As `ftcontrol.reproduction.run_experiment`; ``quick`` runs 4 s and the delays
+        0, 2, 5 ms only.
 
     Returns
     -------
@@ -61,11 +58,34 @@ def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
     dt = float(problem.simulation.sample_time)
     duration = 4.0 if quick else float(problem.simulation.duration)
     delays = (0, 2, 5) if quick else DELAYS_MS
-    metrics, ours = {}, {}
+    metrics = {}
     for d in progress(delays, len(delays), "delay sweep", progress_bar):
         r, _ = run(problem, "proposed", duration=duration, delay=round(d * 1e-3 / dt) * dt)
-        m = r.metrics()
-        metrics[f"proposed@{d}ms"] = m
+        metrics[f"proposed@{d}ms"] = r.metrics()
+    ours = _delay_ours(metrics, delays)
+    art.json("metrics.json", metrics)
+    art.json("ours.json", ours)
+    tabs = {"ablations": _delay_ablation(art, problem, duration, delays, quick)}
+    header = ("delay [ms]", "RMS e1 q1 [rad]", "RMS e1 q2 [rad]", "events", "update reduction [%]", "min inter-event [s]", "status")
+    rows = [(d, ours[f"proposed|rms_error_q1@{d}ms"], ours[f"proposed|rms_error_q2@{d}ms"], ours[f"proposed|events@{d}ms"],
+             ours[f"proposed|update_reduction@{d}ms"], ours[f"proposed|min_inter_event@{d}ms"], metrics[f"proposed@{d}ms"]["status"]) for d in delays]
+    tabs["table6"] = (header, rows)
+    tabs["indices"] = (index_header("rad", "N m"), index_rows(metrics, ["q1", "q2"], ["tau1", "tau2"]))
+    for stem in ("table6", "indices"):
+        art.table(stem, *tabs[stem])
+    art.figure(figures.sweep(list(delays), {"RMS e1 q1": [r[1] for r in rows], "RMS e1 q2": [r[2] for r in rows]}, "one-way delay tau_d [ms]",
+                             f"RMS tracking error e1, t >= {fmt(problem.simulation.metrics_from)} s [rad]", "Manipulator: delay sweep (Table 6)", logy=True,
+                             right=("events", [r[3] for r in rows], "events [-]")), "delay_sweep")
+    paper = [pv for pv in values_for("delay") if "@" not in pv.metric or int(pv.metric.split("@")[1][:-2]) in delays]
+    lines = _delay_report(duration, dt, quick, comparison_rows(paper, ours, delay_reason), tabs)
+    return {"metrics": metrics, "ours": ours, "report": art.text("report.md", "\n".join(lines))}
+
+
+def _delay_ours(metrics: dict, delays) -> dict:
+    """The numbers the delay report compares with the paper, keyed ``"proposed|metric@<d>ms"``."""
+    ours = {}
+    for d in delays:
+        m = metrics[f"proposed@{d}ms"]
         ours.update({f"proposed|rms_error_q1@{d}ms": m["rms_error_after"][0], f"proposed|rms_error_q2@{d}ms": m["rms_error_after"][1],
                      f"proposed|events@{d}ms": m["events"], f"proposed|update_reduction@{d}ms": m["update_reduction"],
                      f"proposed|min_inter_event@{d}ms": m["min_inter_event"]})
@@ -74,57 +94,42 @@ def delay_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
     for q in ("q1", "q2"):
         first, last = ours.get(f"proposed|rms_error_{q}@0ms"), ours.get(f"proposed|rms_error_{q}@{delays[-1]}ms")
         ours[f"proposed|rms_{q}_increase_0_to_5ms"] = 100.0 * (last / first - 1.0) if first and last is not None and delays[-1] == 5 else None
-    art.json("metrics.json", metrics)
-    art.json("ours.json", ours)
-    # Ablation: is the event budget stable under delay because of our patch of sig?
+    return ours
+
+
+def _delay_ablation(art: Artefacts, problem, duration: float, delays, quick: bool) -> tuple:
+    """Is the event budget stable under delay because of our patch of sig? Writes its JSON and table."""
+    dt = float(problem.simulation.sample_time)
     abl = {d: ablations.ablate(problem, ablations.DELAY_LAWS, duration, compiled=False if quick else None,
                                delay=round(d * 1e-3 / dt) * dt) for d in (delays[0], delays[-1])}
     art.json("ablations.json", {f"{d}ms": v for d, v in abl.items()})
-    abl_header = ("law", "settings", f"events at {delays[0]} ms", f"events at {delays[-1]} ms", "change [%]",
-                  f"worst RMS e1 at {delays[0]} ms [rad]", f"worst RMS e1 at {delays[-1]} ms [rad]")
-    abl_rows = []
+    header = ("law", "settings", f"events at {delays[0]} ms", f"events at {delays[-1]} ms", "change [%]",
+              f"worst RMS e1 at {delays[0]} ms [rad]", f"worst RMS e1 at {delays[-1]} ms [rad]")
+    rows = []
     for v in ablations.DELAY_LAWS:
         a, b = abl[delays[0]][v.key], abl[delays[-1]][v.key]
-        abl_rows.append((v.label, ", ".join(f"{k} = {x}" for k, x in v.overrides.items()) or "-", a["events"], b["events"],
-                         100.0 * (b["events"] / a["events"] - 1.0), a["rms_after"], b["rms_after"]))
-    art.table("ablations", abl_header, abl_rows)
-    header = ("delay [ms]", "RMS e1 q1 [rad]", "RMS e1 q2 [rad]", "events", "update reduction [%]", "min inter-event [s]", "status")
-    rows = [(d, ours[f"proposed|rms_error_q1@{d}ms"], ours[f"proposed|rms_error_q2@{d}ms"], ours[f"proposed|events@{d}ms"],
-             ours[f"proposed|update_reduction@{d}ms"], ours[f"proposed|min_inter_event@{d}ms"], metrics[f"proposed@{d}ms"]["status"]) for d in delays]
-    art.table("table6", header, rows)
-    idx_header = index_header("rad", "N m")
-    idx_rows = index_rows(metrics, ["q1", "q2"], ["tau1", "tau2"])
-    art.table("indices", idx_header, idx_rows)
-    art.figure(figures.sweep(list(delays), {"RMS e1 q1": [r[1] for r in rows], "RMS e1 q2": [r[2] for r in rows]}, "one-way delay tau_d [ms]",
-                             f"RMS tracking error e1, t >= {fmt(problem.simulation.metrics_from)} s [rad]", "Manipulator: delay sweep (Table 6)", logy=True,
-                             right=("events", [r[3] for r in rows], "events [-]")), "delay_sweep")
-    paper = [pv for pv in values_for("delay") if "@" not in pv.metric or int(pv.metric.split("@")[1][:-2]) in delays]
-    cmp_rows = comparison_rows(paper, ours, delay_reason)
-    lines = [
+        rows.append((v.label, ", ".join(f"{k} = {x}" for k, x in v.overrides.items()) or "-", a["events"], b["events"],
+                     100.0 * (b["events"] / a["events"] - 1.0), a["rms_after"], b["rms_after"]))
+    art.table("ablations", header, rows)
+    return header, rows
+
+
+def _delay_report(duration: float, dt: float, quick: bool, cmp_rows: list, tabs: dict) -> list:
+    """The delay sweep's ``report.md`` as lines."""
+    return [
         "# Delay sweep (Table 6): paper vs ftcontrol",
         "",
         f"`proposed` on the manipulator, {fmt(duration)} s, delay a whole number of {fmt(dt * 1e3)} ms samples." + (" **Quick run.**" if quick else ""),
         "",
         markdown_table(COMPARE_HEADER, cmp_rows),
         "",
-        "## Ours",
-        "",
-        markdown_table(header, rows),
-        "",
-        "## Ablation: the event budget under delay, patched vs raw sig",
-        "",
-        "The paper's claim of a stable event budget under delay, tested with and without our patch of sig (errata R5).",
-        "",
-        markdown_table(abl_header, abl_rows),
-        "",
-        "## Performance indices (ours)",
-        "",
-        markdown_table(idx_header, idx_rows),
-        "",
+        *section("Ours", tabs["table6"]),
+        *section("Ablation: the event budget under delay, patched vs raw sig", tabs["ablations"],
+                 "The paper's claim of a stable event budget under delay, tested with and without our patch of sig (errata R5)."),
+        *section("Performance indices (ours)", tabs["indices"]),
         "Figure: `delay_sweep.png` / `.pdf` (RMS per joint and events against the delay).",
         "",
     ]
-    return {"metrics": metrics, "ours": ours, "report": art.text("report.md", "\n".join(lines))}
 
 
 def detm_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
@@ -132,12 +137,9 @@ def detm_sweep(out, quick: bool = False, progress_bar: bool = True) -> dict:
 
     Parameters
     ----------
-    out : str or path-like
-        Output directory.
-    quick : bool
-        3 s runs and the grid ends only.
-    progress_bar : bool
-        Show progress bars.
+    out, quick, progress_bar
+        As `ftcontrol.reproduction.run_experiment`; ``quick`` runs 4 s and the grid
+        ends only.
 
     Returns
     -------
