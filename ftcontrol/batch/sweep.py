@@ -14,6 +14,7 @@ from typing import Mapping, Optional
 import numpy as np
 
 from symbolic.errors import InputError
+from symbolic.problem.validation import check_swept
 
 from .results import SweepResult
 from .executors import point_problem
@@ -28,7 +29,8 @@ def normalise_grid(grid: Mapping, source: str = _ARG) -> tuple:
     Parameters
     ----------
     grid : mapping
-        Dotted settings key -> non-empty sequence of finite numbers.
+        Dotted settings key -> non-empty sequence of finite numbers, each within
+        the field's declared range and gain condition (`check_swept`).
     source : str
         Where the grid came from, for messages.
     """
@@ -42,7 +44,9 @@ def normalise_grid(grid: Mapping, source: str = _ARG) -> tuple:
         for v in vals:
             if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
                 raise InputError(f"grid[{key!r}]", f"values must be finite numbers, got {v!r}", source)
-        out.append((str(key), tuple(int(v) if isinstance(v, (int, np.integer)) else float(v) for v in vals)))
+        vals = [int(v) if isinstance(v, (int, np.integer)) else float(v) for v in vals]
+        check_swept(str(key), vals, source, f"grid[{key!r}]")  # the settings schema, conditions included
+        out.append((str(key), tuple(vals)))
     return tuple(out)
 
 

@@ -15,7 +15,7 @@ import warnings
 from typing import Any, Optional
 
 from ..errors import InputError
-from .schema import Spec, specs
+from .schema import Spec, spec_of, specs
 
 
 def kind_of(value: Any) -> str:
@@ -289,6 +289,56 @@ def _one(spec: Spec, value: Any, fld: str, source: Optional[str]):
     return out
 
 
+def check_swept(key: str, values, source: Optional[str] = None, label: Optional[str] = None) -> None:
+    """Check the values of one swept setting (``sweep --set KEY=...``, `ftcontrol.sweep`) before any run.
+
+    Each value passes `convert` (type, choices, structural range) and, unlike a value in
+    a problem file, the field's gain condition too: a file outside a condition gets a
+    failed verdict from ``check`` and ``simulate``, but a sweep prints no verdict per
+    point, so a point outside the theorem's conditions (``trigger.eta = -1``,
+    ``controller.gamma1 = 1.5``) would be tabulated as if it were covered.
+
+    Parameters
+    ----------
+    key : str
+        The dotted field, e.g. ``"trigger.eta"``.
+    values : sequence
+        The grid values of ``key``.
+    source : str, optional
+        Where the grid came from (``"--set"``, ``"sweep() argument"``), for messages.
+    label : str, optional
+        The field as the message names it (default ``key``).
+
+    Raises
+    ------
+    InputError
+        Naming ``label``, the value and what is allowed (with the condition's finding id
+        and equation), or a key that is no settings field (with the allowed ones).
+    """
+    from .settings import SECTIONS
+
+    fld = label or key
+    section, _, name = key.partition(".")
+    if section not in SECTIONS or not name:
+        raise InputError(fld, f"a grid key is a dotted settings field such as 'trigger.eta'; sections: {', '.join(SECTIONS)}", source)
+    names = [s.name for s in specs(SECTIONS[section])]
+    if name not in names:
+        raise InputError(fld, f"unknown field of [{section}]{did_you_mean(name, names)}; allowed: {', '.join(sorted(names))}", source)
+    spec = spec_of(SECTIONS[section], name)
+    for v in values:
+        try:
+            value = convert(spec, v, source)
+        except InputError as exc:
+            raise InputError(fld, exc.message, source) from None
+        cond = spec.condition
+        bad = [x for x in (value if spec.sequence else (value,)) if cond is not None and not cond.range.contains(x)]
+        if bad:
+            where = cond.equation or spec.equation
+            raise InputError(fld, f"{bad[0]!r} is outside condition {cond.finding}{f' of {where}' if where else ''}; allowed: "
+                                  f"{cond.range.describe(name)} (a sweep point must meet the conditions its bounds are proven under)",
+                             source)
+
+
 def validate(settings: Any, cls: type, source: Optional[str] = None):
     """Check a settings object field by field; return a validated ``cls`` instance.
 
@@ -362,6 +412,7 @@ __all__ = [
     "as_string",
     "as_boolean",
     "convert",
+    "check_swept",
     "validate",
     "upgrade",
 ]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 
 from symbolic.errors import InputError
+from symbolic.problem.validation import check_swept
 
 from .. import options
 
@@ -47,7 +48,8 @@ def parse_grid(items: list) -> dict:
     Raises
     ------
     InputError
-        ``--set``: not ``KEY=V1,V2``, a repeated key, or a value that is not a number.
+        ``--set``: not ``KEY=V1,V2``, a repeated key, a value that is not a number,
+        or one outside the field's range or gain condition (`check_swept`).
     """
     grid = {}
     for item in items:
@@ -64,6 +66,7 @@ def parse_grid(items: list) -> dict:
                 values.append(int(v) if v.lstrip("+-").isdigit() else float(v))
             except ValueError:
                 raise InputError(f"--set {key}", f"{v!r} is not a number") from None
+        check_swept(key, values, "--set")  # before the problem is read
         grid[key] = values
     return grid
 
