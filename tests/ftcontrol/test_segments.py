@@ -56,6 +56,9 @@ def test_thinning_keeps_the_slices_of_the_full_record(short, every):
     for key in ("samples", "events", "events_per_channel", "settling_time", "status"):
         assert b[key] == a[key], key
     np.testing.assert_allclose(b["rms_error_after"], a["rms_error_after"], rtol=1e-12)
+    for key in ("ise", "iae", "itae", "overshoot", "control_tv"):  # accumulated segment by segment
+        np.testing.assert_allclose(b[key], a[key], rtol=1e-9, atol=0, err_msg=key)
+        assert min(a[key]) > 0, key
     assert b["record_every"] == every and a["events"] > 100
 
 
@@ -66,6 +69,8 @@ def test_metrics_only_keeps_no_samples(short):
     assert res.states.shape == (4, 0) and res.time.size == 0 and res.status == "ok"
     got = res.metrics()
     assert got["events"] == full["events"] and got["settling_time"] == full["settling_time"]
+    for key in ("ise", "iae", "itae", "overshoot", "control_tv"):
+        np.testing.assert_allclose(got[key], full[key], rtol=1e-9, atol=0, err_msg=key)
 
 
 def test_faults_are_found_in_a_thinned_run():
@@ -158,3 +163,32 @@ def test_ctrl_c_interrupts_a_long_run_promptly():
         proc.kill()
     assert rc == 130 and out.startswith("interrupted after"), (rc, out, proc.stderr.read())
     assert waited < 10.0  # a hang guard: measured about 0.6 s including the interpreter's exit
+
+
+@pytest.mark.parametrize("first_after", [0, 7, 10, 49])
+def test_stream_window_metrics_do_not_depend_on_the_segment_seams(first_after):
+    """Random rows fed in segments (a seam at tick 7 and 20): the same ISE, IAE, ITAE,
+    overshoot and control TV as `compute_metrics` of the whole record."""
+    from ftcontrol.simulation import metrics as M
+    from ftcontrol.simulation.segments import StreamSummary, stream_metrics
+
+    rng = np.random.default_rng(4)
+    N, dt = 50, 0.01
+    slices = {"e1": slice(0, 2), "u": slice(2, 5), "event": slice(5, 7), "fault": slice(7, 8)}
+    Y = np.zeros((N, 8))
+    Y[:, 0:2] = np.cumsum(rng.standard_normal((N, 2)), axis=0) * 0.1 + [0.5, -0.3]
+    Y[:, 2:5] = rng.standard_normal((N, 3))
+    s = StreamSummary(slices, band=0.01, first_after=first_after)
+    for a, b in ((0, 7), (7, 20), (20, N)):
+        s.update(Y[a:b], a)
+    got = stream_metrics(s, dt, "ok", 0)
+    t = np.arange(N) * dt
+    want = M.compute_metrics(t, Y[:, 2:5].T, Y[:, 5:7].T, Y[:, 0:2].T, np.zeros((2, N)), np.ones((2, N)), dt, 0.01,
+                             first_after * dt, "ok")
+    np.testing.assert_allclose(got["overshoot"], want["overshoot"], rtol=1e-12)
+    for key in ("ise", "iae", "itae", "control_tv"):
+        if first_after == N - 1:  # a one-tick window has no integral
+            assert got[key] == want[key] == [None] * len(want[key]), key
+        else:
+            np.testing.assert_allclose(got[key], want[key], rtol=1e-12, atol=1e-15, err_msg=key)
+    assert max(want["overshoot"]) > 0
