@@ -153,7 +153,7 @@ def main(argv=None) -> int:
         return 0
 
     import ftcontrol
-    from ftcontrol.batch.executors import initial_states
+    from ftcontrol.batch.plan import initial_states
     from ftcontrol.simulation import engine_for
     from ftcontrol.simulation.lockstep import build_lockstep, summary_rows
     from ftcontrol.simulation.simd import resolve_vector_math, vector_summary_source

@@ -160,7 +160,7 @@ def scores_of(summary: dict, sample_time: float, duration: float) -> tuple:
     Parameters
     ----------
     summary : dict
-        From `ftcontrol.engine.Engine.summaries`.
+        From `ftcontrol.simulation.runner.Engine.summaries`.
     sample_time, duration : float
         Of the problem's simulation.
 
@@ -171,7 +171,7 @@ def scores_of(summary: dict, sample_time: float, duration: float) -> tuple:
         Seconds; NaN where the run never settled or faulted.
     status : list of str
     """
-    from .batch.executors import STATUS_OF_FAULT
+    from .batch.worker import STATUS_OF_FAULT
 
     code = np.asarray(summary["fault_code"])
     ok = code == 0
@@ -231,7 +231,7 @@ def falsify(problem, radius: float = 0.5, runs: int = 256, seed: int = 0, contro
     from verification.report import check
 
     from .controllers import check_controller_name
-    from .batch.executors import initial_states
+    from .batch.plan import initial_states
     from .loop_evidence import loop_evidence
     from .simulation import engine_for, validate_simulation
 
@@ -285,7 +285,7 @@ class _Budget:
         self.state = {"used": 0, "scores": [], "settling": [], "status": [], "x": [], "history": []}
 
     def __call__(self, V: np.ndarray) -> np.ndarray:
-        from .batch.executors import DEFAULT_LANES
+        from .batch.worker import DEFAULT_LANES
 
         state, sim = self.state, self.eng.model
         V = np.atleast_2d(V.T) if V.ndim == 2 else np.atleast_2d(V)
@@ -353,7 +353,8 @@ def random_scores(problem, radius: float, runs: int, seed: int, controller: str 
         faulted or never settled), ``worst_status``, ``worst_run`` (1-based index of
         the first run reaching the maximum), ``x0``.
     """
-    from .batch.executors import DEFAULT_LANES, initial_states
+    from .batch.plan import initial_states
+    from .batch.worker import DEFAULT_LANES
     from .simulation import engine_for
 
     eng = engine_for(problem, controller)

@@ -5,7 +5,7 @@ Run ``i`` starts at ``x0 + r d`` with ``(r, d)`` uniform in the ball of radius
 ``radius`` around the problem's ``x0``, drawn from
 ``SeedSequence(seed, spawn_key=(i,))``. Runs are simulated in chunks by the
 compiled lock-step engine (`ftcontrol.simulation.runner.Engine.summaries`), each chunk
-written to its own file as it completes (`ftcontrol.batch.executors`), so memory stays
+written to its own file as it completes (`ftcontrol.batch.store`), so memory stays
 bounded by the per-run summaries whatever the run count.
 """
 from __future__ import annotations
@@ -20,8 +20,11 @@ import numpy as np
 
 from symbolic.errors import InputError
 
+from .executors import execute
+from .plan import BatchConfig
 from .results import BatchResult, MonteCarloResult
-from .executors import VECTOR_MATH, BatchConfig, OutputDirectory, execute, npz_bytes
+from .store import OutputDirectory, npz_bytes
+from .worker import VECTOR_MATH
 
 _ARG = "monte_carlo() argument"
 
@@ -260,7 +263,7 @@ def monte_carlo(problem, controller: str = "proposed", runs: int = 100, radius: 
     InputError
         Bad arguments, a directory holding another batch, an unreachable scheduler.
     """
-    from .executors import point_problem
+    from .plan import point_problem
 
     check_executor(workers, scheduler)
     problem = point_problem(problem, overrides.items(), _ARG) if overrides else problem

@@ -79,7 +79,7 @@ class OutputDirectory:
     Parameters
     ----------
     path : str or path-like
-    config : ftcontrol.batch.executors.BatchConfig
+    config : ftcontrol.batch.plan.BatchConfig
     resume : bool
         Continue a batch of the same configuration found there.
     overwrite : bool
@@ -201,7 +201,7 @@ class OutputDirectory:
 
         Parameters
         ----------
-        chunk : ftcontrol.batch.executors.Chunk
+        chunk : ftcontrol.batch.plan.Chunk
         """
         return self.path / "chunks" / f"chunk-{chunk.index:06d}.npz"
 
@@ -214,7 +214,7 @@ class OutputDirectory:
 
         Parameters
         ----------
-        chunk : ftcontrol.batch.executors.Chunk
+        chunk : ftcontrol.batch.plan.Chunk
         columns : dict
         """
         data = npz_bytes({**columns, "config_hash": np.array(self.digest)})
@@ -227,7 +227,7 @@ class OutputDirectory:
 
         Parameters
         ----------
-        chunk : ftcontrol.batch.executors.Chunk
+        chunk : ftcontrol.batch.plan.Chunk
         error : str
         """
         self.status[chunk.index] = {"state": "failed", "error": error[-2000:]}

@@ -17,7 +17,7 @@ from symbolic.errors import InputError
 from symbolic.problem.validation import check_swept
 
 from .results import SweepResult
-from .executors import point_problem
+from .plan import point_problem
 from .montecarlo import make_config, run_config
 
 _ARG = "sweep() argument"

@@ -25,7 +25,7 @@ SIMD = find_compiler() is not None and "avx2" in cpu_flags()
 
 @pytest.fixture(scope="module")
 def problem():
-    from ftcontrol.batch.executors import point_problem
+    from ftcontrol.batch.plan import point_problem
 
     return point_problem(ftcontrol.load_problem("manipulator"), SHORT.items())
 
@@ -113,7 +113,7 @@ def test_a_late_pass_through_the_band_is_not_settled():
     as settled at 9.998 s (rms after 3 s 7.7 rad); now it is not, in the batch and in
     simulate() alike, and a 20 s run shows it was a pass through the band."""
     problem = ftcontrol.load_problem("manipulator")
-    from ftcontrol.batch.executors import initial_states
+    from ftcontrol.batch.plan import initial_states
 
     x0 = tuple(initial_states(problem.simulation.x0, 20.0, 0, 38, 39)[0])
     one = ftcontrol.simulate(problem, x0=x0, verify=False)

@@ -12,7 +12,7 @@ import pytest
 import sympy as sp
 
 import ftcontrol
-from ftcontrol.batch.executors import BatchConfig, Chunk, config_from_json, config_to_json
+from ftcontrol.batch.plan import BatchConfig, Chunk, config_from_json, config_to_json
 from ftcontrol.simulation import problem_hash
 from symbolic.errors import InputError
 from symbolic.problem.plant import MultiChannelPlant, StrictFeedbackPlant

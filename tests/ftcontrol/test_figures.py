@@ -26,7 +26,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def short():
-    from ftcontrol.batch.executors import point_problem
+    from ftcontrol.batch.plan import point_problem
 
     return point_problem(ftcontrol.load_problem("manipulator"), SHORT.items())
 

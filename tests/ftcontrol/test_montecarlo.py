@@ -16,7 +16,7 @@ import pytest
 
 import ftcontrol
 from ftcontrol.cli import main
-from ftcontrol.batch.executors import initial_states
+from ftcontrol.batch.plan import initial_states
 from symbolic.errors import InputError
 
 SHORT = {"simulation.duration": 1.0, "simulation.metrics_from": 0.5}
@@ -24,7 +24,7 @@ SHORT = {"simulation.duration": 1.0, "simulation.metrics_from": 0.5}
 
 @pytest.fixture(scope="module")
 def problem():
-    from ftcontrol.batch.executors import point_problem
+    from ftcontrol.batch.plan import point_problem
 
     return point_problem(ftcontrol.load_problem("manipulator"), SHORT.items())
 
@@ -140,7 +140,7 @@ def test_unreachable_scheduler_is_a_clear_error_within_seconds(problem, tmp_path
 def test_cli_montecarlo_writes_table_summary_and_plots(tmp_path, capsys):
     toml = tmp_path / "p.toml"
     from symbolic.problem.file import write_problem
-    from ftcontrol.batch.executors import point_problem
+    from ftcontrol.batch.plan import point_problem
 
     write_problem(toml, point_problem(ftcontrol.load_problem("manipulator"), SHORT.items()))
     out = tmp_path / "mc"

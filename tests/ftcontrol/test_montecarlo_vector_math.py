@@ -26,7 +26,7 @@ SHORT = {"simulation.duration": 1.0, "simulation.metrics_from": 0.5}
 
 @pytest.fixture(scope="module")
 def problem():
-    from ftcontrol.batch.executors import point_problem
+    from ftcontrol.batch.plan import point_problem
 
     return point_problem(ftcontrol.load_problem("manipulator"), SHORT.items())
 

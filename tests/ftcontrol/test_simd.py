@@ -17,7 +17,7 @@ import pytest
 import ftcontrol
 from ftcontrol.simulation import engine_for
 from ftcontrol.simulation.runner import Engine, first_fault
-from ftcontrol.batch.executors import initial_states
+from ftcontrol.batch.plan import initial_states
 from ftcontrol.simulation.simd import Unsupported, cpu_flags as _cpu_flags, vector_summary_source
 from symbolic.codegen.compiler import find_compiler
 from symbolic.problem.settings import TriggerSettings

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import ftcontrol
-from ftcontrol.batch.executors import initial_states
+from ftcontrol.batch.plan import initial_states
 from ftcontrol.simulation import engine_for
 from ftcontrol.simulation.api import apply_overrides
 from ftcontrol.simulation.lockstep import summarise, summary_rows

@@ -22,7 +22,7 @@ GRID = {"trigger.eta": [0.1, 0.3], "trigger.sigma": [0.5, 0.9]}
 
 @pytest.fixture(scope="module")
 def problem():
-    from ftcontrol.batch.executors import point_problem
+    from ftcontrol.batch.plan import point_problem
 
     return point_problem(ftcontrol.load_problem("manipulator"), SHORT.items())
 
