@@ -59,7 +59,7 @@ def samples_of(problem) -> int:
 def record_rows(problem) -> int:
     """Rows of the per-sample record: ``x`` (nx), seven per channel, three flags.
 
-    The layout is `ftcontrol.engine.RECORD`: ``x, u, u_star, dhat, theta, e1, D``
+    The layout is `ftcontrol.simulation.layout.RECORD`: ``x, u, u_star, dhat, theta, e1, D``
     (one per channel, ``x`` one per state) and ``event, fault, clipped``.
 
     Parameters

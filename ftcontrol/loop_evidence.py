@@ -106,7 +106,7 @@ def run_summary(problem, res) -> dict:
     ----------
     problem : symbolic.problem.Problem
         The problem the run simulates.
-    res : ftcontrol.result.SimulationResult
+    res : ftcontrol.simulation.result.SimulationResult
         Its nominal run from ``simulation.x0``.
 
     Returns
@@ -180,7 +180,7 @@ def _limited(problem, u: np.ndarray) -> np.ndarray:
 
 
 def _cache_file(problem, controller: str):
-    from .engine import cache_directory
+    from .simulation.cache import cache_directory
     from .simulation import problem_hash
 
     root = cache_directory()
@@ -201,7 +201,7 @@ def loop_evidence(problem, controller: str = "proposed", run: bool = True, resul
     run : bool
         Also run the compiled nominal loop (cached on disk by problem hash).
         Without it the report's sampled-data verdict rests on the analytic rows only.
-    result : ftcontrol.result.SimulationResult, optional
+    result : ftcontrol.simulation.result.SimulationResult, optional
         The nominal run, already made (`ftcontrol.explore` simulates anyway): its
         `run_summary` is used instead of running (or reading the cache) again.
     model : LoopModel, optional

@@ -64,5 +64,5 @@ def test_no_import_points_upwards_runtime(package):
 def test_detector_catches_a_wrong_import(tmp_path):
     """The static scan itself must see an upward import (guards against a vacuous test)."""
     bad = tmp_path / "bad.py"
-    bad.write_text("from ftcontrol.engine import simulate\nimport verification.report\n")
+    bad.write_text("from ftcontrol.simulation.runner import Engine\nimport verification.report\n")
     assert {"ftcontrol", "verification"} <= _imported_top_levels(bad)

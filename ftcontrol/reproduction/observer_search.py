@@ -4,7 +4,7 @@ The paper claims that ``D-hat`` converges to ``D`` within 0.5 s (Section 6.5,
 Figure 14). With Table 3's gains it does not (errata B10). This study searches the
 gains for the smallest estimation error after 0.5 s, in two stages:
 
-1. **Batch screen.** The observer's Euler step (`ftcontrol.observer.ftdo_euler_step`,
+1. **Batch screen.** The observer's Euler step (`ftcontrol.observers.ftdo.ftdo_euler_step`,
    the one the engine runs at 1 kHz) is replayed over the measured signals of the
    shipped ``proposed`` run (last state, applied channel input, drift and input gain
    of each channel), with the four gains as *inputs* of one CasADi Function mapped over
@@ -33,7 +33,7 @@ from typing import Optional
 import casadi as ca
 import numpy as np
 
-from ..observer import ObserverGains, ftdo_euler_step
+from ..observers.ftdo import ObserverGains, ftdo_euler_step
 
 #: Scales of Table 3's gains searched (log grid).
 A_GRID = tuple(float(v) for v in np.logspace(-0.5, 2.0, 11))

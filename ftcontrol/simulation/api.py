@@ -42,7 +42,7 @@ _ENGINES: dict = {}
 _ARG = "simulate() argument"
 
 #: ``simulate(hold=...)``: what the actuator holds between events -> the actuator's
-#: code (`ftcontrol.actuator`). The old spellings ``"u"``/``"v"`` still work, with a
+#: code (`ftcontrol.simulation.actuator`). The old spellings ``"u"``/``"v"`` still work, with a
 #: `FutureWarning`.
 HOLD_MODES = {"physical": "u", "channel": "v"}
 _OLD_HOLD = {code: name for name, code in HOLD_MODES.items()}

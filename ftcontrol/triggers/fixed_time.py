@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from ..observer import sig
+from ..observers.ftdo import sig
 from .base import register
 from .dynamic import _DynamicGirard
 

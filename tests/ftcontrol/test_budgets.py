@@ -36,7 +36,7 @@ def test_a_record_beyond_the_memory_budget_is_refused_before_simulating(tmp_path
 
 def test_the_memory_estimate_scales_with_samples_and_record_width():
     p = ftcontrol.load_problem("manipulator")
-    assert budgets.record_rows(p) == 21  # 4 states + 7 x 2 channels + 3 flags (ftcontrol.engine.RECORD)
+    assert budgets.record_rows(p) == 21  # 4 states + 7 x 2 channels + 3 flags (ftcontrol.simulation.layout.RECORD)
     from ftcontrol.simulation import engine_for
 
     assert engine_for(p, "proposed").kernel().rows == budgets.record_rows(p)

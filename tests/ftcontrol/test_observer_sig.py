@@ -1,4 +1,4 @@
-"""`ftcontrol.observer.sig_shared`: one pow for the FTDO's four powers of |z|.
+"""`ftcontrol.observers.ftdo.sig_shared`: one pow for the FTDO's four powers of |z|.
 
 Checked against the plain formula ``sgn(z) |z|^a`` (NumPy, one ``pow`` per
 exponent) on seeded values spanning many decades, and on the edge cases the

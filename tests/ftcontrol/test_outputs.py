@@ -220,12 +220,12 @@ def test_an_unwritable_out_is_refused_before_any_work(problem_file, tmp_path, mo
 
 
 def test_os_error_during_work_is_one_line_and_the_traceback_needs_debug(problem_file, tmp_path, monkeypatch, capsys):
-    import ftcontrol.result
+    import ftcontrol.simulation.result
 
     def full(*a, **k):
         raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "run" / "result.npz"))
 
-    monkeypatch.setattr(ftcontrol.result, "_atomic_write", full)
+    monkeypatch.setattr(ftcontrol.simulation.result, "_atomic_write", full)
     argv = ["simulate", str(problem_file), "--out", str(tmp_path / "run")]
     assert main(argv) == EXIT_ENVIRONMENT
     err = capsys.readouterr().err

@@ -1,4 +1,4 @@
-"""SIMD lock-step lanes (`ftcontrol.simd`) against the scalar compiled lanes.
+"""SIMD lock-step lanes (`ftcontrol.simulation.simd`) against the scalar compiled lanes.
 
 ``vector_math="exact"`` must reproduce the scalar path bit for bit (same libm, same
 IEEE operations per lane); ``"libmvec"`` may differ by ulps per call, so only the

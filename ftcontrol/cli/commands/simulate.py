@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
         ``--strict`` refused it.
     """
     from ftcontrol.controllers import check_controller_name
-    from ftcontrol.result import _json_safe
+    from ftcontrol.simulation.result import _json_safe
     from ftcontrol.simulation import simulate
     from symbolic.problem.file import load_problem
     from ftcontrol.checking import check, verdict_line
