@@ -11,14 +11,14 @@ are coupled to the physical inputs through an input map ``u = Phi(t, x, v)``
 (computed-torque pre-compensation of a manipulator, for instance) two choices
 exist:
 
-``hold = "u"`` (default)
+``hold = "physical"`` (default)
     The controller evaluates ``u = Phi(t_k, x(t_k), v)`` at the event and sends
     the *physical* command (the torque). The actuator holds that torque. This is
     what a networked drive does: it receives a torque set-point over the bus and
     has no model of the arm. Between events the channel input the plant actually
     sees, ``Phi^{-1}(t, x(t), u_held)``, drifts as ``M(q)`` changes; the trigger
     measures exactly that drift (see `ftcontrol.triggers`).
-``hold = "v"``
+``hold = "channel"``
     The controller sends the channel commands ``v`` and the actuator node runs the
     pre-compensation ``u(t) = Phi(t, x(t), v_held)`` continuously. This matches
     the channel-wise theory exactly (each channel sees a piecewise-constant
@@ -41,12 +41,16 @@ non-finite command through unchanged, so the engine's fault detection sees it.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Literal, Optional, Sequence
 
 import casadi as ca
 
-HoldMode = Literal["u", "v"]
+HoldMode = Literal["physical", "channel"]
+#: Every hold mode, and the actuator codes of releases before 0.2 -> their names.
+HOLD_MODES = ("physical", "channel")
+OLD_HOLD_CODES = {"u": "physical", "v": "channel"}
 
 
 @dataclass(frozen=True)
@@ -55,8 +59,9 @@ class ActuatorSettings:
 
     Attributes
     ----------
-    hold : {"u", "v"}
-        Which command is transmitted and held (see the module docstring).
+    hold : {"physical", "channel"}
+        Which command is transmitted and held (see the module docstring); the old
+        codes ``"u"``/``"v"`` are accepted with a `FutureWarning`.
     delay_samples : int
         FIFO length ``d >= 0``: the actuator applies the command sent ``d``
         samples earlier (Section 6.5.1).
@@ -70,16 +75,20 @@ class ActuatorSettings:
         Roll/pitch limit in rad (``"thrust-tilt"`` only).
     """
 
-    hold: HoldMode = "u"
+    hold: HoldMode = "physical"
     delay_samples: int = 0
     saturation: Optional[tuple[float, ...]] = None
     saturation_kind: Literal["componentwise", "norm", "thrust-tilt"] = "componentwise"
     tilt_limit: Optional[float] = None
 
     def __post_init__(self) -> None:
-        # Any other value would silently act as "v" wherever the code tests hold == "u".
-        if self.hold not in ("u", "v"):
-            raise ValueError(f"ActuatorSettings.hold: must be 'u' or 'v' (simulate() names them 'physical', 'channel'), got {self.hold!r}")
+        if self.hold in OLD_HOLD_CODES:
+            new = OLD_HOLD_CODES[self.hold]
+            warnings.warn(f"ActuatorSettings.hold: {self.hold!r} is deprecated; write hold={new!r}", FutureWarning, stacklevel=3)
+            object.__setattr__(self, "hold", new)
+        # Any other value would silently act as "channel" wherever the code tests hold == "physical".
+        if self.hold not in HOLD_MODES:
+            raise ValueError(f"ActuatorSettings.hold: must be 'physical' or 'channel', got {self.hold!r}")
 
     def apply(self, u: ca.SX) -> ca.SX:
         """Saturate a physical command (see `saturate` and `saturate_norm`).
@@ -241,4 +250,4 @@ def delay_fifo(buffer: ca.SX, command: ca.SX, width: int, depth: int) -> tuple[c
     return applied, new_buffer
 
 
-__all__ = ["HoldMode", "ActuatorSettings", "is_finite", "all_finite", "saturate", "saturate_norm", "saturate_thrust_tilt", "delay_fifo"]
+__all__ = ["HoldMode", "HOLD_MODES", "OLD_HOLD_CODES", "ActuatorSettings", "is_finite", "all_finite", "saturate", "saturate_norm", "saturate_thrust_tilt", "delay_fifo"]

@@ -27,7 +27,7 @@ from symbolic.problem.file import revalidate, validate_settings
 from symbolic.problem import Problem
 from symbolic.problem.settings import ControllerSettings, ObserverSettings, SimulationSettings, TriggerSettings
 
-from .actuator import ActuatorSettings
+from .actuator import HOLD_MODES, OLD_HOLD_CODES, ActuatorSettings
 from ..controllers import SCHEMES, build_controller, check_controller_name
 from .model import LoopModel
 from .runner import Engine, first_fault
@@ -41,15 +41,10 @@ _ENGINE_OPTIONS = ("hold", "compiled", "parameters", "seed", "verify", "record",
 _ENGINES: dict = {}
 _ARG = "simulate() argument"
 
-#: ``simulate(hold=...)``: what the actuator holds between events -> the actuator's
-#: code (`ftcontrol.simulation.actuator`). The old spellings ``"u"``/``"v"`` still work, with a
-#: `FutureWarning`.
-HOLD_MODES = {"physical": "u", "channel": "v"}
-_OLD_HOLD = {code: name for name, code in HOLD_MODES.items()}
 
 
-def hold_mode(name: str, source: str = _ARG) -> tuple[str, str]:
-    """``(public name, actuator code)`` of a hold mode; old spellings warn.
+def hold_mode(name: str, source: str = _ARG) -> str:
+    """The hold mode ``name`` stands for (`ftcontrol.simulation.actuator.HOLD_MODES`); old spellings warn.
 
     Parameters
     ----------
@@ -61,20 +56,21 @@ def hold_mode(name: str, source: str = _ARG) -> tuple[str, str]:
 
     Returns
     -------
-    (str, str)
+    str
+        ``"physical"`` or ``"channel"``.
 
     Raises
     ------
     InputError
         For any other value, naming ``hold`` and what is allowed.
     """
-    if name in _OLD_HOLD:
-        warnings.warn(f"{source}: hold: {name!r} is deprecated; write hold={_OLD_HOLD[name]!r}", FutureWarning, stacklevel=3)
-        return _OLD_HOLD[name], name
-    if name not in HOLD_MODES:
+    if isinstance(name, str) and name in OLD_HOLD_CODES:
+        warnings.warn(f"{source}: hold: {name!r} is deprecated; write hold={OLD_HOLD_CODES[name]!r}", FutureWarning, stacklevel=3)
+        return OLD_HOLD_CODES[name]
+    if not isinstance(name, str) or name not in HOLD_MODES:
         raise InputError("hold", f"must be 'physical' (hold the physical command u, default) or 'channel' (hold the channel "
                          f"commands v), got {name!r}", source)
-    return name, HOLD_MODES[name]
+    return name
 
 #: Largest number of samples one `simulate` run records (10^7: 10^4 s at 1 kHz).
 MAX_SAMPLES = 10_000_000
@@ -203,7 +199,7 @@ def _trigger_spec(problem: Problem, settings) -> TriggerSpec:
     return TriggerSpec.resolve(settings, float(problem.simulation.sample_time), ctrl.gamma1, ctrl.gamma2)
 
 
-def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") -> LoopModel:
+def build_loop(problem: Problem, controller: str = "proposed", hold: str = "physical") -> LoopModel:
     """Assemble the `LoopModel` of ``problem`` under ``controller`` (no validation here).
 
     Parameters
@@ -211,8 +207,9 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
     problem : Problem
     controller : str
         A name of `ftcontrol.controllers.CONTROLLERS`.
-    hold : {"physical", "channel"} or the actuator's codes {"u", "v"}
-        What the actuator holds (see `ftcontrol.simulation.actuator`).
+    hold : {"physical", "channel"}
+        What the actuator holds (see `ftcontrol.simulation.actuator`); the old
+        spellings ``"u"``/``"v"`` warn (`hold_mode`).
     """
     from symbolic.codegen.laws import expr_function
     from symbolic.problem.setup_values import check_problem
@@ -237,7 +234,7 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "u") 
     parts = build_controller(problem, controller)
     s = problem.simulation
     dt = float(s.sample_time)
-    act = ActuatorSettings(hold=HOLD_MODES.get(hold, hold), delay_samples=int(round(s.delay / dt)), saturation=tuple(s.saturation) if s.saturation else None,
+    act = ActuatorSettings(hold=hold_mode(hold, "build_loop() argument"), delay_samples=int(round(s.delay / dt)), saturation=tuple(s.saturation) if s.saturation else None,
                            saturation_kind=_saturation_kind(problem), tilt_limit=s.tilt_limit)
     return LoopModel(
         name=problem.name, rhs=rhs, disturbance=dist, input_map=phi, inverse_input_map=phi_inv, law=parts.law,
@@ -287,14 +284,14 @@ def problem_hash(problem: Problem, structure: bool = False) -> str:
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", compiled: bool = True, digest: Optional[str] = None) -> Engine:
+def engine_for(problem: Problem, controller: str = "proposed", hold: str = "physical", compiled: bool = True, digest: Optional[str] = None) -> Engine:
     """The (process-cached) engine of a problem + controller + hold mode.
 
     Parameters
     ----------
     problem : Problem
     controller : str
-    hold : {"physical", "channel"} or the actuator's codes {"u", "v"}
+    hold : {"physical", "channel"} (old spellings ``"u"``/``"v"`` warn)
     compiled : bool
         Compile to C (default) or use the CasADi VM.
     digest : str, optional
@@ -307,7 +304,7 @@ def engine_for(problem: Problem, controller: str = "proposed", hold: str = "u", 
         (`ftcontrol.simulation.runtime`: a sweep over ``trigger.eta``, say) share
         one compiled engine: the loop is derived and compiled once.
     """
-    hold = HOLD_MODES.get(hold, hold)
+    hold = hold_mode(hold, "engine_for() argument")
     key = (problem_hash(problem, structure=True), controller, hold, compiled)
     eng = _ENGINES.get(key)
     if eng is None:
@@ -375,7 +372,7 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
     vector_math = opts.get("vector_math", "libmvec")
     if vector_math not in ("libmvec", "exact"):
         raise InputError("vector_math", f"must be 'libmvec' (default) or 'exact' (scalar libm), got {vector_math!r}", _ARG)
-    hold_name, hold = hold_mode(opts.get("hold", "physical"))
+    hold = hold_mode(opts.get("hold", "physical"))
     digest = problem_hash(problem)
     eng = engine_for(problem, controller, hold, bool(opts.get("compiled", True)), digest)
     model = eng.model
@@ -393,11 +390,11 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
                                                          first_tick_at(s.metrics_from, model.sample_time))
     rec = eng.run(s.x0, p, record=record, vector_math=vector_math, summary=summary)
     math = eng.kernel(vector_math).math
-    res = make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, parameters=p, info={"hold": hold_name, "compiled": eng.compiled,
+    res = make_result(problem, controller, model, rec, seed=opts.get("seed"), digest=digest, parameters=p, info={"hold": hold, "compiled": eng.compiled,
                       "verification": None, "trigger": dataclasses.asdict(eng.model.trigger.settings), "vector_math": math},
                       summary=summary, every=record_every(record))
     if opts.get("verify", True):
-        nominal = p is None and hold == "u" and record == "all" and vector_math == "libmvec" and eng.compiled
+        nominal = p is None and hold == "physical" and record == "all" and vector_math == "libmvec" and eng.compiled
         res.info["verification"] = _verdict(problem, controller, res, nominal, model)
     return res
 

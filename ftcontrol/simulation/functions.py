@@ -17,18 +17,19 @@ from .model import LoopModel
 from .tick import build_controller_tick, build_plant_step
 
 
-def _model(problem_or_model: Union[Problem, LoopModel], controller: str, hold: str) -> LoopModel:
+def _model(problem_or_model: Union[Problem, LoopModel], controller: str, hold: str, source: str) -> LoopModel:
     if isinstance(problem_or_model, LoopModel):
         return problem_or_model
     from ..controllers import check_controller_name
-    from .api import build_loop, validate_simulation
+    from .api import build_loop, hold_mode, validate_simulation
 
+    hold = hold_mode(hold, source)
     check_controller_name(controller)
     validate_simulation(problem_or_model)
     return build_loop(problem_or_model, controller, hold)
 
 
-def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str = "proposed", hold: str = "u",
+def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str = "proposed", hold: str = "physical",
                     runtime_gains: bool = False) -> ca.Function:
     """The controller side of one sample as a CasADi Function (`docs/timing.md`).
 
@@ -47,8 +48,9 @@ def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str
         The loop; a `Problem` is validated and assembled by `build_loop`.
     controller : str
         A registered controller name (for a `Problem`).
-    hold : {"u", "v"}
-        What is transmitted and held (for a `Problem`; see `ftcontrol.simulation.actuator`).
+    hold : {"physical", "channel"}
+        What is transmitted and held (for a `Problem`; see `ftcontrol.simulation.actuator`);
+        the old spellings ``"u"``/``"v"`` still work, with a `FutureWarning`.
     runtime_gains : bool
         ``False`` (default): the trigger and observer gains are compiled in and
         ``gains`` has no rows. ``True``: they are read from ``gains``, in the order
@@ -60,15 +62,15 @@ def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str
     -------
     casadi.Function
         ``controller_tick`` with ``m`` channels, ``nx`` states, ``nu`` physical
-        inputs, ``nc`` filter states, ``width = nu`` (hold ``"u"``) or ``m``
-        (hold ``"v"``). Inputs, in order:
+        inputs, ``nc`` filter states, ``width = nu`` (hold ``"physical"``) or ``m``
+        (hold ``"channel"``). Inputs, in order:
 
         - ``j`` (1): tick index (real-valued; ``t_j = j * sample_time``);
         - ``x`` (nx): measured plant state ``x(t_j)``;
         - ``xi`` (m), ``dhat`` (m): observer state; at ``j = 0`` ``xi = x_n(0)``, ``dhat = 0``;
         - ``theta`` (m): dynamic-trigger state (``trigger.theta0`` at ``j = 0``; unused otherwise);
         - ``v_held`` (m): channel commands held since the last event (0 at ``j = 0``);
-        - ``u_cmd`` (nu): physical command held (0 at ``j = 0``; used with hold ``"u"``);
+        - ``u_cmd`` (nu): physical command held (0 at ``j = 0``; used with hold ``"physical"``);
         - ``k_last`` (m): tick of each channel's last event (``-1e9`` at ``j = 0``);
         - ``c`` (nc): command-filter states (`LoopModel.c_init` at ``j = 0``);
         - ``started`` (1): 0 at the first tick, 1 after (forces the first transmission);
@@ -88,10 +90,10 @@ def controller_tick(problem_or_model: Union[Problem, LoopModel], controller: str
         ``fault`` (1): 2 for a non-finite ``u*``, 5 for a non-finite observer,
         trigger or filter state, else 0.
     """
-    return build_controller_tick(_model(problem_or_model, controller, hold), runtime_gains)
+    return build_controller_tick(_model(problem_or_model, controller, hold, "controller_tick() argument"), runtime_gains)
 
 
-def plant_step(problem_or_model: Union[Problem, LoopModel], controller: str = "proposed", hold: str = "u") -> ca.Function:
+def plant_step(problem_or_model: Union[Problem, LoopModel], controller: str = "proposed", hold: str = "physical") -> ca.Function:
     """The plant side of one sample as a CasADi Function (delay, actuator, integration).
 
     Parameters
@@ -100,8 +102,8 @@ def plant_step(problem_or_model: Union[Problem, LoopModel], controller: str = "p
         The loop; a `Problem` is validated and assembled by `build_loop`.
     controller : str
         A registered controller name (for a `Problem`).
-    hold : {"u", "v"}
-        What is transmitted and held (for a `Problem`).
+    hold : {"physical", "channel"}
+        What is transmitted and held (for a `Problem`; old spellings ``"u"``/``"v"`` warn).
 
     Returns
     -------
@@ -109,7 +111,7 @@ def plant_step(problem_or_model: Union[Problem, LoopModel], controller: str = "p
         ``plant_step(j, x, fifo, sent, p) -> (x_next, fifo_next, u_applied, D, fault)``
         as described in `ftcontrol.simulation.tick.build_plant_step`.
     """
-    return build_plant_step(_model(problem_or_model, controller, hold))
+    return build_plant_step(_model(problem_or_model, controller, hold, "plant_step() argument"))
 
 
 __all__ = ["controller_tick", "plant_step"]

@@ -83,7 +83,7 @@ def ft_cont_nlsys(problem, controller: str = "ft-cont"):
 
     from .api import build_loop
 
-    model = build_loop(problem, controller, hold="u")
+    model = build_loop(problem, controller, hold="physical")
     nx, m, nc = model.nx, model.m, model.nc
     t = ca.SX.sym("t")
     s = ca.SX.sym("s", nx + 2 * m + nc)

@@ -390,8 +390,8 @@ def from_window_sums(sums: dict, first: int, samples: int, sample_time: float) -
 def energy(inputs: np.ndarray, sample_time: float) -> float:
     """``E_u = int ||u||^2 dt`` of the applied input, as ``sum_j ||u(t_j)||^2 Delta t``.
 
-    Exact when the applied input is held constant over each sample (``hold = "u"``);
-    with ``hold = "v"`` the tick value stands for the whole sample (rectangle rule).
+    Exact when the applied input is held constant over each sample (``hold = "physical"``);
+    with ``hold = "channel"`` the tick value stands for the whole sample (rectangle rule).
 
     Parameters
     ----------

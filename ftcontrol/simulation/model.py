@@ -104,7 +104,7 @@ class LoopModel:
     @property
     def width(self) -> int:
         """Entries of one transmitted command."""
-        return self.nu if self.actuator.hold == "u" else self.m
+        return self.nu if self.actuator.hold == "physical" else self.m
 
 
 __all__ = ["LoopModel"]

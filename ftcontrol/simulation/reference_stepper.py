@@ -142,7 +142,7 @@ def _fire(loop: NumericLoop, j: int, eps, e_n, theta, last: list) -> np.ndarray:
 
 def _hold(loop: NumericLoop, t: float, x, fire, v_held, u_cmd) -> tuple:
     """``(u_cmd, v_eff, sent)`` after the transmitting channels refreshed ``v_held``."""
-    if loop.actuator.hold == "u":
+    if loop.actuator.hold == "physical":
         if fire.any():
             u_cmd = loop.input_map(t, x, v_held)
         return u_cmd, loop.inverse_input_map(t, x, u_cmd), u_cmd.copy()
@@ -198,7 +198,7 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
         u_star, e1, e_n, c_dot = loop.law(t, x, dhat, c)
         if u_cmd is None:
             u_cmd = np.zeros_like(loop.input_map(t, x, v_held))
-        v_eff = loop.inverse_input_map(t, x, u_cmd) if act.hold == "u" else v_held
+        v_eff = loop.inverse_input_map(t, x, u_cmd) if act.hold == "physical" else v_held
         fire = _fire(loop, j, _error(loop, t, x, v_eff, u_star), e_n, theta, last)
         for i in range(m):
             if fire[i]:
@@ -213,7 +213,7 @@ def simulate_reference(loop: NumericLoop, x0, samples: int, p=(), c0=(), theta0:
         received = fifo.popleft()
 
         def applied(tt, xx):
-            u = received if act.hold == "u" else loop.input_map(tt, xx, received)
+            u = received if act.hold == "physical" else loop.input_map(tt, xx, received)
             return _saturate(u, act)
 
         u_app = applied(t, x)

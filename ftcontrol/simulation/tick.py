@@ -10,7 +10,7 @@ state only (every block an explicit input and output, `CONTROLLER_TICK_INPUTS` a
 `CONTROLLER_TICK_OUTPUTS`): this is the code a controller board runs, and what
 `ftcontrol.export` generates C from. The plant side,
 
-    delay FIFO -> actuator (saturation, ``Phi`` for ``hold = "v"``)
+    delay FIFO -> actuator (saturation, ``Phi`` for ``hold = "channel"``)
             -> integrate the plant over the sample (`ftcontrol.simulation.integrators`),
 
 is `build_plant_step`. `build_step` composes the two into the engine's
@@ -53,7 +53,7 @@ def _inverse(model, t, x, u):
 def applied_input(model, t, x, received):
     """The physical input the actuator applies at ``(t, x)`` while holding ``received``.
 
-    With ``hold = "u"`` the received command is the physical one; with ``hold = "v"``
+    With ``hold = "physical"`` the received command is the physical one; with ``hold = "channel"``
     the actuator evaluates ``Phi(t, x, v)`` itself. Saturation last (`ActuatorSettings.apply`).
 
     Parameters
@@ -68,7 +68,7 @@ def applied_input(model, t, x, received):
     -------
     casadi.SX
     """
-    u = received if model.actuator.hold == "u" else model.input_map(t, x, received)
+    u = received if model.actuator.hold == "physical" else model.input_map(t, x, received)
     return model.actuator.apply(u)
 
 
@@ -110,7 +110,7 @@ def _decide(model, j, eps, e_n, theta, k_last, started):
 def _hold(model, t, x, fire, u_star, v_held, u_cmd):
     """Refresh the transmitted channels; ``(v_held', u_cmd', sent, eps_post)``."""
     v_held_new = ca.if_else(fire, u_star, v_held)
-    if model.actuator.hold == "u":
+    if model.actuator.hold == "physical":
         u_cmd_new = ca.if_else(any_of(fire), model.input_map(t, x, v_held_new), u_cmd)
         v_eff_new = _inverse(model, t, x, u_cmd_new)
         sent = u_cmd_new
@@ -158,7 +158,7 @@ def build_controller_tick(model, runtime_gains: bool = True) -> ca.Function:
     # 3. ideal control, Eq. (25).
     u_star, e1, e_n, c_dot = model.law(t, x, dhat, c)
     # 4. trigger. eps is the channel input the held command produces now, minus u*, Eq. (26).
-    v_eff = _inverse(model, t, x, a["u_cmd"]) if model.actuator.hold == "u" else a["v_held"]
+    v_eff = _inverse(model, t, x, a["u_cmd"]) if model.actuator.hold == "physical" else a["v_held"]
     fire = _decide(model, j, trigger_error(model, t, x, v_eff, u_star), e_n, theta, a["k_last"], started)
     # 5. hold.
     v_held_new, u_cmd_new, sent, eps_post = _hold(model, t, x, fire, u_star, a["v_held"], a["u_cmd"])
@@ -195,7 +195,7 @@ def build_plant_step(model) -> ca.Function:
         ``t_j``; ``fifo`` (``delay_samples * width``) the commands in flight, oldest
         first; ``sent`` (width) the command transmitted at this tick; ``p`` (np) the
         true plant parameters. ``x_next`` is ``x(t_j+1)`` from ``substeps`` steps of
-        the model's integrator with the received command held (with ``hold = "v"``
+        the model's integrator with the received command held (with ``hold = "channel"``
         the actuator re-evaluates ``Phi`` at every stage); ``u_applied`` (nu) the
         applied input at ``t_j``; ``D`` (m) the true lumped disturbance at ``t_j``
         (zeros without a ``lumped`` Function); ``fault`` 1 (non-finite disturbance at

@@ -147,7 +147,7 @@ def legacy_build_step(model) -> ca.Function:
     # 3. ideal control.
     u_star, e1, e_n, c_dot = model.law(t, x, dhat, c)
     # 4. trigger. eps is the channel input the held command produces now, minus u*.
-    v_eff = inverse(t, x, u_cmd) if act.hold == "u" else v_held
+    v_eff = inverse(t, x, u_cmd) if act.hold == "physical" else v_held
     eps = v_eff - u_star
     want = wants_event(model.trigger, eps, e_n, theta)
     if model.trigger.dwell_samples > 0:
@@ -158,7 +158,7 @@ def legacy_build_step(model) -> ca.Function:
     any_fire = _any(fire)
     # 5. hold: refresh the transmitted channels, recompute the physical command.
     v_held_new = ca.if_else(fire, u_star, v_held)
-    if act.hold == "u":
+    if act.hold == "physical":
         u_cmd_new = ca.if_else(any_fire, model.input_map(t, x, v_held_new), u_cmd)
         v_eff_new = inverse(t, x, u_cmd_new)
         sent = u_cmd_new
@@ -170,9 +170,9 @@ def legacy_build_step(model) -> ca.Function:
     # 6. delay FIFO.
     received, fifo_new = delay_fifo(fifo, sent, model.width, act.delay_samples)
 
-    # 7. saturation, as a function of (t, x) inside the sample (hold "v" recomputes Phi).
+    # 7. saturation, as a function of (t, x) inside the sample (hold "channel" recomputes Phi).
     def applied(tt, xx):
-        u = received if act.hold == "u" else model.input_map(tt, xx, received)
+        u = received if act.hold == "physical" else model.input_map(tt, xx, received)
         return act.apply(u)
 
     # 8. integrate the plant over one sample: RK4 with substeps, input held.

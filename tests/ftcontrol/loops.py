@@ -69,7 +69,7 @@ def double_integrator_loop(trigger: TriggerSettings = TriggerSettings(), dt: flo
     return LoopModel(
         name="double-integrator-test", rhs=rhs, disturbance=dist, input_map=ident, inverse_input_map=ident,
         law=law, observer_terms=obs_terms, lumped=lumped, observer=ObserverGains.from_settings(observer),
-        trigger=TriggerSpec.resolve(trigger, dt, G1, G2), actuator=ActuatorSettings("u", delay, saturation),
+        trigger=TriggerSpec.resolve(trigger, dt, G1, G2), actuator=ActuatorSettings("physical", delay, saturation),
         sample_time=dt, substeps=substeps, divergence_bound=bound, x0=tuple(x0), identity_map=True,
     )
 

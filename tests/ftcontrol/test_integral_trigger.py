@@ -34,7 +34,7 @@ def test_engine_equals_the_numpy_twin_on_the_manipulator_from_a_problem_file():
     problem = load_problem("manipulator")
     problem = problem.replace(trigger=TriggerSettings(kind="integral", eta=problem.trigger.eta, m=1e-3, dwell=0.002, scope="vector"),
                               simulation=problem.simulation.__class__(**{**problem.simulation.__dict__, "duration": 0.3}))
-    eng = engine_for(problem, "proposed", "u")
+    eng = engine_for(problem, "proposed", "physical")
     rec = eng.run()
     ref = simulate_reference(from_loop_model(eng.model), eng.model.x0, eng.samples, p=eng.model.p0)
     for key in ref:

@@ -38,10 +38,36 @@ def test_sign_ft_override_is_the_fixed_time_kind(manipulator):
     assert new.info["trigger"]["kind"] == "fixed_time"
 
 
-def test_engine_for_takes_the_public_hold_names_too(manipulator):
+def test_engine_for_takes_the_public_hold_names_and_warns_on_the_old_codes(manipulator):
     from ftcontrol.simulation.api import engine_for
     short = manipulator.replace(simulation=manipulator.simulation.__class__(**{**manipulator.simulation.__dict__, "duration": 0.01}))
-    channel, v = engine_for(short, "proposed", "channel"), engine_for(short, "proposed", "v")
-    assert channel.model.actuator.hold == v.model.actuator.hold == "v"
+    channel = engine_for(short, "proposed", "channel")
+    with pytest.warns(FutureWarning, match=r"engine_for\(\) argument: hold: 'v' is deprecated; write hold='channel'"):
+        v = engine_for(short, "proposed", "v")
+    # The internal code is the public name: no "u"/"v" survives past the front door.
+    assert channel.model.actuator.hold == v.model.actuator.hold == "channel"
     assert channel.kernel() is v.kernel()  # one compiled engine for both spellings (run_function is gone: segments)
-    assert engine_for(short, "proposed", "physical").model.actuator.hold == "u"
+    assert engine_for(short, "proposed").model.actuator.hold == "physical"  # the default
+
+
+def test_controller_tick_accepts_both_hold_spellings_and_defaults_to_physical(manipulator):
+    from ftcontrol.simulation import controller_tick
+    from ftcontrol.simulation.actuator import ActuatorSettings
+
+    default, physical = controller_tick(manipulator), controller_tick(manipulator, hold="physical")
+    with pytest.warns(FutureWarning, match=r"controller_tick\(\) argument: hold: 'u' is deprecated; write hold='physical'"):
+        old = controller_tick(manipulator, hold="u")
+    channel = controller_tick(manipulator, hold="channel")
+    rng = np.random.default_rng(3)
+    args = [rng.uniform(0.1, 1.0, default.size_in(i)) for i in range(default.n_in())]
+    outs = {name: [np.asarray(o) for o in f.call(args)] for name, f in
+            (("default", default), ("physical", physical), ("old", old))}
+    for name in ("physical", "old"):  # the same Function, whatever the spelling
+        for a, b in zip(outs["default"], outs[name]):
+            np.testing.assert_array_equal(a, b)
+    # and "channel" is another one (the manipulator's computed-torque map makes them differ)
+    assert any(not np.array_equal(a, np.asarray(b)) for a, b in zip(outs["default"], channel.call(args)))
+    with pytest.warns(FutureWarning, match=r"ActuatorSettings.hold: 'v' is deprecated; write hold='channel'"):
+        assert ActuatorSettings(hold="v").hold == "channel"
+    with pytest.raises(ValueError, match="must be 'physical' or 'channel'"):
+        ActuatorSettings(hold="torque")

@@ -46,7 +46,7 @@ def test_manipulator_dynamic_fewer_events_than_static_fewer_than_periodic(manipu
     assert res.status == "ok" and res.theta.min() >= 0.0
 
 
-@pytest.mark.parametrize("hold", ["u", "v"])
+@pytest.mark.parametrize("hold", ["physical", "channel"])
 def test_manipulator_engine_matches_numpy_stepper(manipulator, hold):
     # The stepper re-implements the tick in plain Python on the same component functions.
     problem = manipulator.replace(simulation=manipulator.simulation.__class__(**{**manipulator.simulation.__dict__, "duration": 0.3, "delay": 0.002}))
@@ -210,7 +210,7 @@ def test_thrust_tilt_saturation_matches_the_numpy_stepper():
     # Independent NumPy implementation of the same limit (reference_stepper._saturate).
     problem = load_problem("quadrotor")
     problem = problem.replace(simulation=dataclasses.replace(problem.simulation, duration=0.3))
-    eng = engine_for(problem, "proposed", "u")
+    eng = engine_for(problem, "proposed", "physical")
     rec = eng.run()
     ref = simulate_reference(from_loop_model(eng.model), eng.model.x0, eng.samples, p=eng.model.p0)
     for key in ref:
@@ -273,7 +273,7 @@ def test_vector_scope_on_two_channels_matches_the_stepper_and_transmits_together
     # be identical, and the compiled engine must still equal the NumPy stepper.
     trig = dataclasses.replace(manipulator.trigger, scope="vector", dwell=0.003)
     problem = manipulator.replace(trigger=trig, simulation=dataclasses.replace(manipulator.simulation, duration=0.3))
-    eng = engine_for(problem, "proposed", "u")
+    eng = engine_for(problem, "proposed", "physical")
     rec = eng.run()
     ref = simulate_reference(from_loop_model(eng.model), eng.model.x0, eng.samples, p=eng.model.p0)
     for key in ref:

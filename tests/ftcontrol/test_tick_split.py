@@ -53,7 +53,7 @@ def manipulator():
     return load_problem("manipulator")
 
 
-@pytest.mark.parametrize("hold", ["u", "v"])
+@pytest.mark.parametrize("hold", ["physical", "channel"])
 def test_composed_step_equals_the_one_function_tick_on_two_channels(manipulator, hold):
     sim = dataclasses.replace(manipulator.simulation, delay=0.002)
     trig = dataclasses.replace(manipulator.trigger, scope="vector", dwell=0.003)

@@ -13,7 +13,7 @@ from ftcontrol.simulation.reference_stepper import from_loop_model, simulate_ref
 from symbolic.problem.file import load_problem
 
 
-@pytest.mark.parametrize("hold", ["u", "v"])
+@pytest.mark.parametrize("hold", ["physical", "channel"])
 def test_physical_units_engine_matches_numpy_stepper(hold):
     problem, _ = apply_overrides(load_problem("manipulator"), {"duration": 0.3, "trigger.error_units": "physical"})
     eng = engine_for(problem, "proposed", hold)
