@@ -67,6 +67,34 @@ def _comment_block(lines: List[str]) -> str:
     return "/*\n" + body + "\n */"
 
 
+def _signals(problem, exported: ExportedTick) -> List[str]:
+    """The header lines on the signals: measured state, command, saturation, channels and references."""
+    plant, s = problem.plant, problem.simulation
+    lines = ["Measured state x (the problem's order, SI units as declared in the problem):"]
+    for k, (name, unit) in enumerate(zip(plant.states, plant.state_units)):
+        lines.append(f"  x[{k}] = {name}" + (f" [{unit}]" if unit else ""))
+    lines.append("Command u (physical inputs, held by the actuator until the next call):")
+    for k, (name, unit) in enumerate(zip(plant.inputs, plant.input_units)):
+        lines.append(f"  u[{k}] = {name}" + (f" [{unit}]" if unit else ""))
+    if s.saturation:
+        kind = {"box": "per input |u_k| <= limit", "norm": "||u|| <= limit", "thrust-tilt": f"thrust <= limit, |roll|, |pitch| <= {s.tilt_limit} rad"}[s.saturation_kind]
+        lines.append(f"Saturation ({s.saturation_kind}: {kind}): limit = {_fmt(s.saturation)}")
+    else:
+        lines.append("Saturation: none")
+    lines.append("Channels (strict-feedback chains; y = first state; e_1 = y - y_r):")
+    k_ref = 0
+    for j, (ch, ref) in enumerate(zip(plant.channels, problem.references)):
+        states = ", ".join(map(str, ch.states))
+        lines.append(f"  channel {j}: {ch.name}, order n = {ch.n}, states ({states}), channel input {ch.input}")
+        if exported.nref:
+            w = exported.ref_layout[j]
+            lines.append(f"    ref[{k_ref}..{k_ref + w - 1}] = y_r, y_r', ..., y_r^({ch.n}) of this channel (the problem's y_r = {ref})")
+            k_ref += w
+        else:
+            lines.append(f"    reference y_r(t) = {ref} (compiled in; derivatives exact)")
+    return lines
+
+
 def describe(problem, exported: ExportedTick, prefix: str, precision: str, reference: str, digest: str, version: str) -> List[str]:
     """The lines of the header's leading comment: origin, timing, signals, units, gains.
 
@@ -85,7 +113,7 @@ def describe(problem, exported: ExportedTick, prefix: str, precision: str, refer
     -------
     list of str
     """
-    plant, model = problem.plant, exported.model
+    model = exported.model
     ctrl, obs, trig = problem.controller, model.observer, model.trigger
     s = problem.simulation
     lines = [
@@ -113,29 +141,8 @@ def describe(problem, exported: ExportedTick, prefix: str, precision: str, refer
         (f"(The problem's simulation.delay = {s.delay:g} s models such a network in `ftcontrol simulate`.)" if s.delay else
          "(The problem has simulation.delay = 0, as this controller assumes.)"),
         "",
-        "Measured state x (the problem's order, SI units as declared in the problem):",
     ]
-    for k, (name, unit) in enumerate(zip(plant.states, plant.state_units)):
-        lines.append(f"  x[{k}] = {name}" + (f" [{unit}]" if unit else ""))
-    lines.append("Command u (physical inputs, held by the actuator until the next call):")
-    for k, (name, unit) in enumerate(zip(plant.inputs, plant.input_units)):
-        lines.append(f"  u[{k}] = {name}" + (f" [{unit}]" if unit else ""))
-    if s.saturation:
-        kind = {"box": "per input |u_k| <= limit", "norm": "||u|| <= limit", "thrust-tilt": f"thrust <= limit, |roll|, |pitch| <= {s.tilt_limit} rad"}[s.saturation_kind]
-        lines.append(f"Saturation ({s.saturation_kind}: {kind}): limit = {_fmt(s.saturation)}")
-    else:
-        lines.append("Saturation: none")
-    lines.append("Channels (strict-feedback chains; y = first state; e_1 = y - y_r):")
-    k_ref = 0
-    for j, (ch, ref) in enumerate(zip(plant.channels, problem.references)):
-        states = ", ".join(map(str, ch.states))
-        lines.append(f"  channel {j}: {ch.name}, order n = {ch.n}, states ({states}), channel input {ch.input}")
-        if exported.nref:
-            w = exported.ref_layout[j]
-            lines.append(f"    ref[{k_ref}..{k_ref + w - 1}] = y_r, y_r', ..., y_r^({ch.n}) of this channel (the problem's y_r = {ref})")
-            k_ref += w
-        else:
-            lines.append(f"    reference y_r(t) = {ref} (compiled in; derivatives exact)")
+    lines += _signals(problem, exported)
     lines += ["", "Gains and settings (every field, from the problem file; the observer as the controller runs it):"]
     lines += _fields("controller", ctrl)
     lines += _fields("observer (FTDO, Eqs. 7-9)", obs)
