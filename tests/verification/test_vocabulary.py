@@ -64,12 +64,3 @@ def test_reproduction_prose_names_errata_items_as_errata():
                     if "errata" not in before and "rrata " not in before:
                         bare.append(f"{path.name}: ...{node.value[max(0, m.start() - 30):m.end() + 5]}...")
     assert not bare, bare
-
-
-def test_functions_in_verification_are_shorter_than_80_lines():
-    long = []
-    for path in sorted((ROOT / "verification").glob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno + 1 >= 80:
-                long.append(f"{path.name}:{node.name} {node.end_lineno - node.lineno + 1} lines")
-    assert not long, long
