@@ -22,10 +22,8 @@ FUNCTION_LIMIT = 80    # a function has fewer lines than this
 # functions are dotted: "Class.method", "outer.inner").
 EXCEPTIONS: dict[str, str] = {
     # Splits under way on other branches (issue 10); each entry goes when its split lands.
-    "ftcontrol/batch/executors.py": "four jobs (plan, worker, progress, executors); arch-batch splits it",
-    "ftcontrol/simulation/simd.py": "lane rewrite and its C translator in one module; arch-batch splits it",
-    "ftcontrol/simulation/simd.py::vector_summary_source": "one C template per summary kind; arch-batch splits it",
     "ftcontrol/simulation/metrics.py": "every metric definition and its streaming fold; metrics-figs owns it",
+    "ftcontrol/simulation/segments.py": "segment runner plus StreamSummary's window sums (ed5227a); metrics-figs edits it",
     "symbolic/codegen/laws.py": "law Functions, AD route and C emission in one module; arch-symbolic splits it",
     "symbolic/codegen/laws.py::derive_ad": "the AD route of the derivation in one pass; arch-symbolic splits it",
     "symbolic/design/backstepping.py": "errors, virtual controls and derivatives of the derivation; arch-symbolic splits it",
@@ -34,11 +32,6 @@ EXCEPTIONS: dict[str, str] = {
     "symbolic/models/catalog.py": "five built-in models with nominal parameters and units; arch-symbolic splits it",
     "symbolic/problem/expressions.py": "the expression parser and its function table; arch-symbolic splits it",
     "symbolic/problem/file.py": "TOML reading of every section and the writer; arch-symbolic splits it",
-    # Reproduction scripts: one paper figure each, runs -> table -> plot in sequence.
-    "ftcontrol/reproduction/manipulator.py::manipulator": "the manipulator reproduction script in one function; metrics-figs owns it",
-    "ftcontrol/reproduction/montecarlo.py::monte_carlo": "the Monte Carlo reproduction script in one function; metrics-figs owns it",
-    "ftcontrol/reproduction/quadrotor.py::quadrotor": "the quadrotor reproduction script in one function; metrics-figs owns it",
-    "ftcontrol/reproduction/sweeps.py::delay_sweep": "the delay-sweep reproduction script in one function; metrics-figs owns it",
 }
 
 
