@@ -36,6 +36,7 @@ import numpy as np
 from symbolic.problem.file import load_problem
 
 from ..simulation import apply_overrides, build_loop
+from ..simulation.metrics import settle_index
 from ..simulation.model import LoopModel
 from ..simulation.runner import Engine, first_fault
 from . import figures
@@ -88,11 +89,14 @@ def _engine(problem, law: str, case: str, dt: float, duration: float) -> Engine:
 
 
 def _settle(time: np.ndarray, signal: np.ndarray, level: float) -> Optional[float]:
-    """First tick after which ``signal <= level`` in every row until the end (None: never)."""
-    bad = np.flatnonzero(np.any(signal > level, axis=0))
-    if bad.size == 0:
-        return 0.0
-    return None if bad[-1] + 1 >= time.size else float(time[bad[-1] + 1])
+    """First tick after which ``signal <= level`` in every row until the end (None: never).
+
+    The settling rule of `ftcontrol.simulation.metrics.settle_index`: the run must stay
+    inside for at least the last 5 % of the horizon, so that an entry just before the
+    end (which cannot be told from a pass through the level) is not a settling time.
+    """
+    k = int(settle_index(np.any(signal > level, axis=0)))
+    return None if k < 0 else float(time[k])
 
 
 def settle_times(engine: Engine, record: dict, band: float, residual: float) -> dict:

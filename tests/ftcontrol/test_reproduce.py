@@ -207,3 +207,21 @@ def test_observer_search_replays_the_engine_exactly_and_improves_on_table3(manip
     best = min(b["closed_loop_relative_error"] for b in found["best"])
     assert best < found["table3"]["closed_loop_relative_error"]
     assert found["reachable"] == (best <= found["band"])
+
+
+def test_monte_carlo_settling_uses_the_one_settling_rule():
+    """The study's t_e1/t_V follow `metrics.settle_index`: an entry in the last 5 % of the
+    horizon is no settling time. Before, the quick study's ft-cont/ftdo+sat R = 10 row had a
+    run "settled" at 3.997 s of its 4 s horizon."""
+    import numpy as np
+
+    from ftcontrol.reproduction.montecarlo import _settle
+    from ftcontrol.simulation.metrics import settle_index
+
+    t = np.arange(400) * 0.01
+    sig = np.ones((2, 400))
+    sig[:, 397:] = 0.0  # inside for the last 3 ticks only
+    assert _settle(t, sig, 0.5) is None
+    sig[:, 300:] = 0.0
+    assert _settle(t, sig, 0.5) == t[300] == t[int(settle_index(np.any(sig > 0.5, axis=0)))]
+    assert _settle(t, np.zeros((2, 400)), 0.5) == 0.0
