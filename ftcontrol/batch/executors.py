@@ -25,6 +25,7 @@ from typing import Callable, Optional
 
 from symbolic.errors import InputError
 
+from .frontend import leave_out, option
 from .plan import Chunk, config_to_json
 from .progress import Progress
 from .store import OutputDirectory
@@ -58,13 +59,14 @@ def connect(scheduler, timeout: float = CONNECT_TIMEOUT):
     # half-built Client whose finaliser prints a traceback at exit.
     if not re.fullmatch(r"((tcp|tls|ws|wss|inproc)://)?[^\s/:]+(:\d{1,5})(/.*)?|(tcp|tls|ws|wss|inproc)://\[[0-9a-fA-F:]+\]:\d{1,5}", str(scheduler)):
         raise InputError("scheduler", f"{str(scheduler)[:60]!r} is not a scheduler address; give HOST:PORT or tcp://HOST:PORT "
-                                      "(e.g. tcp://127.0.0.1:8786), 'processes' for a local process pool, or leave it out")
+                                      f"(e.g. tcp://127.0.0.1:8786), {option('scheduler', 'processes')} for a local process pool, or "
+                                      f"{leave_out('scheduler')} to run in this process")
     try:
         return Client(str(scheduler), timeout=f"{timeout}s", set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputError("scheduler", f"cannot reach a Dask scheduler at {scheduler!r} within {timeout:g} s "
                                       f"({type(exc).__name__}: {exc}); start one with `dask scheduler --host 127.0.0.1` "
-                                      f"or leave --scheduler out to run locally") from None
+                                      f"or {leave_out('scheduler')} to run locally") from None
 
 
 def execute(store: OutputDirectory, workers: Optional[int] = None, scheduler=None, progress: bool = True, problem=None) -> list:

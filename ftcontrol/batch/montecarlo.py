@@ -21,6 +21,7 @@ import numpy as np
 from symbolic.errors import InputError
 
 from .executors import execute
+from .frontend import option
 from .plan import BatchConfig
 from .results import BatchResult, MonteCarloResult
 from .store import OutputDirectory, npz_bytes
@@ -114,7 +115,7 @@ def check_executor(workers, scheduler, source: str = _ARG) -> None:
         raise InputError("workers", f"must be a whole number >= 1 (or left out for one per core), got {workers!r}", source)
     if scheduler is not None and not (isinstance(scheduler, str) and scheduler == "processes"):
         raise InputError("workers", "a Dask scheduler runs the chunks on its own workers, so workers has no effect there; "
-                                    "leave it out, or use scheduler='processes' (--scheduler processes) for a local pool", source)
+                                    f"leave it out, or use {option('scheduler', 'processes')} for a local pool", source)
 
 
 def run_config(config: BatchConfig, problem, out=None, resume: bool = False, workers: Optional[int] = None, scheduler=None,

@@ -33,6 +33,7 @@ import numpy as np
 from symbolic.errors import InputError
 from symbolic.files import atomic_write, probe_directory
 
+from .frontend import option
 from .lock import LOCK_NAME, DirectoryLock
 
 MANIFEST = "manifest.json"
@@ -101,7 +102,8 @@ class OutputDirectory:
         self.status: dict = {c.index: {"state": "missing"} for c in self.plan}
         self._last_write = 0.0
         if resume and overwrite:
-            raise InputError("out", "resume continues the batch in the directory and overwrite replaces it; give one of them")
+            raise InputError("out", f"{option('resume')} continues the batch in the directory and {option('overwrite')} replaces it; "
+                                    "give one of them")
         if self.path.exists() and not self.path.is_dir():
             raise InputError("out", f"{str(self.path)!r} exists and is not a directory")
         probe_directory(self.path, "out")
@@ -137,10 +139,10 @@ class OutputDirectory:
             return
         if old.get("config_hash") != self.digest:
             raise InputError("out", f"{str(self.path)!r} holds another batch (configuration {str(old.get('config_hash'))[:12]}, "
-                                    f"this one is {self.digest[:12]}); choose another directory, or pass --overwrite to replace it")
+                                    f"this one is {self.digest[:12]}); choose another directory, or pass {option('overwrite')} to replace it")
         if not resume:
-            raise InputError("out", f"{str(self.path)!r} already holds this batch; pass --resume (resume=True) to complete it, "
-                                    "--overwrite to start it again, or choose another directory")
+            raise InputError("out", f"{str(self.path)!r} already holds this batch; pass {option('resume')} to complete it, "
+                                    f"{option('overwrite')} to start it again, or choose another directory")
         self._resume(old.get("chunks") if isinstance(old.get("chunks"), dict) else {})
 
     def _clear(self) -> None:
@@ -281,7 +283,7 @@ class OutputDirectory:
         ------
         OSError
             The first write that failed, with a note that the chunks are kept and
-            ``--resume`` writes the tables.
+            a resume writes the tables.
         """
         written = []
         try:
@@ -292,7 +294,7 @@ class OutputDirectory:
             for name in written:
                 (self.path / name).unlink(missing_ok=True)
             raise OSError(exc.errno, f"{exc.strerror or exc} (every chunk is kept in {self.path / 'chunks'}: "
-                                     "rerun with --resume to write the tables)", exc.filename) from None
+                                     f"rerun with {option('resume')} to write the tables)", exc.filename) from None
 
 
 __all__ = ["OutputDirectory", "npz_bytes", "write_bytes", "MANIFEST", "FORMAT", "OWN_FILES"]

@@ -86,7 +86,7 @@ def test_diverging_runs_are_recorded_and_the_batch_goes_on(problem):
 def test_output_directory_is_never_shared_by_accident(problem, tmp_path):
     out = tmp_path / "mc"
     ftcontrol.monte_carlo(problem, runs=2, radius=0.1, seed=1, out=out)
-    with pytest.raises(InputError, match="already holds this batch; pass --resume"):
+    with pytest.raises(InputError, match="already holds this batch; pass resume=True"):
         ftcontrol.monte_carlo(problem, runs=2, radius=0.1, seed=1, out=out)
     with pytest.raises(InputError, match="holds another batch"):
         ftcontrol.monte_carlo(problem, runs=2, radius=0.1, seed=2, out=out, resume=True)

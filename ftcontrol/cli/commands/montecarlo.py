@@ -78,11 +78,13 @@ def run(args: argparse.Namespace) -> int:
     int
         As `finish`.
     """
+    from ftcontrol.batch.frontend import command_line
     from ftcontrol.batch.montecarlo import monte_carlo
     from symbolic.problem.file import load_problem
 
     problem = load_problem(args.problem)
-    result = monte_carlo(problem, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,
-                         scheduler=args.scheduler, out=args.out, resume=args.resume, chunk_size=args.chunk_size,
-                         progress=not args.no_progress, vector_math=args.vector_math, overwrite=args.overwrite)
+    with command_line():  # messages name --resume, --overwrite, ... (not the API keywords)
+        result = monte_carlo(problem, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,
+                             scheduler=args.scheduler, out=args.out, resume=args.resume, chunk_size=args.chunk_size,
+                             progress=not args.no_progress, vector_math=args.vector_math, overwrite=args.overwrite)
     return finish(result, args.out)

@@ -80,12 +80,14 @@ def run(args: argparse.Namespace) -> int:
         As `ftcontrol.cli.commands.montecarlo.finish`.
     """
     from .montecarlo import finish
+    from ftcontrol.batch.frontend import command_line
     from ftcontrol.batch.sweep import sweep
     from symbolic.problem.file import load_problem
 
     grid = parse_grid(args.grid)
     problem = load_problem(args.problem)
-    result = sweep(problem, grid, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,
-                   scheduler=args.scheduler, out=args.out, resume=args.resume, chunk_size=args.chunk_size,
-                   progress=not args.no_progress, vector_math=args.vector_math, overwrite=args.overwrite)
+    with command_line():  # messages name --resume, --overwrite, ... (not the API keywords)
+        result = sweep(problem, grid, args.controller, runs=args.runs, radius=args.radius, seed=args.seed, workers=args.workers,
+                       scheduler=args.scheduler, out=args.out, resume=args.resume, chunk_size=args.chunk_size,
+                       progress=not args.no_progress, vector_math=args.vector_math, overwrite=args.overwrite)
     return finish(result, args.out)
