@@ -56,7 +56,7 @@ def child(duration: float, record: str, repeat: int) -> dict:
     cpu = []
     for _ in range(repeat):
         from ftcontrol.simulation.layout import record_slices
-        from ftcontrol.simulation.segments import StreamSummary
+        from ftcontrol.simulation.summaries import StreamSummary
 
         summ = None if rec == "all" else StreamSummary(record_slices(eng.model), 0.01, 0)
         c0 = time.process_time()

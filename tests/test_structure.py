@@ -22,8 +22,6 @@ FUNCTION_LIMIT = 80    # a function has fewer lines than this
 # functions are dotted: "Class.method", "outer.inner").
 EXCEPTIONS: dict[str, str] = {
     # Splits under way on other branches (issue 10); each entry goes when its split lands.
-    "ftcontrol/simulation/metrics.py": "every metric definition and its streaming fold; metrics-figs owns it",
-    "ftcontrol/simulation/segments.py": "segment runner plus StreamSummary's window sums (ed5227a); metrics-figs edits it",
     "symbolic/codegen/laws.py": "law Functions, AD route and C emission in one module; arch-symbolic splits it",
     "symbolic/codegen/laws.py::derive_ad": "the AD route of the derivation in one pass; arch-symbolic splits it",
     "symbolic/design/backstepping.py": "errors, virtual controls and derivatives of the derivation; arch-symbolic splits it",

@@ -79,6 +79,7 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
         `ftcontrol.batch.results`).
     """
     from ..simulation import metrics as _metrics
+    from ..simulation import summaries as _summaries
     from ..simulation import engine_for
 
     problem = point_problem(problem if problem is not None else _problem(config.problem_wire), chunk.overrides)
@@ -103,8 +104,8 @@ def run_chunk(config: BatchConfig, chunk: Chunk, threads: int = 1, lanes: Option
     settle = np.where(ok & (summ["settle_index"] >= 0), summ["settle_index"] * dt, np.nan)
     fault_time = np.where(ok, np.nan, (summ["fault_index"] + 1) * dt)
     # The definitions live in ftcontrol.simulation.metrics (one place for simulate() and batches).
-    rms = np.where(ok[:, None], _metrics.rms_from_sums(summ["sum_sq_after"], summ["ticks_after"]), np.nan)
-    window = _metrics.from_window_sums(summ, N - summ["ticks_after"], N, dt)
+    rms = np.where(ok[:, None], _summaries.rms_from_sums(summ["sum_sq_after"], summ["ticks_after"]), np.nan)
+    window = _summaries.from_window_sums(summ, N - summ["ticks_after"], N, dt)
     window["overshoot"] = summ["overshoot"]
     live = np.where(ok, N, np.maximum(summ["fault_index"], 0))
     reduction = np.where(live > 0, _metrics.update_reduction(summ["events"], live), np.nan)

@@ -15,6 +15,8 @@ Modules, one job each:
 - `ftcontrol.simulation.cache`: the one content-hashed cache of compiled loops;
 - `ftcontrol.simulation.result`: `SimulationResult`;
 - `ftcontrol.simulation.metrics`: the performance metrics of a run, as functions of arrays;
+- `ftcontrol.simulation.summaries`: the per-tick sums of batch lanes and streamed runs, and their metrics;
+- `ftcontrol.simulation.plots`: the figure of a run and the rules every figure keeps;
 - `ftcontrol.simulation.reference_stepper`: the NumPy twin of the tick, for tests;
 - `ftcontrol.simulation.interop`: python-control systems.
 """

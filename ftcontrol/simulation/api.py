@@ -383,7 +383,8 @@ def simulate(problem: Problem, controller: str = "proposed", **overrides) -> Sim
             names = ", ".join(map(str, parameter_symbols(problem)))
             raise InputError("parameters", f"needs {len(model.p0)} finite numbers ({names})", _ARG)
     from .layout import record_slices
-    from .segments import StreamSummary, first_tick_at, record_every
+    from .segments import first_tick_at, record_every
+    from .summaries import StreamSummary
 
     s = problem.simulation
     summary = None if record == "all" else StreamSummary(record_slices(model), float(s.settle_band),
@@ -424,7 +425,7 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
     every : int
         Ticks per kept sample (1: the whole record).
     """
-    from .segments import stream_metrics
+    from .summaries import stream_metrics
 
     slices = None
     if every == 1:

@@ -11,8 +11,9 @@ import casadi as ca
 import numpy as np
 
 from .layout import any_of, record_slices
-from .metrics import overshoot_lanes, window_sums
+from .metrics import overshoot_lanes
 from .metrics import settle_index as settle_index_of
+from .summaries import window_sums
 
 #: Per-tick, per-run signals of the summary path (`build_summary_run`), in order.
 SUMMARY_SIGNALS = ("outside", "e1", "event", "fault", "u")
@@ -103,7 +104,7 @@ def summarise(S: np.ndarray, sample_time: float, metrics_from: float, m: int) ->
         the band, -1 if the last tick is outside: never settled), ``events`` (ticks
         with a transmission, up to the fault), ``sum_sq_after`` (``(B, m)``, sum
         of ``e1**2`` over the RMS window), the window sums of
-        `ftcontrol.simulation.metrics.window_sums` (`WINDOW_SUMS`), ``overshoot``
+        `ftcontrol.simulation.summaries.window_sums` (`WINDOW_SUMS`), ``overshoot``
         (``(B, m)``, over the whole run, `overshoot_lanes`), ``ticks_after``.
     """
     N, B, _ = S.shape

@@ -305,88 +305,6 @@ def control_tv(inputs: np.ndarray, sample_time: float, mask: Optional[np.ndarray
     return [float(v) for v in np.sum(np.abs(np.diff(u, axis=1)), axis=1) / ((u.shape[1] - 1) * sample_time)]
 
 
-def rms_from_sums(sum_sq: np.ndarray, ticks: int) -> np.ndarray:
-    """`rms` from running sums: ``sqrt(sum_sq / ticks)`` (the lock-step engine keeps only the sums).
-
-    Parameters
-    ----------
-    sum_sq : ndarray
-        Sums of ``e_1^2`` over the selected ticks.
-    ticks : int
-        Number of selected ticks (at least 1).
-    """
-    return np.sqrt(np.asarray(sum_sq, dtype=float) / max(int(ticks), 1))
-
-
-#: Per-run sums over the metrics window that the batch lanes keep (`window_sums`), besides
-#: ``sum_sq_after``; `from_window_sums` turns them into `ise`, `iae`, `itae` and `control_tv`.
-WINDOW_SUMS = ("sum_abs_after", "sum_tick_abs_after", "first_abs_after", "last_abs_after", "sum_abs_du_after")
-
-
-def window_sums(e1: np.ndarray, inputs: np.ndarray, first: int) -> dict:
-    """The `WINDOW_SUMS` of runs from every tick's signals (ticks ``first ..`` of the window).
-
-    The lock-step lanes keep only these sums (and the SIMD kernel accumulates the
-    same ones tick by tick), so a batch needs no trajectory for the window integrals.
-
-    Parameters
-    ----------
-    e1 : ndarray, shape (N, B, m)
-        Tracking errors of ``B`` runs.
-    inputs : ndarray, shape (N, B, nu)
-        Applied inputs.
-    first : int
-        First tick of the metrics window.
-
-    Returns
-    -------
-    dict
-        ``sum_abs_after`` and ``sum_tick_abs_after`` (``(B, m)``: sums of ``|e_1|`` and
-        ``j |e_1|`` over the window), ``first_abs_after``, ``last_abs_after`` (``|e_1|``
-        at its first and last tick), ``sum_abs_du_after`` (``(B, nu)``: sum of
-        ``|u_{j+1} - u_j|`` inside the window).
-    """
-    a = np.abs(e1[first:])
-    j = np.arange(first, first + a.shape[0], dtype=float)
-    u = inputs[first:]
-    return {"sum_abs_after": a.sum(axis=0), "sum_tick_abs_after": np.einsum("n,nbm->bm", j, a),
-            "first_abs_after": a[:1].sum(axis=0), "last_abs_after": a[-1:].sum(axis=0),  # zeros for an empty window
-            "sum_abs_du_after": np.abs(np.diff(u, axis=0)).sum(axis=0)}
-
-
-def from_window_sums(sums: dict, first: int, samples: int, sample_time: float) -> dict:
-    """`ise`, `iae`, `itae` and `control_tv` of runs from their window sums.
-
-    On the uniform tick grid ``t_j = j Delta t`` the trapezoidal rule of `ise` is
-    ``Delta t (sum_j y_j - (y_first + y_last) / 2)``, with ``y = e_1^2``, ``|e_1|`` or
-    ``t |e_1| = Delta t j |e_1|``; `control_tv` divides the summed jumps by the
-    window's ``(n - 1) Delta t``.
-
-    Parameters
-    ----------
-    sums : dict
-        ``sum_sq_after`` and the `WINDOW_SUMS` (arrays over runs).
-    first : int
-        First tick of the window.
-    samples : int
-        Ticks ``N`` of the runs (the window is ``first .. N - 1``).
-    sample_time : float
-
-    Returns
-    -------
-    dict
-        ``ise``, ``iae``, ``itae`` (``(B, m)``) and ``control_tv`` (``(B, nu)``); NaN
-        when the window holds fewer than two ticks (where `ise` gives None).
-    """
-    dt, last, n = float(sample_time), samples - 1, samples - first
-    f, z = np.asarray(sums["first_abs_after"], dtype=float), np.asarray(sums["last_abs_after"], dtype=float)
-    out = {"ise": dt * (sums["sum_sq_after"] - (f * f + z * z) / 2.0),
-           "iae": dt * (sums["sum_abs_after"] - (f + z) / 2.0),
-           "itae": dt * dt * (sums["sum_tick_abs_after"] - (first * f + last * z) / 2.0),
-           "control_tv": np.asarray(sums["sum_abs_du_after"], dtype=float) / (max(n - 1, 1) * dt)}
-    return {k: np.full(np.shape(v), np.nan) if n < 2 else v for k, v in out.items()}
-
-
 def energy(inputs: np.ndarray, sample_time: float) -> float:
     """``E_u = int ||u||^2 dt`` of the applied input, as ``sum_j ||u(t_j)||^2 Delta t``.
 
@@ -537,16 +455,12 @@ __all__ = [
     "settle_hold",
     "SETTLE_HOLD_SHARE",
     "rms",
-    "rms_from_sums",
     "ise",
     "iae",
     "itae",
     "overshoot",
     "overshoot_lanes",
     "control_tv",
-    "WINDOW_SUMS",
-    "window_sums",
-    "from_window_sums",
     "energy",
     "inter_event_times",
     "inter_event_histogram",

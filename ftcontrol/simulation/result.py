@@ -110,7 +110,7 @@ class SimulationResult:
 
         A run simulated with ``record=k`` or ``record="metrics"`` keeps only every
         ``k``-th sample (or none): its metrics are those computed from every tick
-        while it ran (`ftcontrol.simulation.segments.stream_metrics`), not from the
+        while it ran (`ftcontrol.simulation.summaries.stream_metrics`), not from the
         thinned arrays.
         """
         if "metrics" in self.info:

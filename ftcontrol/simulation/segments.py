@@ -41,10 +41,10 @@ from typing import Callable, Optional, Union
 import casadi as ca
 import numpy as np
 
-from .metrics import from_window_sums, settle_index_after, window_sums
+from .summaries import StreamSummary
 
 __all__ = ["SEGMENT_TICKS", "record_every", "recorded_samples", "record_bytes", "kernel_source", "compile_segment_kernel",
-           "run_segments", "StreamSummary", "MAX_TICKS", "available_memory", "check_record", "stream_metrics", "first_tick_at"]
+           "run_segments", "MAX_TICKS", "available_memory", "check_record", "first_tick_at"]
 
 #: Ticks per segment: about 2-5 ms of compiled code on the manipulator, so an
 #: interrupt is answered quickly and the per-call overhead (about 1 us) is lost in it.
@@ -255,127 +255,6 @@ def compile_segment_kernel(step: ca.Function, math: str, lanes: int, compiled: b
     return SegmentKernel(math, rows, _native=native)
 
 
-# ---------------------------------------------------------------------------- summary
-@dataclass
-class StreamSummary:
-    """Per-run summary reduced tick by tick, as `ftcontrol.simulation.lockstep.summarise` defines it.
-
-    Parameters
-    ----------
-    slices : dict
-        Record field -> rows (`layout.record_slices`).
-    band : float
-        Settling band.
-    first_after : int
-        First tick of the RMS window (``t >= metrics_from``).
-
-    Attributes
-    ----------
-    samples : int
-        Ticks folded in so far.
-    fault_index, fault_code : int
-        First faulty tick (-1: none) and its code.
-    first_row : ndarray
-        The record row of tick 0 (the initial state, from which a fault is diagnosed).
-    last_outside : int
-        Last tick outside the settling band (-1: none).
-    events : int
-        Ticks with a transmission before the first fault; ``events_per_channel`` per channel.
-    sum_sq_after : ndarray
-        Sum of ``e1**2`` per channel over the RMS window.
-    window : dict
-        The other window sums of `ftcontrol.simulation.metrics.window_sums`, for ISE,
-        IAE, ITAE and the control TV.
-    overshoot : ndarray
-        Running `ftcontrol.simulation.metrics.overshoot_lanes` per channel.
-    """
-
-    slices: dict
-    band: float
-    first_after: int
-    samples: int = field(default=0, init=False)
-    fault_index: int = field(default=-1, init=False)
-    fault_code: int = field(default=0, init=False)
-    first_row: Optional[np.ndarray] = field(default=None, init=False)
-    last_outside: int = field(default=-1, init=False)
-    events: int = field(default=0, init=False)
-    events_per_channel: Optional[np.ndarray] = field(default=None, init=False)
-    sum_sq_after: Optional[np.ndarray] = field(default=None, init=False)
-    window: dict = field(default_factory=dict, init=False)
-    overshoot: Optional[np.ndarray] = field(default=None, init=False)
-    _sign: Optional[np.ndarray] = field(default=None, init=False, repr=False)
-    _crossed: Optional[np.ndarray] = field(default=None, init=False, repr=False)
-    _last_u: Optional[np.ndarray] = field(default=None, init=False, repr=False)
-
-    def update(self, Y: np.ndarray, j0: int) -> None:
-        """Fold the rows ``Y`` (ticks ``j0 ..``) into the summary.
-
-        Parameters
-        ----------
-        Y : ndarray, shape (count, ny)
-        j0 : int
-        """
-        n = Y.shape[0]
-        e1, ev = Y[:, self.slices["e1"]], Y[:, self.slices["event"]] > 0.5
-        if self.events_per_channel is None:
-            self.events_per_channel = np.zeros(ev.shape[1], dtype=np.int64)
-            self.sum_sq_after = np.zeros(e1.shape[1])
-        if j0 == 0 and n:
-            self.first_row = Y[0].copy()
-        live = n
-        if self.fault_index < 0:
-            bad = np.flatnonzero(Y[:, self.slices["fault"]][:, 0] != 0)
-            if bad.size:
-                live = int(bad[0])
-                self.fault_index, self.fault_code = j0 + live, int(Y[live, self.slices["fault"]][0])
-        else:
-            live = 0
-        self.events += int(np.count_nonzero(ev[:live].any(axis=1)))
-        self.events_per_channel += np.count_nonzero(ev[:live], axis=0)
-        outside = np.flatnonzero(~(np.abs(e1) < self.band).all(axis=1))  # NaN is outside, as in ftcontrol.simulation.metrics
-        if outside.size:
-            self.last_outside = j0 + int(outside[-1])
-        start = max(0, self.first_after - j0)
-        if start < n:
-            w = e1[start:]
-            self.sum_sq_after += np.einsum("nm,nm->m", w, w)
-        if n:
-            self._fold_window(e1, Y[:, self.slices["u"]], j0, start)
-        self.samples = j0 + n
-
-    def _fold_window(self, e1: np.ndarray, u: np.ndarray, j0: int, start: int) -> None:
-        """The window sums and the overshoot of `ftcontrol.simulation.metrics`, segment by segment.
-
-        ``window_sums`` of the rows from ``start`` on (ticks ``j0 + start ..``) add up across
-        segments except at the seams: the first ``|e1|`` is the window's first tick, the last
-        one the latest tick, and the input jump into a segment needs the previous segment's
-        last input (``_last_u``).
-        """
-        if self._sign is None:
-            self._sign, self._crossed, self.overshoot = np.sign(e1[0]), np.zeros(e1.shape[1], bool), np.zeros(e1.shape[1])
-        # overshoot_lanes, continued: a tick counts once the channel has crossed, here or before
-        cross = (self._sign * e1 <= 0) & (self._sign != 0)
-        after = self._crossed | (np.cumsum(cross, axis=0) > 0)
-        self.overshoot = np.fmax(self.overshoot, np.fmax.reduce(np.where(after, -self._sign * e1, 0.0), axis=0, initial=0.0))
-        self._crossed = self._crossed | cross.any(axis=0)
-        if start < e1.shape[0]:
-            seg = window_sums(e1[:, None, :], u[:, None, :], start)
-            if self._last_u is not None and j0 > self.first_after:  # the jump into this segment is inside the window
-                seg["sum_abs_du_after"] = seg["sum_abs_du_after"] + np.abs(u[0] - self._last_u)[None, :]
-            seg["sum_tick_abs_after"] = seg["sum_tick_abs_after"] + j0 * seg["sum_abs_after"]  # ticks are j0-relative there
-            if not self.window:
-                self.window = {k: v[0] for k, v in seg.items()}
-            else:
-                for k in ("sum_abs_after", "sum_tick_abs_after", "sum_abs_du_after"):
-                    self.window[k] = self.window[k] + seg[k][0]
-                self.window["last_abs_after"] = seg["last_abs_after"][0]
-        self._last_u = u[-1].copy()
-
-    def settle_index(self) -> int:
-        """`ftcontrol.simulation.metrics.settle_index_after` of the last tick outside the band (-1: never settled)."""
-        return int(settle_index_after(self.last_outside, self.samples))
-
-
 def run_segments(kernel: SegmentKernel, z0: np.ndarray, samples: int, every: int,
                  summary: Optional[StreamSummary] = None, segment: int = SEGMENT_TICKS) -> np.ndarray:
     """Run ``samples`` ticks from ``z0`` in segments; return the kept record ``(kept, ny)``.
@@ -491,53 +370,3 @@ def first_tick_at(t: float, sample_time: float) -> int:
     while j * sample_time < t - 1e-12:
         j += 1
     return j
-
-
-def stream_metrics(summary: StreamSummary, sample_time: float, status: str, every: int) -> dict:
-    """The metrics a thinned run knows exactly, from every tick (`StreamSummary`).
-
-    Parameters
-    ----------
-    summary : StreamSummary
-    sample_time : float
-    status : str
-    every : int
-        As `record_every`.
-
-    Returns
-    -------
-    dict
-        ``samples, events, events_per_channel, update_reduction, settling_time,
-        rms_error_after, ise, iae, itae, overshoot, control_tv, status, record_every``,
-        defined as in `ftcontrol.simulation.metrics.compute_metrics` (events up to the
-        first fault). ISE, IAE, ITAE, overshoot and control TV are None for a faulty run
-        (as in a batch table: its window ends at the fault).
-    """
-    from . import metrics as _metrics
-
-    live = summary.samples if summary.fault_index < 0 else summary.fault_index
-    settle = summary.settle_index()
-    ticks_after = max(summary.samples - summary.first_after, 0)
-    return {
-        "samples": int(live),
-        "events": int(summary.events),
-        "events_per_channel": [int(k) for k in summary.events_per_channel],
-        "update_reduction": _metrics.update_reduction(summary.events, live),
-        "settling_time": float(settle * sample_time) if status == "ok" and settle >= 0 else None,
-        "rms_error_after": [float(v) for v in _metrics.rms_from_sums(summary.sum_sq_after, ticks_after)],
-        **_window_metrics(summary, sample_time, status),
-        "status": status,
-        "record_every": int(every),
-    }
-
-
-def _window_metrics(summary: StreamSummary, sample_time: float, status: str) -> dict:
-    """``ise, iae, itae, overshoot, control_tv`` of a streamed run (None entries when faulty or too short)."""
-    m = summary.sum_sq_after.size if summary.sum_sq_after is not None else 0
-    if status != "ok" or not summary.window:
-        nu = summary.slices["u"].stop - summary.slices["u"].start
-        return {"ise": [None] * m, "iae": [None] * m, "itae": [None] * m, "overshoot": [None] * m, "control_tv": [None] * nu}
-    out = from_window_sums({"sum_sq_after": summary.sum_sq_after, **summary.window}, summary.first_after, summary.samples,
-                           sample_time)
-    out["overshoot"] = summary.overshoot
-    return {k: [None if not np.isfinite(x) else float(x) for x in np.atleast_1d(v)] for k, v in out.items()}

@@ -227,7 +227,7 @@ def reduced_rows(m: int, nu: int) -> int:
 
 
 #: The reduction in the kernel (`reduce_from`): as `ftcontrol.simulation.lockstep.summarise`,
-#: tick by tick (definitions: `ftcontrol.simulation.metrics.window_sums`, `overshoot_lanes`).
+#: tick by tick (definitions: `ftcontrol.simulation.summaries.window_sums`, `overshoot_lanes`).
 _REDUCE_INIT = """  double fi[W], fc[W], lo[W], ev[W];
   double ss[{m}][W], sa[{m}][W], sj[{m}][W], ef[{m}][W], el[{m}][W], os[{m}][W], sg[{m}][W], cr[{m}][W];
   double tv[{nu}][W], pu[{nu}][W];

@@ -15,6 +15,7 @@ import pytest
 
 import ftcontrol
 from ftcontrol.simulation import metrics as M
+from ftcontrol.simulation import summaries as S
 from ftcontrol.simulation.simd import cpu_flags
 from symbolic.codegen.compiler import find_compiler
 
@@ -86,8 +87,8 @@ def test_batch_definitions_equal_single_run_functions():
     u = rng.standard_normal((N, B, nu))
     time = np.arange(N) * dt
     window = time >= first * dt - 1e-12
-    sums = {"sum_sq_after": np.einsum("nbm,nbm->bm", e1[first:], e1[first:]), **M.window_sums(e1, u, first)}
-    got = M.from_window_sums(sums, first, N, dt)
+    sums = {"sum_sq_after": np.einsum("nbm,nbm->bm", e1[first:], e1[first:]), **S.window_sums(e1, u, first)}
+    got = S.from_window_sums(sums, first, N, dt)
     shoot = M.overshoot_lanes(e1)
     for b in range(B):
         run_e, run_u = e1[:, b].T, u[:, b].T
@@ -96,7 +97,7 @@ def test_batch_definitions_equal_single_run_functions():
         np.testing.assert_allclose(got["itae"][b], M.itae(time, run_e, window), rtol=1e-12)
         np.testing.assert_allclose(got["control_tv"][b], M.control_tv(run_u, dt, window), rtol=1e-12)
         np.testing.assert_array_equal(shoot[b], M.overshoot(run_e))
-    short = M.from_window_sums({k: v[:, :1] for k, v in sums.items()}, N - 1, N, dt)  # a one-tick window
+    short = S.from_window_sums({k: v[:, :1] for k, v in sums.items()}, N - 1, N, dt)  # a one-tick window
     assert all(np.isnan(v).all() for v in short.values())
 
 

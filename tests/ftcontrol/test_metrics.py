@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from ftcontrol.simulation import metrics as M
+from ftcontrol.simulation.summaries import rms_from_sums
 
 
 def test_event_counts_union_and_per_channel():
@@ -123,7 +124,7 @@ def test_settle_index_is_the_one_definition_for_batches_and_single_runs():
         e1 = np.where(outside[:, b], 1.0, 0.0)[None, :]
         assert M.settling_time(t, e1, 0.5) == expected
     np.testing.assert_allclose(M.update_reduction(np.array([1, 5]), np.array([10, 0])), [90.0, 0.0])
-    np.testing.assert_allclose(M.rms_from_sums(np.array([[4.0, 9.0]]), 4), [[1.0, 1.5]])
+    np.testing.assert_allclose(rms_from_sums(np.array([[4.0, 9.0]]), 4), [[1.0, 1.5]])
 
 
 def test_an_entry_into_the_band_in_the_last_5_percent_is_not_settling():

@@ -16,8 +16,9 @@ from ftcontrol.simulation import engine_for
 from ftcontrol.simulation.api import apply_overrides
 from ftcontrol.simulation.layout import record_slices
 from ftcontrol.simulation.runner import initial_state
-from ftcontrol.simulation.segments import (SEGMENT_TICKS, StreamSummary, check_record, compile_segment_kernel, first_tick_at,
+from ftcontrol.simulation.segments import (SEGMENT_TICKS, check_record, compile_segment_kernel, first_tick_at,
                                            run_segments)
+from ftcontrol.simulation.summaries import StreamSummary
 from symbolic.codegen.compiler import find_compiler
 from symbolic.errors import InputError
 
@@ -170,7 +171,7 @@ def test_stream_window_metrics_do_not_depend_on_the_segment_seams(first_after):
     """Random rows fed in segments (a seam at tick 7 and 20): the same ISE, IAE, ITAE,
     overshoot and control TV as `compute_metrics` of the whole record."""
     from ftcontrol.simulation import metrics as M
-    from ftcontrol.simulation.segments import StreamSummary, stream_metrics
+    from ftcontrol.simulation.summaries import stream_metrics
 
     rng = np.random.default_rng(4)
     N, dt = 50, 0.01
