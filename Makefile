@@ -5,7 +5,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test install docs notebooks benchmarks clean
+.PHONY: demo test install docs figures notebooks benchmarks clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,12 @@ test: $(STAMP)
 docs: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[docs]'
 	$(VENV)/bin/sphinx-build -W --keep-going -E -b html docs docs/_build/html
+
+# The reproduction figures the docs show (docs/_static/reproduction) and their MANIFEST.json
+# (code hash, PNG digests, data fingerprint; tests/test_doc_figures.py and `make docs` check it).
+# Reruns `ftcontrol reproduce manipulator` and `montecarlo`: minutes, so not part of `make docs`.
+figures: $(STAMP)
+	$(PY) -m ftcontrol.reproduction.doc_numbers.figures
 
 # JupyterLab on the tutorials, from this environment (Ctrl-C stops it). Jupyter refuses
 # to run as root without --allow-root (containers, CI machines); nobody else gets it.

@@ -67,7 +67,20 @@ class DocNumbers(Directive):
         return row
 
 
+def _check_figures(app, env):
+    """Warn (an error under ``-W``) when the reproduction figures plot other data than the code computes now."""
+    from ftcontrol.reproduction.doc_numbers.figures import COMMAND, stale_fingerprint
+
+    stale = stale_fingerprint()
+    if stale:
+        from sphinx.util import logging
+
+        logging.getLogger(__name__).warning(
+            "docs/_static/reproduction is stale (%s); rerun `%s` (make figures)", "; ".join(stale), COMMAND)
+
+
 def setup(app):
+    app.connect("env-updated", _check_figures)
     app.add_directive("doc-numbers", DocNumbers)
     app.add_role("num", _num_role)
     app.add_role("paper", _paper_role)

@@ -1,0 +1,95 @@
+"""The reproduction figures of the docs (``docs/_static/reproduction``), rebuilt by one command.
+
+``python -m ftcontrol.reproduction.doc_numbers.figures`` (``make figures``) runs
+``ftcontrol reproduce manipulator`` and ``ftcontrol reproduce montecarlo`` into a
+temporary directory, copies the four PNGs the docs show and writes ``MANIFEST.json``
+beside them: the command, a hash of the code and inputs the figures come from
+(`SOURCES`), the SHA-256 of each PNG, and a fingerprint of the data they plot (numbers
+the docs build computes anyway, `fingerprint`).
+
+Two checks use the manifest: ``tests/test_doc_figures.py`` fails when the code hash or a
+PNG no longer matches (the figures are stale, or were edited by hand), and the docs build
+(``docs/_ext/computed_numbers.py``) warns, so ``sphinx -W`` fails, when the fingerprint
+differs from what the code computes now (a change elsewhere, e.g. in the engine, moved
+the data). A full rebuild takes minutes, so the docs build does not redo it.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[3]
+TARGET = ROOT / "docs" / "_static" / "reproduction"
+MANIFEST = "MANIFEST.json"
+COMMAND = "python -m ftcontrol.reproduction.doc_numbers.figures"
+#: PNG shown by the docs -> the experiment of ``ftcontrol reproduce`` that writes it.
+FIGURES = {"triggering.png": "manipulator", "observer.png": "manipulator", "observer_search.png": "manipulator",
+           "settling_vs_radius.png": "montecarlo"}
+#: The code and inputs that draw the figures (the experiments, their runs and plots, the problem file).
+SOURCES = ("ftcontrol/reproduction/figures.py", "ftcontrol/reproduction/manipulator.py", "ftcontrol/reproduction/montecarlo.py",
+           "ftcontrol/reproduction/observer_search.py", "ftcontrol/reproduction/runs.py", "ftcontrol/reproduction/ablations.py",
+           "ftcontrol/reproduction/artefacts.py", "symbolic/problem/builtin/manipulator.toml")
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def code_hash(root: Path = ROOT) -> str:
+    """SHA-256 over `SOURCES` (each file's path and bytes, in order)."""
+    h = hashlib.sha256()
+    for rel in SOURCES:
+        h.update(rel.encode() + b"\0" + (root / rel).read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def fingerprint() -> dict:
+    """Numbers the figures plot that the docs build computes anyway (cached `.quantities`).
+
+    The proposed run's events and settling time (the triggering and observer figures) and
+    the gain search's best closed-loop error (its figure).
+    """
+    from . import quantities as q
+
+    m = q.proposed_run()[0].metrics()
+    return {"proposed.events": int(m["events"]), "proposed.settling_time": m["settling_time"],
+            "search.best_error": float(q.best_gain("closed_loop_relative_error"))}
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return abs(a - b) <= 1e-9 * max(1.0, abs(a), abs(b))
+    return a == b
+
+
+def stale_fingerprint(target: Path = TARGET) -> list:
+    """The fingerprint entries whose recorded value differs from the computed one (empty: current)."""
+    recorded = json.loads((target / MANIFEST).read_text(encoding="utf-8"))["fingerprint"]
+    now = fingerprint()
+    return [f"{k}: figures {recorded.get(k)!r}, code {now[k]!r}" for k in now if not _same(recorded.get(k), now[k])]
+
+
+def rebuild(target: Path = TARGET) -> dict:
+    """Regenerate the figures into ``target`` and write the manifest; returns the manifest."""
+    from ..manipulator import manipulator
+    from ..montecarlo import monte_carlo
+
+    target.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="ftc-figures-") as tmp:
+        manipulator(Path(tmp) / "manipulator", progress_bar=False)
+        monte_carlo(Path(tmp) / "montecarlo", progress_bar=False)
+        for name, experiment in FIGURES.items():
+            shutil.copyfile(Path(tmp) / experiment / name, target / name)
+    manifest = {"command": COMMAND, "code_hash": code_hash(), "sources": list(SOURCES),
+                "files": {name: _sha256(target / name) for name in FIGURES}, "fingerprint": fingerprint()}
+    (target / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
+    return manifest
+
+
+if __name__ == "__main__":  # pragma: no cover - the one command behind `make figures`
+    out = Path(sys.argv[1]) if len(sys.argv) > 1 else TARGET
+    print(json.dumps(rebuild(out), indent=2))
