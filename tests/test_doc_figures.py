@@ -19,9 +19,9 @@ def _manifest() -> dict:
 
 def test_figures_are_from_the_current_code():
     m = _manifest()
-    assert m["sources"] == list(figures.SOURCES), "the manifest was written for another source list"
+    assert m["sources"] == figures.sources(), "the figure code gained or lost a module since the figures were drawn"
     assert m["code_hash"] == figures.code_hash(), (
-        f"docs/_static/reproduction is stale: {', '.join(figures.SOURCES)} changed since the figures were drawn; "
+        f"docs/_static/reproduction is stale: {', '.join(figures.sources())} changed since the figures were drawn; "
         f"rerun `{figures.COMMAND}` (make figures)")
 
 
@@ -33,12 +33,17 @@ def test_figures_are_the_rebuilt_files():
 
 
 def test_staleness_is_detected(tmp_path):
-    # The check can fail: a changed source gives another hash, an edited PNG another digest.
-    for rel in figures.SOURCES:
+    # The check can fail: a changed statement gives another hash, an edited PNG another digest;
+    # a changed import (a module move) does not.
+    for rel in figures.sources():
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_bytes((figures.ROOT / rel).read_bytes())
     assert figures.code_hash(tmp_path) == figures.code_hash()
-    (tmp_path / figures.SOURCES[0]).write_bytes(b"# changed\n" + (figures.ROOT / figures.SOURCES[0]).read_bytes())
+    first = tmp_path / figures.sources()[0]
+    original = first.read_text(encoding="utf-8")
+    first.write_text(original + "\nimport os\nfrom pathlib import Path\n", encoding="utf-8")
+    assert figures.code_hash(tmp_path) == figures.code_hash()
+    first.write_text(original + "\nDPI = 72\n", encoding="utf-8")
     assert figures.code_hash(tmp_path) != figures.code_hash()
     png = tmp_path / "x.png"
     png.write_bytes((figures.TARGET / "observer.png").read_bytes() + b"\0")

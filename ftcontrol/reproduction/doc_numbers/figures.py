@@ -4,7 +4,7 @@
 ``ftcontrol reproduce manipulator`` and ``ftcontrol reproduce montecarlo`` into a
 temporary directory, copies the four PNGs the docs show and writes ``MANIFEST.json``
 beside them: the command, a hash of the code and inputs the figures come from
-(`SOURCES`), the SHA-256 of each PNG, and a fingerprint of the data they plot (numbers
+(`sources`, imports and docstrings left out), the SHA-256 of each PNG, and a fingerprint of the data they plot (numbers
 the docs build computes anyway, `fingerprint`).
 
 Two checks use the manifest: ``tests/test_doc_figures.py`` fails when the code hash or a
@@ -15,6 +15,7 @@ the data). A full rebuild takes minutes, so the docs build does not redo it.
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import json
 import shutil
@@ -29,10 +30,33 @@ COMMAND = "python -m ftcontrol.reproduction.doc_numbers.figures"
 #: PNG shown by the docs -> the experiment of ``ftcontrol reproduce`` that writes it.
 FIGURES = {"triggering.png": "manipulator", "observer.png": "manipulator", "observer_search.png": "manipulator",
            "settling_vs_radius.png": "montecarlo"}
-#: The code and inputs that draw the figures (the experiments, their runs and plots, the problem file).
-SOURCES = ("ftcontrol/reproduction/figures.py", "ftcontrol/reproduction/manipulator.py", "ftcontrol/reproduction/montecarlo.py",
-           "ftcontrol/reproduction/observer_search.py", "ftcontrol/reproduction/runs.py", "ftcontrol/reproduction/ablations.py",
-           "ftcontrol/reproduction/artefacts.py", "symbolic/problem/builtin/manipulator.toml")
+#: The code and inputs that draw the figures: the reproduction package's modules and the problem file.
+SOURCE_GLOBS = ("ftcontrol/reproduction/*.py", "symbolic/problem/builtin/manipulator.toml")
+
+
+def sources(root: Path = ROOT) -> list:
+    """The files of `SOURCE_GLOBS` under ``root``, as sorted relative paths."""
+    return sorted({p.relative_to(root).as_posix() for g in SOURCE_GLOBS for p in root.glob(g)})
+
+
+def _normalised(path: Path) -> bytes:
+    """A Python file's syntax tree without imports and docstrings; other files as they are.
+
+    So moving a module (its imports change) or rewording a docstring leaves the hash alone,
+    while any change to what the code does changes it.
+    """
+    if path.suffix != ".py":
+        return path.read_bytes()
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if not isinstance(body, list):
+            continue
+        kept = [n for n in body if not isinstance(n, (ast.Import, ast.ImportFrom))]
+        if kept and isinstance(kept[0], ast.Expr) and isinstance(kept[0].value, ast.Constant) and isinstance(kept[0].value.value, str):
+            kept = kept[1:]
+        node.body = kept or [ast.Pass()]
+    return ast.dump(tree).encode()
 
 
 def _sha256(path: Path) -> str:
@@ -40,10 +64,10 @@ def _sha256(path: Path) -> str:
 
 
 def code_hash(root: Path = ROOT) -> str:
-    """SHA-256 over `SOURCES` (each file's path and bytes, in order)."""
+    """SHA-256 over `sources` (each file's path and `_normalised` content, in order)."""
     h = hashlib.sha256()
-    for rel in SOURCES:
-        h.update(rel.encode() + b"\0" + (root / rel).read_bytes() + b"\0")
+    for rel in sources(root):
+        h.update(rel.encode() + b"\0" + _normalised(root / rel) + b"\0")
     return h.hexdigest()
 
 
@@ -84,7 +108,7 @@ def rebuild(target: Path = TARGET) -> dict:
         monte_carlo(Path(tmp) / "montecarlo", progress_bar=False)
         for name, experiment in FIGURES.items():
             shutil.copyfile(Path(tmp) / experiment / name, target / name)
-    manifest = {"command": COMMAND, "code_hash": code_hash(), "sources": list(SOURCES),
+    manifest = {"command": COMMAND, "code_hash": code_hash(), "sources": sources(),
                 "files": {name: _sha256(target / name) for name in FIGURES}, "fingerprint": fingerprint()}
     (target / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n", encoding="utf-8")
     return manifest
