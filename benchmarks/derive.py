@@ -9,7 +9,7 @@ For each order a representative chain (nonlinear drifts, non-unit state-dependen
 gains, explicit time dependence, a parameter) is derived in "patched" mode by
 
 * ``sympy``: `symbolic.design.backstepping.derive` + `symbolic.codegen.laws.law_functions`;
-* ``ad``: `symbolic.codegen.laws.derive_ad`;
+* ``ad``: `symbolic.codegen.ad.derive_ad`;
 
 then ``u_star`` is compiled with gcc (`symbolic.codegen.compiler.compile_function`). The
 two routes' ``u_star`` are compared at a seeded random point (relative difference).
@@ -25,7 +25,8 @@ import numpy as np
 import sympy as sp
 
 from symbolic.design.backstepping import derive
-from symbolic.codegen.laws import derive_ad, law_functions
+from symbolic.codegen.ad import derive_ad
+from symbolic.codegen.laws import law_functions
 from symbolic.codegen.compiler import compile_function
 from symbolic.problem.plant import TIME, StrictFeedbackPlant
 from symbolic.problem.settings import ControllerSettings

@@ -21,24 +21,11 @@ the numbers-only modules (`symbolic.problem.settings`, `symbolic.problem.schema`
 """
 from ._lazy import lazy_exports
 
-_EXPORTS = {
-    "TIME": "problem.plant",
-    "GainProof": "problem.plant",
-    "StrictFeedbackPlant": "problem.plant",
-    "MultiChannelPlant": "problem.plant",
-    "Problem": "problem.definition",
-    "ControllerSettings": "problem.settings",
-    "ObserverSettings": "problem.settings",
-    "TriggerSettings": "problem.settings",
-    "SimulationSettings": "problem.settings",
-    "FtcontrolError": "errors",
-    "InputError": "errors",
-    "ExpressionError": "errors",
-    "PlantStructureError": "errors",
-    "NonSmoothTermError": "errors",
-    "DerivationError": "errors",
+_MODULES = {
+    "problem.plant": ("TIME", "GainProof", "StrictFeedbackPlant", "MultiChannelPlant"),
+    "problem.definition": ("Problem",),
+    "problem.settings": ("ControllerSettings", "ObserverSettings", "TriggerSettings", "SimulationSettings"),
+    "errors": ("FtcontrolError", "InputError", "ExpressionError", "PlantStructureError", "NonSmoothTermError", "DerivationError"),
 }
 
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
-
-__all__ = list(_EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _MODULES)

@@ -9,25 +9,29 @@ from __future__ import annotations
 
 import importlib
 import sys
-from typing import Callable, List, Mapping, Tuple
+from typing import Callable, List, Mapping, Sequence, Tuple
 
 
-def lazy_exports(package: str, exports: Mapping[str, str]) -> Tuple[Callable[[str], object], Callable[[], List[str]]]:
-    """Module-level ``__getattr__`` and ``__dir__`` for ``package``.
+def lazy_exports(
+    package: str, modules: Mapping[str, Sequence[str]]
+) -> Tuple[Callable[[str], object], Callable[[], List[str]], List[str]]:
+    """Module-level ``__getattr__``, ``__dir__`` and ``__all__`` for ``package``.
 
     Parameters
     ----------
     package : str
         Dotted name of the package (its ``__name__``).
-    exports : mapping of str to str
-        Public name -> the submodule (relative to ``package``) that defines it.
+    modules : mapping of str to sequence of str
+        Submodule (relative to ``package``) -> the public names it defines.
 
     Returns
     -------
-    (callable, callable)
+    (callable, callable, list of str)
         ``__getattr__(name)`` imports the defining submodule on first use and caches
-        the value in the package; ``__dir__()`` lists the loaded and the lazy names.
+        the value in the package; ``__dir__()`` lists the loaded and the lazy names;
+        the names, for ``__all__``.
     """
+    exports = {name: module for module, names in modules.items() for name in names}
 
     def __getattr__(name: str) -> object:
         module = exports.get(name)
@@ -40,4 +44,4 @@ def lazy_exports(package: str, exports: Mapping[str, str]) -> Tuple[Callable[[st
     def __dir__() -> List[str]:
         return sorted(set(vars(sys.modules[package])) | set(exports))
 
-    return __getattr__, __dir__
+    return __getattr__, __dir__, list(exports)

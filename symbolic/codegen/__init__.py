@@ -1,7 +1,10 @@
 """Code generation: SymPy -> CasADi, the AD route, the compiler and its cache, C emission.
 
 * `symbolic.codegen.convert`: SymPy expressions to CasADi ``SX``;
-* `symbolic.codegen.laws`: the derived law as CasADi Functions (both routes), C emission;
+* `symbolic.codegen.laws`: the derived law (and any SymPy expressions) as named CasADi
+  Functions;
+* `symbolic.codegen.ad`: the CasADi-AD derivation route, independent of the SymPy one;
+* `symbolic.codegen.emit`: standalone C of the law;
 * `symbolic.codegen.compiler`: compiling a CasADi Function to a shared library, cached by
   content hash.
 
@@ -9,19 +12,11 @@ The names below load on first use (CasADi is imported then).
 """
 from .._lazy import lazy_exports
 
-_EXPORTS = {
-    "LawFunctions": "laws",
-    "law_functions": "laws",
-    "expr_function": "laws",
-    "derive_ad": "laws",
-    "stacked_u_star": "laws",
-    "emit_c": "laws",
-    "find_compiler": "compiler",
-    "generate_c": "compiler",
-    "build_shared_library": "compiler",
-    "compile_function": "compiler",
+_MODULES = {
+    "laws": ("LawFunctions", "law_functions", "expr_function", "stacked_u_star"),
+    "ad": ("derive_ad",),
+    "emit": ("emit_c",),
+    "compiler": ("find_compiler", "generate_c", "build_shared_library", "compile_function"),
 }
 
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
-
-__all__ = list(_EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _MODULES)

@@ -65,15 +65,14 @@ _RELATIONAL: dict = {
 
 
 def _sig_classes() -> tuple:
-    """Return ``(sig, abspow, PatchedSig)`` from `symbolic.design.sig` (None where missing).
+    """Return ``(sig, abspow, PatchedSig)`` from `symbolic.design.sig` and `symbolic.design.patch`.
 
     Imported lazily so that this module does not depend on the load order.
     """
-    try:
-        from ..design import sig as sigmod
-    except ImportError:  # pragma: no cover - only while symbolic.design.sig is being written
-        return None, None, None
-    return tuple(getattr(sigmod, name, None) for name in ("sig", "abspow", "PatchedSig"))
+    from ..design.patch import PatchedSig
+    from ..design.sig import abspow, sig
+
+    return sig, abspow, PatchedSig
 
 
 def _falling(a: float, d: int) -> float:
@@ -343,12 +342,12 @@ class SympyToCasadi:
         """``PatchedSig(x, a, w, m, d)``: d-th derivative of the C^m patch of ``sig(x, a)``.
 
         Inside ``|x| < w`` the odd polynomial ``sum_j c_j x^(2j+1)`` (coefficients
-        from `symbolic.design.sig.patch_coefficients`), differentiated ``d`` times; outside,
+        from `symbolic.design.patch.patch_coefficients`), differentiated ``d`` times; outside,
         ``a(a-1)..(a-d+1)`` times ``sig`` (d even) or ``abspow`` (d odd) of exponent
         ``a - d``, evaluated at ``x`` moved to ``w`` when unselected, so that it is
         finite, with finite derivatives, at ``x = 0``.
         """
-        from ..design.sig import patch_coefficients
+        from ..design.patch import patch_coefficients
 
         xe, a, w, m, d = node.args
         if not (a.is_Number and w.is_Number):

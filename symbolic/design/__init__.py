@@ -12,15 +12,13 @@ The derivation's names load on first use.
 from .._lazy import lazy_exports
 from .rules import default_patch_smoothness, lyapunov_exponents, patch_plan
 
-_EXPORTS = {
-    "DerivedLaw": "backstepping",
-    "Intermediate": "backstepping",
-    "SingularityWarning": "backstepping",
-    "derive": "backstepping",
-    "derive_channels": "backstepping",
-    "render_latex": "latex",
+_MODULES = {
+    "law": ("DerivedLaw", "SingularityWarning"),
+    "graph": ("Intermediate",),
+    "backstepping": ("derive", "derive_channels"),
+    "latex": ("render_latex",),
 }
 
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
+__getattr__, __dir__, _LAZY = lazy_exports(__name__, _MODULES)
 
-__all__ = ["lyapunov_exponents", "patch_plan", "default_patch_smoothness", *_EXPORTS]
+__all__ = ["lyapunov_exponents", "patch_plan", "default_patch_smoothness", *_LAZY]

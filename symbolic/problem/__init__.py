@@ -15,24 +15,12 @@ SymPy.
 """
 from .._lazy import lazy_exports
 
-_EXPORTS = {
-    "TIME": "plant",
-    "GainProof": "plant",
-    "StrictFeedbackPlant": "plant",
-    "MultiChannelPlant": "plant",
-    "Problem": "definition",
-    "ControllerSettings": "settings",
-    "ObserverSettings": "settings",
-    "TriggerSettings": "settings",
-    "SimulationSettings": "settings",
-    "parse_expression": "expressions",
-    "load_problem": "file",
-    "loads_problem": "file",
-    "dump_problem": "file",
-    "write_problem": "file",
-    "builtin_problems": "file",
+_MODULES = {
+    "plant": ("TIME", "GainProof", "StrictFeedbackPlant", "MultiChannelPlant"),
+    "definition": ("Problem",),
+    "settings": ("ControllerSettings", "ObserverSettings", "TriggerSettings", "SimulationSettings"),
+    "expressions": ("parse_expression",),
+    "file": ("load_problem", "loads_problem", "dump_problem", "write_problem", "builtin_problems"),
 }
 
-__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
-
-__all__ = list(_EXPORTS)
+__getattr__, __dir__, __all__ = lazy_exports(__name__, _MODULES)

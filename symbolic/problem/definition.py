@@ -69,7 +69,8 @@ class Problem:
     def _disturbance_exprs(self) -> tuple:
         if getattr(self.simulation, "disturbance", None) is None:
             return ()
-        from .file import _Reader, settings_to_raw
+        from .file import settings_to_raw
+        from .reader import _Reader
 
         params = {str(s): s for s in self.plant.parameters}
         return _Reader(self.source or "<problem>").disturbances(settings_to_raw(self.simulation), self.plant, params)

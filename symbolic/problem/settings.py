@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, fields, replace
-from typing import ClassVar, Literal, Optional
+from typing import Callable, ClassVar, Literal, Optional
 
 from ..design.rules import lyapunov_exponents
 from ..errors import InputError
@@ -26,6 +26,41 @@ TriggerSign = Literal["girard", "paper"]
 TriggerScope = Literal["channel", "vector"]
 ObserverInput = Literal["applied", "commanded"]
 ErrorUnits = Literal["channel", "physical"]
+
+
+def _cross_check_doc(summary: str) -> Callable[[Callable], Callable]:
+    """Give a section's ``cross_check`` its docstring: ``summary`` and the protocol's sections.
+
+    `symbolic.problem.validation.validate` calls ``cls.cross_check(values)`` after every
+    field has passed its own checks; the rules between fields live there.
+
+    Parameters
+    ----------
+    summary : str
+        The section's rules, in one line.
+
+    Returns
+    -------
+    callable
+        A decorator that sets ``__doc__``.
+    """
+
+    def decorate(function: Callable) -> Callable:
+        function.__doc__ = f"""{summary}
+
+        Parameters
+        ----------
+        values : dict
+            Field name -> value (fields not given take their defaults).
+
+        Returns
+        -------
+        (str, str) or None
+            ``(dotted field, message)`` of the first broken rule, or None.
+        """
+        return function
+
+    return decorate
 
 
 @dataclass(frozen=True)
@@ -284,19 +319,8 @@ class TriggerSettings:
         return values, notes
 
     @staticmethod
+    @_cross_check_doc('``sign = "paper"`` belongs to the dynamic trigger only.')
     def cross_check(values: dict) -> Optional[tuple[str, str]]:
-        """``sign = "paper"`` belongs to the dynamic trigger only.
-
-        Parameters
-        ----------
-        values : dict
-            Field name -> value (fields not given take their defaults).
-
-        Returns
-        -------
-        (str, str) or None
-            ``(dotted field, message)`` of the broken rule, or None.
-        """
         kind = values.get("kind", TriggerSettings.kind)
         if kind == "fixed_time" and values.get("sign", "girard") != "girard":
             return "trigger.sign", f"{values['sign']!r} is not allowed with kind = 'fixed_time' (it uses Girard's sign); allowed: 'girard'"
@@ -370,19 +394,8 @@ class SimulationSettings:
         return int(round(self.delay / self.sample_time))
 
     @staticmethod
+    @_cross_check_doc("The rules between fields: a run is at least one sample; the delay is whole samples.")
     def cross_check(values: dict) -> Optional[tuple[str, str]]:
-        """The rules between fields: a run is at least one sample; the delay is whole samples.
-
-        Parameters
-        ----------
-        values : dict
-            Field name -> value (fields not given take their defaults).
-
-        Returns
-        -------
-        (str, str) or None
-            ``(dotted field, message)`` of the first broken rule, or None.
-        """
         dt = values.get("sample_time", SimulationSettings.sample_time)
         duration = values.get("duration", SimulationSettings.duration)
         delay = values.get("delay", SimulationSettings.delay)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import difflib
 import math
 import warnings
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 from ..errors import InputError
 from .schema import Spec, spec_of, specs
@@ -88,35 +88,6 @@ def plain(value: Any) -> Any:
     return value
 
 
-def as_number(value: Any, field: str, source: Optional[str] = None) -> float:
-    """A finite real number (not a boolean), as a float.
-
-    Parameters
-    ----------
-    value : object
-        The value.
-    field : str
-        Dotted field, for the message.
-    source : str, optional
-        The file, for the message.
-
-    Returns
-    -------
-    float
-
-    Raises
-    ------
-    InputError
-        For a non-number, a boolean, NaN or an infinity.
-    """
-    value = plain(value)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(field, f"expected a number, got {kind_of(value)}", source)
-    if not math.isfinite(value):
-        raise InputError(field, non_finite_message(value, field), source)
-    return float(value)
-
-
 def non_finite_message(value: float, field: str, allowed: str = "a finite number") -> str:
     """Why a NaN or an infinity is refused, and what is allowed instead.
 
@@ -140,75 +111,59 @@ def non_finite_message(value: float, field: str, allowed: str = "a finite number
     return f"{text} is not allowed for {field}; allowed: {allowed}{why}"
 
 
-def as_integer(value: Any, field: str, source: Optional[str] = None) -> int:
-    """A whole number (a TOML integer; ``4.0`` is not one).
+def _type_check(name: str, summary: str, expected: str, accepts: Callable[[Any], bool], returns: str,
+                refused: str = "", unwrap: bool = True,
+                finish: Optional[Callable[[Any, str, Optional[str]], Any]] = None) -> Callable[..., Any]:
+    """A converter that returns the value if ``accepts`` it (through ``finish``), else names ``expected``.
+
+    The number, integer, string and boolean checks differ only in the test, the words
+    and (for numbers) the finiteness check after it, so they are made here once.
+    """
+
+    def check(value: Any, field: str, source: Optional[str] = None) -> Any:
+        if unwrap:  # NumPy scalars count as the Python value they hold
+            value = plain(value)
+        if not accepts(value):
+            raise InputError(field, f"expected {expected}, got {kind_of(value)}", source)
+        return value if finish is None else finish(value, field, source)
+
+    check.__name__ = check.__qualname__ = name
+    check.__doc__ = f"""{summary}
 
     Parameters
     ----------
     value : object
+        The value.
     field : str
+        Dotted field, for the message.
     source : str, optional
+        The file, for the message.
 
     Returns
     -------
-    int
+    {returns}
 
     Raises
     ------
     InputError
-        For anything but an integer.
+        For {refused or "anything but " + expected}.
     """
-    value = plain(value)
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError(field, f"expected a whole number (integer), got {kind_of(value)}", source)
-    return value
+    return check
 
 
-def as_string(value: Any, field: str, source: Optional[str] = None) -> str:
-    """A string.
-
-    Parameters
-    ----------
-    value : object
-    field : str
-    source : str, optional
-
-    Returns
-    -------
-    str
-
-    Raises
-    ------
-    InputError
-        For anything but a string.
-    """
-    if not isinstance(value, str):
-        raise InputError(field, f"expected a string, got {kind_of(value)}", source)
-    return value
+def _finite_float(value: Any, field: str, source: Optional[str]) -> float:
+    if not math.isfinite(value):
+        raise InputError(field, non_finite_message(value, field), source)
+    return float(value)
 
 
-def as_boolean(value: Any, field: str, source: Optional[str] = None) -> bool:
-    """``true`` or ``false``.
-
-    Parameters
-    ----------
-    value : object
-    field : str
-    source : str, optional
-
-    Returns
-    -------
-    bool
-
-    Raises
-    ------
-    InputError
-        For anything but a boolean.
-    """
-    value = plain(value)
-    if not isinstance(value, bool):
-        raise InputError(field, f"expected true or false, got {kind_of(value)}", source)
-    return value
+as_number = _type_check("as_number", "A finite real number (not a boolean), as a float.", "a number",
+                        lambda v: isinstance(v, (int, float)) and not isinstance(v, bool), "float",
+                        refused="a non-number, a boolean, NaN or an infinity", finish=_finite_float)
+as_integer = _type_check("as_integer", "A whole number (a TOML integer; ``4.0`` is not one).", "a whole number (integer)",
+                         lambda v: isinstance(v, int) and not isinstance(v, bool), "int")
+as_string = _type_check("as_string", "A string.", "a string", lambda v: isinstance(v, str), "str", unwrap=False)
+as_boolean = _type_check("as_boolean", "``true`` or ``false``.", "true or false", lambda v: isinstance(v, bool), "bool")
 
 
 _CONVERT = {float: as_number, int: as_integer, str: as_string, bool: as_boolean}

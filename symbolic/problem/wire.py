@@ -50,7 +50,7 @@ MAX_NESTING = 400
 
 
 def _patched_sig():
-    from ..design.sig import PatchedSig
+    from ..design.patch import PatchedSig
 
     return PatchedSig
 

@@ -78,7 +78,7 @@ def test_python_api_plant_and_problem(sentinel):
 
     with pytest.raises(InputError, match="strings are not evaluated here.*pass a SymPy expression"):
         euler_lagrange_from_lagrangian(payload, (x1,), (x2,), sp.Symbol("t", real=True))
-    from symbolic.design.sig import patched_sig
+    from symbolic.design.patch import patched_sig
 
     with pytest.raises(InputError, match="strings are not evaluated"):
         patched_sig(x1, payload, 0.1)

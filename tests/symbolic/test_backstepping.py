@@ -19,7 +19,8 @@ from symbolic.errors import DerivationError
 from symbolic.problem.plant import MultiChannelPlant
 from symbolic.problem import Problem
 from symbolic.problem.settings import ControllerSettings
-from symbolic.design.sig import PatchedSig, patched_sig, sig
+from symbolic.design.patch import PatchedSig, patched_sig
+from symbolic.design.sig import sig
 
 STANDARD = ControllerSettings()
 PAPER = ControllerSettings(coupling="paper")

@@ -15,16 +15,10 @@ import pytest
 import sympy as sp
 
 from _random_plants import random_plant
-from symbolic.codegen.laws import (
-    LawFunctions,
-    check_identifier,
-    derive_ad,
-    emit_c,
-    expr_function,
-    patch_coefficients_hermite,
-    patch_plan,
-    stacked_u_star,
-)
+from symbolic.codegen.ad import derive_ad, patch_coefficients_hermite
+from symbolic.codegen.emit import emit_c
+from symbolic.codegen.laws import LawFunctions, check_identifier, expr_function, stacked_u_star
+from symbolic.design.rules import patch_plan
 from symbolic.codegen.convert import ConversionError, SympyToCasadi, convert, convert_cse
 from symbolic.codegen.compiler import find_compiler
 from symbolic.errors import DerivationError, InputError
@@ -220,7 +214,7 @@ def test_ad_route_gives_the_designed_error_dynamics(n, coupling):
 
 
 def test_hermite_patch_equals_the_audit_cubic_quintic_and_sig_module_coefficients():
-    from symbolic.design.sig import patch_coefficients
+    from symbolic.design.patch import patch_coefficients
 
     for a, w in ((0.6, 0.02), (1.4, 0.05), (0.3, 0.1)):
         cubic = ((3 - a) / 2 * w ** (a - 1), -(1 - a) / 2 * w ** (a - 3))
@@ -233,7 +227,7 @@ def test_hermite_patch_equals_the_audit_cubic_quintic_and_sig_module_coefficient
 
 
 def test_patch_matches_sig_at_the_band_edge():
-    from symbolic.codegen.laws import _patch_poly, _sig_raw
+    from symbolic.codegen.ad import _patch_poly, _sig_raw
 
     e = ca.SX.sym("e")
     for smooth in (1, 2, 3, 4):

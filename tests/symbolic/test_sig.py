@@ -7,15 +7,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from symbolic.design.sig import (
-    PatchedSig,
-    abspow,
-    expand_patches,
-    patch_coefficients,
-    patch_residual_bound,
-    patched_sig,
-    sig,
-)
+from symbolic.design.patch import PatchedSig, expand_patches, patch_coefficients, patch_residual_bound, patched_sig
+from symbolic.design.sig import abspow, sig
 
 x = sp.Symbol("x", real=True)
 GAMMAS = np.round(np.linspace(0.05, 0.95, 19), 4).tolist()

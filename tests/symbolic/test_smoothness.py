@@ -12,7 +12,8 @@ import pytest
 import sympy as sp
 
 from symbolic.design.backstepping import derive, derive_channels
-from symbolic.codegen.laws import derive_ad, law_functions
+from symbolic.codegen.ad import derive_ad
+from symbolic.codegen.laws import law_functions
 from symbolic.errors import NonSmoothTermError
 from symbolic.problem.plant import StrictFeedbackPlant
 from symbolic.problem.file import loads_problem

@@ -72,7 +72,7 @@ def test_practical_bound_and_residual_set():
 
 
 def test_patch_residual_matches_symbolic_sig_and_audit():
-    from symbolic.design.sig import patch_residual_bound
+    from symbolic.design.patch import patch_residual_bound
 
     for w, g_ref in ((0.01, 5.17e-5), (0.02, 1.57e-4), (0.05, 6.79e-4)):  # errata R5, gamma = 0.6
         assert patch_residual(w, 0.6) == pytest.approx(g_ref, rel=2e-3)

@@ -76,7 +76,8 @@ def _derive_channel(args: argparse.Namespace, problem, j: int) -> tuple:
     import warnings
 
     from symbolic.design.backstepping import SingularityWarning, derive
-    from symbolic.codegen.laws import derive_ad, law_functions
+    from symbolic.codegen.ad import derive_ad
+    from symbolic.codegen.laws import law_functions
     from symbolic.errors import InputError, NonSmoothTermError
     from symbolic.problem.smoothness import check_law_derivatives, locate
 
@@ -127,7 +128,8 @@ def run(args: argparse.Namespace) -> int:
     int
         0 on success. A derivation that fails raises `DerivationError` (exit 2).
     """
-    from symbolic.codegen.laws import emit_c, stacked_u_star
+    from symbolic.codegen.emit import emit_c
+    from symbolic.codegen.laws import stacked_u_star
     from symbolic.errors import DerivationError
     from symbolic.problem.file import load_problem
     from symbolic.problem.setup_values import check_law
