@@ -253,9 +253,9 @@ def _reference(plant: StrictFeedbackPlant, reference) -> sp.Expr:
 
     t = plant.time
     yr = as_sympy(reference, "reference", {"t": t, **{str(p): p for p in plant.parameters}})
-    bad = yr.free_symbols - {t}
+    bad = yr.free_symbols - {t} - set(plant.parameters)
     if bad:
-        raise DerivationError(f"reference: depends on {sorted(map(str, bad))}; it may depend only on {t}")
+        raise DerivationError(f"reference: depends on {sorted(map(str, bad))}; it may depend only on {t} and the plant's parameters")
     return yr
 
 
