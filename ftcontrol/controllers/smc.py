@@ -64,7 +64,8 @@ def smc_do(problem) -> tuple:
         r1, r2 = sp.diff(yr, t), sp.diff(yr, t, 2)
         from symbolic.codegen.laws import expr_function
 
-        dh = sp.Symbol("dhat_smc", real=True)
+        # A Dummy equals no user symbol: a parameter named dhat_smc (or anything) keeps its meaning.
+        dh = sp.Dummy("dhat", real=True)
         outs = {
             "e1": [ch.states[0] - yr],
             "e1d": [phi - r1],

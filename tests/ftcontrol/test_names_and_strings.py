@@ -144,3 +144,47 @@ def test_a_parameter_named_d_is_not_taken_for_the_disturbance():
     plant = MultiChannelPlant.from_channel(channel)
     assert plant.disturbances[0] != d and str(plant.disturbances[0]) == "d_"
     assert plant.rhs[1] == u - d * x2 + plant.disturbances[0]
+
+
+INTERNAL_NAMES = """
+[plant]
+states = ["x1", "x2"]
+input = "u"
+f = ["0", "-{a}*x2 - {b}*sin(x1)"]
+
+[plant.parameters]
+{a} = 2.0
+{b} = 0.7
+
+[reference]
+y = "0.5*sin(t)"
+
+[simulation]
+duration = 0.5
+x0 = [0.3, 0.0]
+disturbance = "0.2*sin(t)"
+"""
+
+
+@pytest.mark.parametrize("controller", ["smc-do", "proposed"])
+def test_parameters_named_like_internal_symbols_keep_their_meaning(tmp_path, capsys, controller):
+    """``dhat_smc`` (the SMC baseline's estimate once had that fixed name) and ``Dhat`` are the user's.
+
+    The same plant with its parameters renamed to plain names must give the same run to
+    the last bit: a name cannot change a law. Before the SMC estimate got a fresh
+    (Dummy) symbol, ``dhat_smc`` was silently replaced by the estimate in the SMC law.
+    """
+    import numpy as np
+
+    internal = loads_problem(INTERNAL_NAMES.format(a="dhat_smc", b="Dhat"))
+    plain = loads_problem(INTERNAL_NAMES.format(a="c1", b="c2"))
+    a = ftcontrol.simulate(internal, controller=controller)
+    b = ftcontrol.simulate(plain, controller=controller)
+    assert a.status == b.status == "ok"
+    assert np.array_equal(a.states, b.states) and np.array_equal(a.inputs, b.inputs)
+    path = tmp_path / "internal.toml"
+    path.write_text(INTERNAL_NAMES.format(a="dhat_smc", b="Dhat"))
+    assert main(["derive", str(path)]) == 0
+    assert main(["check", str(path)]) in (0, 1)  # a verdict, not a crash
+    assert main(["simulate", str(path), "--controller", controller, "--format", "json"]) == 0
+    assert "Traceback" not in capsys.readouterr().err
