@@ -22,14 +22,6 @@ FUNCTION_LIMIT = 80    # a function has fewer lines than this
 # functions are dotted: "Class.method", "outer.inner").
 EXCEPTIONS: dict[str, str] = {
     # Splits under way on other branches (issue 10); each entry goes when its split lands.
-    "symbolic/codegen/laws.py": "law Functions, AD route and C emission in one module; arch-symbolic splits it",
-    "symbolic/codegen/laws.py::derive_ad": "the AD route of the derivation in one pass; arch-symbolic splits it",
-    "symbolic/design/backstepping.py": "errors, virtual controls and derivatives of the derivation; arch-symbolic splits it",
-    "symbolic/design/backstepping.py::derive": "the recursion of Eqs. (10)-(25) in one function; arch-symbolic splits it",
-    "symbolic/design/sig.py": "sig, its exact derivatives and the C1/C2 patches; arch-symbolic splits it",
-    "symbolic/models/catalog.py": "five built-in models with nominal parameters and units; arch-symbolic splits it",
-    "symbolic/problem/expressions.py": "the expression parser and its function table; arch-symbolic splits it",
-    "symbolic/problem/file.py": "TOML reading of every section and the writer; arch-symbolic splits it",
 }
 
 
