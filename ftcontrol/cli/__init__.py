@@ -31,6 +31,7 @@ COMMANDS = {
     "demo": ("ftcontrol.cli.commands.demo", "the main job of `make demo`"),
     "export": ("ftcontrol.cli.commands.export", "write the complete controller tick as embeddable C (NAME.h, NAME.c)"),
     "falsify": ("ftcontrol.cli.commands.falsify", "search initial states for a run that breaks the certified settling time"),
+    "examples": ("ftcontrol.cli.commands.examples", "list the example problem files, or copy them into a directory"),
 }
 
 DESCRIPTION = """\
