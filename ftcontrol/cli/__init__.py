@@ -18,6 +18,8 @@ import importlib.util
 import sys
 from typing import Optional, Sequence
 
+from .reporting import EXIT_ENVIRONMENT, EXIT_INTERNAL, EXIT_INTERRUPTED, failure, warnings_as_lines
+
 #: name -> (module, one-line help). Order is the order shown by ``--help``.
 COMMANDS = {
     "derive": ("ftcontrol.cli.commands.derive", "derive the fixed-time controller of a problem; print LaTeX, emit C"),
@@ -48,13 +50,6 @@ or usage, 3 the machine refused (disk full, read-only, permission denied, a
 broken C compiler), 70 an internal error, 130 interrupted. Every failure is one
 line on stderr; add --debug to any command for the traceback.
 """
-
-#: Exit code of faults of the machine rather than of the input.
-EXIT_ENVIRONMENT = 3
-#: Exit code of an unexpected exception (a bug in ftcontrol).
-EXIT_INTERNAL = 70
-#: Exit code after Ctrl-C (128 + SIGINT), as shells report it.
-EXIT_INTERRUPTED = 130
 
 
 def _available() -> dict:
@@ -181,7 +176,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         for an `InputError`; `EXIT_ENVIRONMENT` for an OS error (disk full,
         read-only file system, permission denied) or a failed C compilation;
         `EXIT_INTERNAL` for any other exception; `EXIT_INTERRUPTED` on Ctrl-C.
-        Each is one line on stderr (with the traceback under ``--debug``).
+        Each is one line on stderr (with the traceback under ``--debug``), and so
+        is every warning the command emits (`warnings_as_lines`).
         Usage errors and ``--help`` exit through argparse's `SystemExit`.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -195,7 +191,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         rest = argv[argv.index(args.command) + 1:] if args.command in argv else argv
         check_usage(_PARSERS[args.command], rest, getattr(module, "CONFLICTS", ()))
     try:
-        return int(module.run(args) or 0)
+        with warnings_as_lines(f"ftcontrol {args.command}", getattr(args, "debug", False)):
+            return int(module.run(args) or 0)
     except BaseException as exc:  # every failure becomes one line and an exit code
         if isinstance(exc, SystemExit):
             raise
@@ -208,47 +205,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return code
 
 
-def failure(exc: BaseException) -> tuple[int, str]:
-    """The exit code and the one-line message of an exception that ended a command.
-
-    Parameters
-    ----------
-    exc : BaseException
-        What the command raised.
-
-    Returns
-    -------
-    (int, str)
-        2 for an `InputError` or a `DerivationError` (the problem cannot be
-        derived as asked); `EXIT_INTERRUPTED` for Ctrl-C; `EXIT_ENVIRONMENT`
-        for an `OSError` (the file and the system's reason, with what to do for a
-        full disk or a read-only place) or a compiler failure; `EXIT_INTERNAL`
-        otherwise (the exception type and message; ``--debug`` shows where).
-    """
-    import errno
-
-    from symbolic.errors import DerivationError, InputError
-
-    if isinstance(exc, (InputError, DerivationError)):
-        return 2, f"error: {exc}"
-    if isinstance(exc, KeyboardInterrupt):
-        return EXIT_INTERRUPTED, "interrupted"
-    if isinstance(exc, OSError):
-        where = f" {exc.filename}" if exc.filename else ""
-        reason = exc.strerror or str(exc) or type(exc).__name__
-        advice = {errno.ENOSPC: "free some space (or choose another --out) and rerun",
-                  errno.EDQUOT: "free some space (or choose another --out) and rerun",
-                  errno.EROFS: "choose a writable location",
-                  errno.EACCES: "choose a location you may write to",
-                  errno.EPERM: "choose a location you may write to"}.get(exc.errno, "")
-        return EXIT_ENVIRONMENT, f"error:{where and ' ' + where.strip() + ':'} {reason}{'; ' + advice if advice else ''}"
-    from symbolic.errors import CompilerError
-
-    if isinstance(exc, CompilerError):
-        return EXIT_ENVIRONMENT, (f"error: the C compiler failed ({exc.reason or 'see --debug'}); repair it, or take it off "
-                                  "PATH (without a compiler the CasADi virtual machine runs the loop)")
-    text = str(exc).strip().splitlines()[0][:300] if str(exc).strip() else ""
-    return EXIT_INTERNAL, f"internal error: {type(exc).__name__}: {text} (a bug in ftcontrol; rerun with --debug for the traceback)"
+__all__ = ["COMMANDS", "EXIT_ENVIRONMENT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "build_parser", "check_usage", "failure", "main"]
 
 
 if __name__ == "__main__":  # pragma: no cover
