@@ -1,8 +1,10 @@
 """Symbolic pipeline of ftcontrol: plants, the fixed-time backstepping derivation, code generation.
 
-Laid out by concept, each a subpackage; dependencies inside point one way
-(``errors``, ``files`` <- ``design.rules``, ``design.sig`` <- ``problem`` <- ``models``
-<- ``design`` <- ``codegen``):
+Laid out by concept, each a subpackage. At import time dependencies inside point one way:
+``errors``, ``files`` <- ``design.rules``, ``design.sig``, ``design.patch`` (leaves) <-
+``problem`` <- ``models``, ``design`` <- ``codegen``. Two calls reach back lazily, at use:
+the problem-file reader builds a ``model = ...`` plant through `symbolic.models`, and
+`symbolic.problem.setup_values` evaluates terms through `symbolic.codegen`.
 
 * `symbolic.problem`: what the user states: the plant, references, settings (one schema),
   the expression language, the problem file and its wire form;
