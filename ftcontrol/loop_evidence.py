@@ -58,9 +58,11 @@ def at_initial_state(problem, controller: str = "proposed", model=None) -> dict:
     """
     import casadi as ca
 
-    from .simulation import build_loop
+    from .simulation import engine_for
 
-    model = model if model is not None else build_loop(problem, controller)
+    # default: the loop of the engine `nominal_run` (and `ftcontrol.simulate`) uses, derived
+    # once per structure; nothing is compiled for it (the engine compiles its run lazily)
+    model = model if model is not None else engine_for(problem, controller).model
     x0 = np.asarray(model.x0, dtype=float)
     c0 = model.c_init(x0) if model.c_init is not None else ca.DM.zeros(model.nc, 1)
     v, e1, en, _ = (np.asarray(o, dtype=float).ravel() for o in model.law(0.0, x0, np.zeros(model.m), c0))

@@ -15,13 +15,14 @@ from functools import partial
 from typing import Optional
 
 import panel as pn
+from panel.io import hold
 
 from symbolic.errors import InputError
 
 from . import evaluate
-from .fields import FIELDS, TRIGGER_KIND, format_value, parse_text, slider_value, trigger_kinds
+from .fields import FIELDS, TRIGGER_KIND, element, format_value, parse_text, slider_value, trigger_kinds
 from .plots import FalsifyPlot, MonteCarloPlot, ResponsePlots
-from .state import GENERAL, build, cli_command, initial_texts, save_problem
+from .state import GENERAL, build, cli_command, initial_texts, save_problem, x0_fields
 from .worker import LatestWorker
 
 _EXPLAIN = {
@@ -36,7 +37,7 @@ _COLOR = {"certified": "#1b7f3b", "conditional": "#9a6700", "failed": "#b00020"}
 
 
 def css_name(key: str) -> str:
-    """The CSS class suffix of a field key (``controller.k1`` -> ``controller-k1``).
+    """The CSS class suffix of a field key (``controller.k1`` -> ``controller-k1``, ``simulation.x0[2]`` -> ``simulation-x0-2``).
 
     Parameters
     ----------
@@ -47,7 +48,7 @@ def css_name(key: str) -> str:
     -------
     str
     """
-    return key.replace(".", "-").replace("_", "-")
+    return key.replace(".", "-").replace("_", "-").replace("[", "-").replace("]", "")
 
 
 def _fmt_s(value: Optional[float]) -> str:
@@ -69,7 +70,7 @@ class ExplorerApp:
         Debounce of the live re-run, in seconds.
     """
 
-    def __init__(self, origin: str = "manipulator", delay: float = 0.12):
+    def __init__(self, origin: str = "manipulator", delay: float = 0.03):
         from symbolic.problem.file import builtin_problems
 
         self.doc = pn.state.curdoc
@@ -97,20 +98,17 @@ class ExplorerApp:
         self.sliders, self.texts, self.errors = {}, {}, {}
         groups: dict = {}
         for f in FIELDS:
-            cls = css_name(f.key)
-            text = pn.widgets.TextInput(label=f.label if not f.has_slider else "", width=280, css_classes=[f"ftx-text-{cls}"])
-            text.param.watch(partial(self._on_text, f.key), "value")
-            err = pn.pane.HTML("", css_classes=["ftx-error", f"ftx-error-{cls}"], styles={"color": "#b00020", "font-size": "12px"},
-                               width=280, margin=(0, 10))
-            parts = [text, err]
+            parts = self._field_widgets(f)
             if f.has_slider:
                 slider = pn.widgets.FloatSlider(label=f.label, start=f.low, end=f.high, step=f.step, value=f.low, width=280,
-                                                css_classes=[f"ftx-slider-{cls}"])
+                                                css_classes=[f"ftx-slider-{css_name(f.key)}"])
                 slider.param.watch(partial(self._on_slider, f.key), "value")
                 self.sliders[f.key] = slider
                 parts.insert(0, slider)
-            self.texts[f.key], self.errors[f.key] = text, err
             groups.setdefault(f.group, []).extend(parts)
+            if f.key == "simulation.saturation":  # the initial state follows the input limit
+                self.x0_box = pn.Column(pn.pane.HTML("<b>initial state x0</b>", margin=(4, 10, 0, 10)), css_classes=["ftx-x0"])
+                groups[f.group].append(self.x0_box)
         self.kind = pn.widgets.Select(label="trigger kind", options=list(trigger_kinds()), width=280, css_classes=["ftx-trigger-kind"])
         self.kind.param.watch(lambda e: self._changed(), "value")
         self.errors[TRIGGER_KIND] = pn.pane.HTML("", css_classes=["ftx-error", "ftx-error-trigger-kind"], styles={"color": "#b00020"})
@@ -125,14 +123,14 @@ class ExplorerApp:
         self.status = pn.pane.HTML("", css_classes=["ftx-status"], width=880)
         self.rows = pn.pane.Markdown("", css_classes=["ftx-rows"], width=880)
         self.plots: Optional[ResponsePlots] = None
-        self.plot_pane = pn.GridBox(ncols=2, width=880)
+        self.plot_pane = pn.GridBox(ncols=2, width=880, css_classes=["ftx-plots"])
         # A fixed pool of LaTeX panes whose text changes: replacing a Column's children while
         # the page renders dropped some of them in Chromium (seen in the browser tests).
         self._latex_panes = [pn.pane.LaTeX("", renderer="katex", margin=(2, 10), visible=False) for _ in range(LATEX_LINES)]
         self._latex_more = pn.pane.HTML("", visible=False)
         self.latex = pn.Column(*self._latex_panes, self._latex_more, css_classes=["ftx-latex"], width=880)
         self._latex_lines: list = []
-        self.metrics = pn.pane.Markdown("", css_classes=["ftx-metrics"], width=500)
+        self.metrics = pn.pane.HTML("", css_classes=["ftx-metrics"], width=500)
         self._build_monte_carlo()
         self._build_save()
         tabs = pn.Tabs(("Derived law", self.latex), ("Metrics", self.metrics), ("Monte Carlo / Falsify", self.mc_panel),
@@ -144,6 +142,23 @@ class ExplorerApp:
             self.doc.on_session_destroyed(lambda ctx: self.worker.stop())
         self.load(origin)
 
+    def _field_widgets(self, f) -> list:
+        """A field's text input and the error pane right below it (registered by key)."""
+        cls = css_name(f.key)
+        text = pn.widgets.TextInput(label=f.label if not f.has_slider else "", width=280, css_classes=[f"ftx-text-{cls}"])
+        text.param.watch(partial(self._on_text, f.key), "value")
+        err = pn.pane.HTML("", css_classes=["ftx-error", f"ftx-error-{cls}"], styles={"color": "#b00020", "font-size": "12px"},
+                           width=280, margin=(0, 10))
+        self.texts[f.key], self.errors[f.key] = text, err
+        return [text, err]
+
+    def _initial_state_widgets(self, problem) -> None:
+        """One field per state of the problem's plant (a loaded problem may have other states)."""
+        for key in [k for k in self.texts if element(k) is not None]:
+            del self.texts[key], self.errors[key]
+        parts = [w for f in x0_fields(problem) for w in self._field_widgets(f)]
+        self.x0_box.objects = self.x0_box.objects[:1] + parts
+
     # ------------------------------------------------------------------ loading
     def load(self, origin: str) -> None:
         """Load a built-in problem or a file and put its settings into the fields.
@@ -153,7 +168,7 @@ class ExplorerApp:
         origin : str
             Name or path; a bad one shows the loader's message beside the chooser.
         """
-        from symbolic.problem.file import load_problem
+        from symbolic.problem.file import dump_problem, load_problem
 
         if not origin:
             self.load_error.object = "problem: give a problem file (.toml) or pick a built-in problem"
@@ -165,9 +180,11 @@ class ExplorerApp:
             return
         self.load_error.object = ""
         self.base, self.origin, self.saved_path = problem, origin, None
+        self._origin_text = dump_problem(problem)  # what cli_command compares the screen with
         texts = initial_texts(problem)
         self._syncing = True
         try:
+            self._initial_state_widgets(problem)
             for key, widget in self.texts.items():
                 widget.value = texts[key]
                 self._sync_slider(key, texts[key])
@@ -225,49 +242,83 @@ class ExplorerApp:
     def _changed(self) -> None:
         if self._syncing or self.base is None:
             return
-        self.status.object = "<span class='ftx-state' data-state='computing'>computing ...</span>"
+        self._set_status("computing", "computing ...")
         self.worker.submit((self.base, self.field_texts(), self.origin))
+
+    def _set_status(self, state: str, note: str, generation: Optional[int] = None, color: str = "", **data) -> None:
+        """The status line: its text and, for the tests and the benchmark, ``data-*`` attributes.
+
+        ``data-state`` is ``computing``, ``compiling`` (the plots show the previous settings,
+        dimmed), ``provisional`` (the CasADi VM's run of these settings; the compiled one
+        follows), ``ready``, ``overtaken``, ``invalid`` or ``error``; ``data-compiles`` is
+        the number of compiled run kernels this process has asked for (`COMPILE_COUNTS`).
+        """
+        from ftcontrol.simulation.cache import COMPILE_COUNTS
+
+        data = dict(data, gen=generation if generation is not None else "", compiles=COMPILE_COUNTS["segment"])
+        attrs = " ".join(f"data-{k}='{html.escape(str(v), quote=True)}'" for k, v in data.items())
+        style = f" style='color:{color}'" if color else ""
+        self.status.object = f"<span class='ftx-state' data-state='{state}' {attrs}{style}>{note}</span>"
+
+    def _stale(self, stale: bool) -> None:
+        """Dim the plots while they show settings older than the fields (a compile is running)."""
+        self.plot_pane.styles = {"opacity": "0.45" if stale else "1"}
+        self.plot_pane.css_classes = ["ftx-plots", "ftx-stale"] if stale else ["ftx-plots"]
 
     # ------------------------------------------------------------------ compute (worker thread)
     def _compute(self, job) -> dict:
         base, texts, origin = job
         start = time.perf_counter()
+        generation = self.worker.running
         built = build(base, texts)
-        out = {"errors": built.errors, "problem": built.problem, "origin": origin}
+        out = {"errors": built.errors, "problem": built.problem, "origin": origin, "job": job}
         if built.problem is None:
             return out
         key = (id(base), built.problem.controller)  # the law depends on the plant and the controller settings only
         if self._law_key != key:
             self._law, self._law_key = evaluate.law_latex(built.problem), key
         out["latex"] = self._law
-        out["run"] = run = evaluate.run_view(built.problem)
+        out["run"] = run = evaluate.run_view(built.problem, on_compiling=partial(self._later, partial(self._show_compiling, generation)))
         # the verdict is about the loop that runs: its sampled-data rows read this very run
         out["check"] = evaluate.check_view(built.problem, run.result)
         run.result = None  # only the plotted series are kept
         out["seconds"] = time.perf_counter() - start
         return out
 
-    def _push(self, generation: int, result) -> None:
-        if self.doc is not None:
-            self.doc.add_next_tick_callback(partial(self._show, generation, result))
-        else:  # no browser session (tests): apply directly
-            self._show(generation, result)
-
     def _publish(self, generation: int, result) -> None:
-        self._push(generation, result)
+        self._later(partial(self._show, generation, result))
+        run = result.get("run") if isinstance(result, dict) else None
+        if run is not None and run.compiling is not None:
+            # The VM's run is on screen; once the C loop is built, the newest settings run on it.
+            run.compiling.add_done_callback(partial(self._compiled, generation, result["job"]))
+
+    def _compiled(self, generation: int, job, future) -> None:
+        if not future.cancelled() and future.exception() is None and self.worker.generation == generation:
+            self.worker.submit(job)
 
     # ------------------------------------------------------------------ show (document thread)
+    def _show_compiling(self, generation: int) -> None:
+        if generation == self.worker.generation:
+            self._stale(True)
+            self._set_status("compiling", "compiling the loop to C for these settings (once; then cached) ... the dimmed plots "
+                             "show the previous settings", generation)
+
     def _show(self, generation: int, result) -> None:
+        # One message to the browser for the whole result: each pane's change went as a
+        # message of its own, serialized apart (about half the server's time per result).
+        with hold(self.doc):
+            self._show_result(generation, result)
+
+    def _show_result(self, generation: int, result) -> None:
         latest = generation == self.worker.generation
         if isinstance(result, Exception):
-            self.status.object = (f"<span class='ftx-state' data-state='error' data-gen='{generation}' style='color:#b00020'>"
-                                  f"internal error: {html.escape(type(result).__name__)}: {html.escape(str(result))}</span>")
+            self._set_status("error", f"internal error: {html.escape(type(result).__name__)}: {html.escape(str(result))}", generation,
+                             "#b00020")
             return
         for key, pane in self.errors.items():
             pane.object = html.escape(result["errors"].get(key, ""))
         if result["problem"] is None:
-            self.status.object = (f"<span class='ftx-state' data-state='invalid' data-gen='{generation}' style='color:#b00020'>"
-                                  "fix the fields marked in red; the plots show the last valid settings</span>")
+            self._set_status("invalid", "fix the fields marked in red; the plots show the last valid settings", generation, "#b00020")
             return
         self.problem = result["problem"]
         check = result["check"]
@@ -283,12 +334,21 @@ class ExplorerApp:
             self._latex_more.visible = extra > 0
         run = result["run"]
         self.plots.update(run.series)
-        self.metrics.object = evaluate.metrics_markdown(run.metrics)
-        self.cli.value = cli_command(self.problem, self.saved_path or result["origin"], self.save_path.value.strip() or "explored.toml")
-        state = "ready" if latest else "overtaken"
-        note = f"run {run.status} ({html.escape(run.message)}), updated in {result['seconds']:.2f} s" if latest else "a newer change is computing ..."
-        self.status.object = (f"<span class='ftx-state' data-state='{state}' data-gen='{generation}' data-seconds='{result['seconds']:.4f}' "
-                              f"data-settling='{run.settling_time if run.settling_time is not None else ''}'>{note}</span>")
+        self._stale(False)
+        self.metrics.object = evaluate.metrics_html(run.metrics)
+        self.cli.value = cli_command(self.problem, self.saved_path or result["origin"], self.save_path.value.strip() or "explored.toml",
+                                     self._origin_text)
+        done = f"run {run.status} ({html.escape(run.message)}) in {result['seconds']:.2f} s"
+        if not latest:
+            state, note = "overtaken", "a newer change is computing ..."
+        elif run.compiling is not None:
+            state, note = "provisional", f"{done} on the CasADi VM; compiling the loop to C, its run replaces this one ..."
+        elif run.compile_error:
+            state, note = "ready", f"{done} on the CasADi VM (the C loop could not be built: {html.escape(run.compile_error[:300])})"
+        else:
+            state, note = "ready", done + (" (compiled)" if run.engine == "compiled" else "")
+        self._set_status(state, note, generation, seconds=f"{result['seconds']:.4f}", engine=run.engine,
+                         settling=run.settling_time if run.settling_time is not None else "")
 
     def _show_check(self, check, generation: int) -> None:
         b = check.bounds
@@ -423,6 +483,8 @@ class ExplorerApp:
         str or None
             The written path, or None (the reason is shown beside the button).
         """
+        from symbolic.problem.file import dump_problem, load_problem
+
         if self.problem is None:
             self.save_message.object = "<span style='color:#b00020'>fix the fields marked in red first</span>"
             return None
@@ -434,7 +496,8 @@ class ExplorerApp:
         self.saved_path = str(path)
         self.overwrite.value = False
         self.save_message.object = f"<span class='ftx-saved'>saved {html.escape(str(path))}</span>"
-        self.cli.value = cli_command(self.problem, self.saved_path, str(path))
+        self._origin_text = dump_problem(load_problem(path))  # the file as written, read back once
+        self.cli.value = cli_command(self.problem, self.saved_path, str(path), self._origin_text)
         return str(path)
 
 

@@ -17,13 +17,6 @@ from symbolic.problem import Problem
 #: At most this many points per line are sent to the browser (the run has ~10^4).
 PLOT_POINTS = 2000
 
-#: CasADi VM (True would compile C). A changed controller gain, sample time or initial
-#: state rebuilds the loop: on the manipulator about 0.4 s on the VM against about 1.9 s
-#: with the C compile (idle machine). Trigger and observer gains are runtime inputs of
-#: the loop (`ftcontrol.simulation.runtime`), so those changes reuse the built engine
-#: and only run it (0.1-0.2 s on the VM).
-COMPILED = False
-
 #: One computation at a time across browser sessions (the engine caches are per process).
 LOCK = threading.Lock()
 
@@ -147,6 +140,13 @@ class RunView:
         From the metrics, for the headline.
     result : SimulationResult or None
         The run itself (for `check_view`).
+    engine : str
+        ``"compiled"`` (the C loop) or ``"vm"`` (CasADi's virtual machine, while the
+        C loop compiles or when it cannot be built).
+    compiling : concurrent.futures.Future or None
+        For a VM run, the compile still under way (done: run again, compiled).
+    compile_error : str
+        Why the C loop could not be built ("" when it could).
     """
 
     status: str
@@ -155,10 +155,20 @@ class RunView:
     metrics: dict
     settling_time: Optional[float] = None
     result: object = None
+    engine: str = "compiled"
+    compiling: object = None
+    compile_error: str = ""
 
 
-def run_view(problem: Problem, controller: str = "proposed") -> RunView:
-    """Simulate the problem (`ftcontrol.simulate`) and prepare its plots and metrics.
+def run_view(problem: Problem, controller: str = "proposed", wait: Optional[float] = None,
+             on_compiling: Optional[Callable[[], None]] = None) -> RunView:
+    """Simulate the problem on its compiled loop (`ftcontrol.simulate`); prepare plots and metrics.
+
+    The loop is derived once per structure (`ftcontrol.simulation.engine_for`; runtime
+    gains and ``x0`` reuse it) and its C compiled in the background
+    (`ftcontrol.explore.compiles`). If the compiled loop is not ready within ``wait``
+    seconds, this run is made on the CasADi VM and `RunView.compiling` says when the
+    compiled one is.
 
     Parameters
     ----------
@@ -166,17 +176,43 @@ def run_view(problem: Problem, controller: str = "proposed") -> RunView:
         A validated problem.
     controller : str
         A name of `ftcontrol.controllers.CONTROLLERS`.
+    wait : float, optional
+        Seconds to wait for the compile (default `compiles.COMPILE_WAIT`; ``inf``: always).
+    on_compiling : callable, optional
+        Called once when the wait is over and the compile is still running.
 
     Returns
     -------
     RunView
     """
-    from ftcontrol.simulation import simulate
+    from concurrent.futures import CancelledError, TimeoutError
 
+    from ftcontrol.simulation import engine_for, problem_hash, simulate
+
+    from .compiles import COMPILE_WAIT, COMPILES
+
+    wait = COMPILE_WAIT if wait is None else wait
     with LOCK:
-        result = simulate(problem, controller, verify=False, compiled=COMPILED)
+        engine = engine_for(problem, controller)
+    fut = COMPILES.future((problem_hash(problem, structure=True), controller), engine)
+    del engine
+    error = ""
+    try:
+        fut.result(timeout=None if math.isinf(wait) else wait)
+    except TimeoutError:
+        if on_compiling is not None:
+            on_compiling()
+    except CancelledError:  # a newer structure was asked for first: this run is overtaken anyway
+        pass
+    except Exception as exc:  # the VM still runs the loop; the page says why C could not
+        error = f"{type(exc).__name__}: {exc}"
+    compiled = fut.done() and not fut.cancelled() and fut.exception() is None
+    pending = None if compiled or error or fut.cancelled() else fut
+    with LOCK:
+        result = simulate(problem, controller, verify=False, compiled=compiled)
     metrics = {k: v for k, v in result.metrics().items() if k != "inter_event_histogram"}
-    return RunView(result.status, result.message, plot_series(result, problem), metrics, metrics.get("settling_time"), result)
+    return RunView(result.status, result.message, plot_series(result, problem), metrics, metrics.get("settling_time"), result,
+                   "compiled" if compiled else "vm", pending, error)
 
 
 def _stride(n: int, points: int = PLOT_POINTS) -> int:
@@ -219,8 +255,11 @@ def plot_series(result, problem: Problem) -> dict:
     }
 
 
-def metrics_markdown(metrics: dict) -> str:
-    """The metrics as a two-column Markdown table.
+def metrics_html(metrics: dict) -> str:
+    """The metrics as a two-column HTML table (values as ``ftcontrol simulate`` prints them).
+
+    HTML, not Markdown: the page would convert a Markdown table on every change, in
+    the server's event loop, on the path from a slider to its plot.
 
     Parameters
     ----------
@@ -231,11 +270,12 @@ def metrics_markdown(metrics: dict) -> str:
     -------
     str
     """
+    import html
+
     from ftcontrol.cli.commands.simulate import _fmt
 
-    lines = ["| metric | value |", "|---|---|"]
-    lines += [f"| {key} | {_fmt(value)} |" for key, value in metrics.items()]
-    return "\n".join(lines) + "\n"
+    rows = "".join(f"<tr><td>{html.escape(str(key))}</td><td>{html.escape(_fmt(value))}</td></tr>" for key, value in metrics.items())
+    return f"<table class='ftx-metrics-table'><tr><th>metric</th><th>value</th></tr>{rows}</table>"
 
 
 # ---------------------------------------------------------------------- Monte Carlo
@@ -319,5 +359,5 @@ def falsify_points(problem: Problem, runs: int = 64, radius: float = 0.5, seed: 
             "bound": {"name": res.bound.get("name"), "value": res.bound.get("value")}}
 
 
-__all__ = ["PLOT_POINTS", "COMPILED", "verdict", "CheckView", "check_view", "law_latex", "RunView", "run_view",
-           "plot_series", "metrics_markdown", "monte_carlo_points", "falsify_points"]
+__all__ = ["PLOT_POINTS", "verdict", "CheckView", "check_view", "law_latex", "RunView", "run_view",
+           "plot_series", "metrics_html", "monte_carlo_points", "falsify_points"]

@@ -31,7 +31,7 @@ class Field:
     label : str
         What the widget shows (a symbol of the paper and the key).
     low, high, step : float or None
-        Slider range and step; None for a field typed only (``simulation.x0``).
+        Slider range and step; None for a field typed only (``simulation.x0[i]``).
     group : str
         Which panel of controls the field belongs to.
     """
@@ -80,9 +80,46 @@ FIELDS: tuple[Field, ...] = (
     Field("trigger.m", "m (absolute threshold)", 0.0, 0.1, 0.001, "trigger"),
     Field("simulation.sample_time", "sample time [s]", 0.0002, 0.02, 0.0001, "simulation"),
     Field("simulation.saturation", "saturation (input limit)", 1.0, 100.0, 0.5, "simulation"),
-    Field("simulation.x0", "initial state x0", group="simulation"),
     Field("simulation.duration", "duration [s]", 1.0, 20.0, 0.5, "simulation"),
 )
+
+#: The prefix of the initial-state fields, one per state: ``simulation.x0[0]``, ...
+X0 = "simulation.x0"
+
+
+def initial_state_fields(states, units=None) -> tuple[Field, ...]:
+    """One typed field per state of the plant for ``simulation.x0``.
+
+    Parameters
+    ----------
+    states : sequence
+        The plant's states (their names label the fields).
+    units : sequence of str, optional
+        Their units (``plant.state_units``), shown in brackets.
+
+    Returns
+    -------
+    tuple of Field
+        Keys ``simulation.x0[0]``, ``simulation.x0[1]``, ... (the dotted names the
+        problem-file loader uses in its messages about one element).
+    """
+    units = list(units or [])
+    return tuple(Field(f"{X0}[{i}]", f"{name}(0)" + (f" [{units[i]}]" if i < len(units) and units[i] else ""), group="simulation")
+                 for i, name in enumerate(states))
+
+
+def element(key: str) -> Optional[tuple[str, int]]:
+    """``("simulation.x0", 2)`` for ``"simulation.x0[2]"``; None for a key without an index.
+
+    Parameters
+    ----------
+    key : str
+    """
+    head, bracket, tail = key.partition("[")
+    if not bracket or not tail.endswith("]") or not tail[:-1].isdigit():
+        return None
+    return head, int(tail[:-1])
+
 
 #: The trigger-kind selector's key.
 TRIGGER_KIND = "trigger.kind"
@@ -203,4 +240,4 @@ def slider_value(value: Any) -> Optional[float]:
     return float(value) if math.isfinite(value) else None
 
 
-__all__ = ["Field", "FIELDS", "TRIGGER_KIND", "field", "trigger_kinds", "parse_text", "format_value", "slider_value"]
+__all__ = ["Field", "FIELDS", "TRIGGER_KIND", "X0", "initial_state_fields", "element", "field", "trigger_kinds", "parse_text", "format_value", "slider_value"]

@@ -1,7 +1,10 @@
 """Bokeh figures of the explorer: built once per problem, updated in place per run.
 
-Every data source has a Bokeh ``name`` (``ftx-e1-0``, ...), so that a browser test
-can read what is drawn from ``Bokeh.documents[0].get_model_by_name(...)``.
+The sampled signals of a run share one data source, ``ftx-series`` (columns ``t``,
+``y-0``, ``yr-0``, ``e1-0``, ``theta-0``, ``u-0``, ...), so a run reaches the browser
+as one message carrying the time axis once (twelve sources of ``t`` and ``v`` sent
+it twelve times); the events of channel ``c`` are ``ftx-ev-c``. A browser test reads
+what is drawn from ``Bokeh.documents[0].get_model_by_name(...)``.
 """
 from __future__ import annotations
 
@@ -28,6 +31,34 @@ def _units(units: list, k: int) -> str:
     return f" [{units[k]}]" if k < len(units) and units[k] else ""
 
 
+def raster_ticks(events, row: int, half: float = 0.3) -> dict:
+    """An event raster row as one broken line: a vertical tick per event, NaN between ticks.
+
+    A run has thousands of events (the manipulator: about 5000 in 10 s); one path of
+    ticks is drawn by the browser in one stroke, where as many markers were drawn one
+    by one (most of the page's drawing time under load, measured in Chromium's trace).
+
+    Parameters
+    ----------
+    events : array_like
+        Event times, in seconds.
+    row : int
+        The row (channel index); ticks span ``row - half .. row + half``.
+    half : float
+        Half the tick height.
+
+    Returns
+    -------
+    dict
+        Columns ``t`` and ``v`` (length ``3 * len(events)``).
+    """
+    ev = np.asarray(events, dtype=float)
+    t = np.repeat(ev, 3)
+    t[2::3] = np.nan
+    v = np.tile([row - half, row + half, np.nan], ev.size)
+    return {"t": t, "v": v}
+
+
 class ResponsePlots:
     """Tracking, errors, input against its limit, theta and the event raster.
 
@@ -52,22 +83,18 @@ class ResponsePlots:
         self.input = _fig("applied input u and its limit", "u" + _units(in_u, 0), x)
         self.theta = _fig("dynamic-trigger state theta", "theta", x)
         self.raster = _fig("events (transmissions) per channel", "channel", x)
+        self.series = ColumnDataSource({k: [] for k in self.columns()}, name="ftx-series")
         self.sources: dict = {}
         for c, name in enumerate(self.channels):
-            col = colors[c % 10]
-            self.sources[f"y-{c}"] = src = ColumnDataSource({"t": [], "v": []}, name=f"ftx-y-{c}")
-            self.tracking.line("t", "v", source=src, color=col, line_width=2, legend_label=f"y {short[c]}")
-            self.sources[f"yr-{c}"] = src = ColumnDataSource({"t": [], "v": []}, name=f"ftx-yr-{c}")
-            self.tracking.line("t", "v", source=src, color=col, line_dash="dashed", legend_label=f"y_r {short[c]}")
-            self.sources[f"e1-{c}"] = src = ColumnDataSource({"t": [], "v": []}, name=f"ftx-e1-{c}")
-            self.errors.line("t", "v", source=src, color=col, legend_label=short[c])
-            self.sources[f"theta-{c}"] = src = ColumnDataSource({"t": [], "v": []}, name=f"ftx-theta-{c}")
-            self.theta.line("t", "v", source=src, color=col, legend_label=short[c])
-            self.sources[f"ev-{c}"] = src = ColumnDataSource({"t": [], "v": []}, name=f"ftx-ev-{c}")
-            self.raster.scatter("t", "v", source=src, color=col, marker="dash", angle=np.pi / 2, size=7)
+            col, src = colors[c % 10], self.series
+            self.tracking.line("t", f"y-{c}", source=src, color=col, line_width=2, legend_label=f"y {short[c]}")
+            self.tracking.line("t", f"yr-{c}", source=src, color=col, line_dash="dashed", legend_label=f"y_r {short[c]}")
+            self.errors.line("t", f"e1-{c}", source=src, color=col, legend_label=short[c])
+            self.theta.line("t", f"theta-{c}", source=src, color=col, legend_label=short[c])
+            self.sources[f"ev-{c}"] = ev = ColumnDataSource({"t": [], "v": []}, name=f"ftx-ev-{c}")
+            self.raster.line("t", "v", source=ev, color=col, line_width=1)  # one tick per event: see `raster_ticks`
         for j, name in enumerate(self.inputs):
-            self.sources[f"u-{j}"] = src = ColumnDataSource({"t": [], "v": []}, name=f"ftx-u-{j}")
-            self.input.line("t", "v", source=src, color=colors[j % 10], legend_label=name)
+            self.input.line("t", f"u-{j}", source=self.series, color=colors[j % 10], legend_label=name)
         self.limits = [Span(dimension="width", line_dash="dotted", line_color="red", line_width=1.5, visible=False) for _ in range(2)]
         self.input.renderers.extend(self.limits)
         self.raster.yaxis.ticker = list(range(len(self.channels)))
@@ -80,6 +107,11 @@ class ResponsePlots:
             f.add_layout(legend, "right")  # beside the plot, never over the data
         self.figures = [self.tracking, self.errors, self.input, self.theta, self.raster]
 
+    def columns(self) -> list:
+        """The columns of ``ftx-series``: ``t``, then per channel ``y-c, yr-c, e1-c, theta-c``, then ``u-j``."""
+        per = [f"{name}-{c}" for c in range(len(self.channels)) for name in ("y", "yr", "e1", "theta")]
+        return ["t", *per, *(f"u-{j}" for j in range(len(self.inputs)))]
+
     def update(self, series: dict) -> None:
         """Replace every line's data with a run's `plot_series`.
 
@@ -88,16 +120,15 @@ class ResponsePlots:
         series : dict
             As `ftcontrol.explore.evaluate.plot_series` returns.
         """
-        t = np.asarray(series["t"], dtype=float)
+        data = {"t": np.asarray(series["t"], dtype=float)}
         for c in range(len(self.channels)):
-            self.sources[f"y-{c}"].data = {"t": t, "v": np.asarray(series["y"][c], dtype=float)}
-            self.sources[f"yr-{c}"].data = {"t": t, "v": np.asarray(series["y_ref"][c], dtype=float)}
-            self.sources[f"e1-{c}"].data = {"t": t, "v": np.asarray(series["e1"][c], dtype=float)}
-            self.sources[f"theta-{c}"].data = {"t": t, "v": np.asarray(series["theta"][c], dtype=float)}
-            ev = np.asarray(series["events"][c], dtype=float)
-            self.sources[f"ev-{c}"].data = {"t": ev, "v": np.full(ev.size, float(c))}
+            for key, name in (("y", "y"), ("y_ref", "yr"), ("e1", "e1"), ("theta", "theta")):
+                data[f"{name}-{c}"] = np.asarray(series[key][c], dtype=float)
         for j in range(len(self.inputs)):
-            self.sources[f"u-{j}"].data = {"t": t, "v": np.asarray(series["u"][j], dtype=float)}
+            data[f"u-{j}"] = np.asarray(series["u"][j], dtype=float)
+        self.series.data = data
+        for c in range(len(self.channels)):
+            self.sources[f"ev-{c}"].data = raster_ticks(series["events"][c], c)
         limit = series.get("limit")
         top = max(limit) if limit else None
         for span, value in zip(self.limits, (top, -top if top is not None else None)):

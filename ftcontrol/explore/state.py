@@ -19,12 +19,23 @@ from typing import Mapping, Optional
 from symbolic.errors import InputError
 from symbolic.problem import Problem
 
-from .fields import FIELDS, TRIGGER_KIND, format_value, parse_text
+from .fields import FIELDS, TRIGGER_KIND, X0, element, format_value, initial_state_fields, parse_text
 
 #: Where an error that belongs to no single field is shown.
 GENERAL = "problem"
 
 _INDEX = re.compile(r"\[\d+\]$")
+
+
+def x0_fields(problem: Problem):
+    """The initial-state fields of a problem's plant (`fields.initial_state_fields`).
+
+    Parameters
+    ----------
+    problem : Problem
+    """
+    plant = problem.plant
+    return initial_state_fields([str(x) for x in plant.states], [str(u) for u in plant.state_units] if plant.state_units else None)
 
 
 @dataclass(frozen=True)
@@ -62,20 +73,22 @@ def initial_texts(problem: Problem) -> dict:
     Returns
     -------
     dict
-        Key (``"controller.k1"``, ..., ``"trigger.kind"``) -> text (see `format_value`).
+        Key (``"controller.k1"``, ..., ``"simulation.x0[0]"``, ..., ``"trigger.kind"``)
+        -> text (see `format_value`); one ``x0`` field per state, zeros when the problem
+        sets no ``x0``.
     """
     texts = {f.key: format_value(getattr(getattr(problem, f.section), f.name)) for f in FIELDS}
     texts[TRIGGER_KIND] = problem.trigger.kind
     limits = problem.simulation.saturation
     if limits and len(set(limits)) == 1:  # the loader broadcasts one number to every input
         texts["simulation.saturation"] = format_value(limits[0])
-    if problem.simulation.x0 is None:
-        texts["simulation.x0"] = format_value((0.0,) * len(problem.plant.states))
+    x0 = problem.simulation.x0 or (0.0,) * len(problem.plant.states)
+    texts.update({f.key: format_value(float(v)) for f, v in zip(x0_fields(problem), x0)})
     return texts
 
 
-#: Fields whose empty text means "not set" (None in the settings): no limit, zero state.
-OPTIONAL = ("simulation.saturation", "simulation.x0")
+#: Fields whose empty text means "not set" (None in the settings): no limit.
+OPTIONAL = ("simulation.saturation",)
 
 
 def _parse(key: str, text: str):
@@ -92,9 +105,31 @@ def _message(exc: InputError) -> str:
 
 
 def _widget_key(error_field: str, keys) -> Optional[str]:
-    """The exposed key an error's dotted field belongs to (``controller.k1[2]`` -> ``controller.k1``)."""
+    """The exposed key an error's dotted field belongs to.
+
+    ``simulation.x0[2]`` is a field of its own; ``controller.k1[2]`` belongs to
+    ``controller.k1`` (one field holds the list).
+    """
+    if error_field in keys:
+        return error_field
     key = _INDEX.sub("", error_field)
     return key if key in keys else None
+
+
+def _gather(base: Problem, values: Mapping[str, object]) -> dict:
+    """The values by problem-file key: the ``x0[i]`` fields become one ``x0`` list.
+
+    An element without a value (its field was refused) keeps ``base``'s, so the
+    other fields can still be checked.
+    """
+    out = {key: value for key, value in values.items() if element(key) is None}
+    items = {element(key)[1]: value for key, value in values.items() if element(key) is not None}
+    if items:
+        x0 = list(base.simulation.x0 or (0.0,) * len(base.plant.states))
+        for i, value in items.items():
+            x0[i] = value
+        out[X0] = x0
+    return out
 
 
 def _apply(base: Problem, values: Mapping[str, object]) -> Problem:
@@ -104,7 +139,7 @@ def _apply(base: Problem, values: Mapping[str, object]) -> Problem:
     from ftcontrol.simulation import validate_simulation
 
     sections: dict = {}
-    for key, value in values.items():
+    for key, value in _gather(base, values).items():
         section, name = key.split(".", 1)
         current = sections.get(section, getattr(base, section))
         # A list stays a list: the loader turns it into the settings' tuple (and an empty
@@ -199,7 +234,7 @@ def save_problem(problem: Problem, path, overwrite: bool = False) -> Path:
 _HEREDOC = "FTCONTROL_PROBLEM"
 
 
-def cli_command(problem: Problem, origin: Optional[str] = None, path: str = "explored.toml") -> str:
+def cli_command(problem: Problem, origin: Optional[str] = None, path: str = "explored.toml", origin_text: Optional[str] = None) -> str:
     """The shell commands that reproduce what is on screen.
 
     Parameters
@@ -212,6 +247,9 @@ def cli_command(problem: Problem, origin: Optional[str] = None, path: str = "exp
     path : str
         The file name used when the settings differ from ``origin``: the commands
         first write the problem there (a here-document), then check and simulate it.
+    origin_text : str, optional
+        ``dump_problem`` of ``origin``'s problem, when the caller has it (the app keeps
+        it: loading the manipulator again costs about 0.25 s, on every change).
 
     Returns
     -------
@@ -225,7 +263,7 @@ def cli_command(problem: Problem, origin: Optional[str] = None, path: str = "exp
     target = None
     if origin:
         try:
-            same = dump_problem(load_problem(origin)) == text
+            same = (origin_text if origin_text is not None else dump_problem(load_problem(origin))) == text
         except (InputError, ValueError):
             same = False
         if same:
@@ -238,4 +276,4 @@ def cli_command(problem: Problem, origin: Optional[str] = None, path: str = "exp
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["GENERAL", "OPTIONAL", "Built", "initial_texts", "build", "save_problem", "cli_command"]
+__all__ = ["GENERAL", "OPTIONAL", "Built", "x0_fields", "initial_texts", "build", "save_problem", "cli_command"]

@@ -36,6 +36,7 @@ class LatestWorker:
         self._value: Any = None
         self._generation = 0
         self._done = 0
+        self._running = 0
         self._last_submit = 0.0
         self._stopped = False
         self._thread = threading.Thread(target=self._loop, name="ftcontrol-explore-worker", daemon=True)
@@ -45,6 +46,11 @@ class LatestWorker:
     def generation(self) -> int:
         """Number of values submitted so far."""
         return self._generation
+
+    @property
+    def running(self) -> int:
+        """Generation being computed now (0 when idle), for a progress note of that job."""
+        return self._running
 
     @property
     def done(self) -> int:
@@ -119,6 +125,7 @@ class LatestWorker:
             if job is None:
                 return
             generation, value = job
+            self._running = generation
             try:
                 result = self._compute(value)
             except Exception as exc:  # shown on screen; the app must keep running
@@ -128,6 +135,7 @@ class LatestWorker:
             finally:
                 with self._cond:
                     self._done = max(self._done, generation)
+                    self._running = 0
                     self._cond.notify_all()
 
 

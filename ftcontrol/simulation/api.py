@@ -199,6 +199,17 @@ def _trigger_spec(problem: Problem, settings) -> TriggerSpec:
     return TriggerSpec.resolve(settings, float(problem.simulation.sample_time), ctrl.gamma1, ctrl.gamma2)
 
 
+def initial_physical_state(problem: Problem) -> tuple:
+    """``simulation.x0`` as a tuple, zeros when it is not set (the `LoopModel.x0` of the problem).
+
+    Parameters
+    ----------
+    problem : Problem
+    """
+    x0 = problem.simulation.x0
+    return tuple(float(v) for v in x0) if x0 is not None else (0.0,) * len(problem.plant.states)
+
+
 def build_loop(problem: Problem, controller: str = "proposed", hold: str = "physical") -> LoopModel:
     """Assemble the `LoopModel` of ``problem`` under ``controller`` (no validation here).
 
@@ -241,7 +252,7 @@ def build_loop(problem: Problem, controller: str = "proposed", hold: str = "phys
         observer_terms=obs, lumped=lumped, observer=parts.observer,
         trigger=_trigger_spec(problem, parts.trigger), actuator=act, sample_time=dt,
         substeps=int(s.substeps), integrator=s.integrator, divergence_bound=float(s.divergence_bound),
-        x0=tuple(s.x0) if s.x0 is not None else (0.0,) * len(xs), p0=tuple(float(plant.parameters[q]) for q in params),
+        x0=initial_physical_state(problem), p0=tuple(float(plant.parameters[q]) for q in params),
         c_init=parts.c_init, identity_map=_is_identity(plant),
     )
 
@@ -300,15 +311,19 @@ def engine_for(problem: Problem, controller: str = "proposed", hold: str = "phys
     Returns
     -------
     Engine
-        Bound to ``problem``'s runtime gains. Problems that differ only in them
-        (`ftcontrol.simulation.runtime`: a sweep over ``trigger.eta``, say) share
-        one compiled engine: the loop is derived and compiled once.
+        Bound to ``problem``'s runtime gains and initial state. Problems that differ
+        only in them (`ftcontrol.simulation.runtime`: a sweep over ``trigger.eta``,
+        another ``simulation.x0``) share one compiled engine: the loop is derived and
+        compiled once. The compiled and the VM engine of one loop share its
+        `LoopModel` (derived once).
     """
     hold = hold_mode(hold, "engine_for() argument")
-    key = (problem_hash(problem, structure=True), controller, hold, compiled)
+    structure = (problem_hash(problem, structure=True), controller, hold)
+    key = structure + (compiled,)
     eng = _ENGINES.get(key)
     if eng is None:
-        model = build_loop(problem, controller, hold)
+        twin = _ENGINES.get(structure + (not compiled,))  # same loop on the other engine: derived once
+        model = build_loop(problem, controller, hold) if twin is None else twin.model
         eng = Engine(model, problem.simulation.samples, compiled=compiled)
         if len(_ENGINES) > 32:
             _ENGINES.pop(next(iter(_ENGINES)))
@@ -316,7 +331,7 @@ def engine_for(problem: Problem, controller: str = "proposed", hold: str = "phys
         return eng
     scheme = SCHEMES[controller]
     return eng.rebind(dataclasses.replace(eng.model, trigger=_trigger_spec(problem, scheme.trigger_for(problem)),
-                                          observer=scheme.observer_for(problem)))
+                                          observer=scheme.observer_for(problem), x0=initial_physical_state(problem)))
 
 
 # ---------------------------------------------------------------------------- result
@@ -468,5 +483,6 @@ def make_result(problem: Problem, controller: str, model: LoopModel, rec: dict, 
     )
 
 
-__all__ = ["simulate", "hold_mode", "HOLD_MODES", "apply_overrides", "validate_simulation", "build_loop", "engine_for", "make_result", "problem_hash", "parameter_symbols"]
+__all__ = ["simulate", "hold_mode", "HOLD_MODES", "apply_overrides", "validate_simulation", "build_loop", "engine_for", "make_result", "problem_hash", "parameter_symbols",
+           "initial_physical_state"]
 

@@ -10,7 +10,9 @@ like the plant parameters) and reach the controller tick as its ``gains`` input.
 instead (the trigger rules read ``spec.settings.<field>``, the observer its own
 attributes, so neither needs to know); `structure_payload` drops these fields (and
 ``trigger.theta0``, which only sets the initial state) from the settings that key
-the process cache of engines, so one compiled engine serves every value.
+the process cache of engines, so one compiled engine serves every value;
+``simulation.x0`` is dropped too (`INITIAL`), as ``theta0`` is: it is only the
+initial state the engine starts from.
 Exponents, kinds, signs, projection, dwell and scope shape the expression graph
 and stay compiled in.
 """
@@ -26,6 +28,9 @@ TRIGGER_RUNTIME = ("eta", "m", "sigma", "mu", "mu1", "mu2")
 
 #: The ``[observer]`` fields of the problem that reach the loop only as runtime gains.
 OBSERVER_RUNTIME = ("l1", "l2", "l3", "l4")
+
+#: The ``[simulation]`` fields that only set the engine's initial state (`Engine.run` takes it).
+INITIAL = ("x0",)
 
 
 class RuntimeSettings:
@@ -105,8 +110,9 @@ def structure_payload(sections: dict) -> dict:
     out = dict(sections)
     out["trigger"] = {k: v for k, v in sections["trigger"].items() if k not in TRIGGER_RUNTIME + ("theta0",)}
     out["observer"] = {k: v for k, v in sections["observer"].items() if k not in OBSERVER_RUNTIME}
+    out["simulation"] = {k: v for k, v in sections["simulation"].items() if k not in INITIAL}
     return out
 
 
-__all__ = ["TRIGGER_RUNTIME", "OBSERVER_RUNTIME", "RuntimeSettings", "gain_names", "gain_values", "symbolic_model",
+__all__ = ["TRIGGER_RUNTIME", "OBSERVER_RUNTIME", "INITIAL", "RuntimeSettings", "gain_names", "gain_values", "symbolic_model",
            "structure_payload"]

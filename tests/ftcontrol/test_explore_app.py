@@ -1,6 +1,8 @@
 """The Panel page's wiring without a browser: widgets -> worker -> panes (no server session)."""
 from __future__ import annotations
 
+import time
+
 import pytest
 
 pytest.importorskip("panel")
@@ -8,20 +10,65 @@ pytest.importorskip("panel")
 from ftcontrol.explore.app import ExplorerApp  # noqa: E402
 
 
+def final(app, timeout: float = 300.0) -> str:
+    """Wait until the status line is final (not computing, compiling or the VM's provisional run)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        assert app.worker.wait_idle(timeout)
+        if not any(f"data-state='{s}'" in app.status.object for s in ("computing", "compiling", "provisional")):
+            return app.status.object
+        time.sleep(0.05)
+    raise AssertionError(app.status.object)
+
+
 @pytest.fixture
 def app():
     a = ExplorerApp("manipulator", delay=0.01)
-    assert a.worker.wait_idle(120)
+    final(a)
     yield a
     a.worker.stop()
+
+
+def test_a_runtime_gain_runs_the_compiled_loop_and_compiles_nothing(app):
+    from ftcontrol.simulation.cache import COMPILE_COUNTS
+
+    assert "data-engine='compiled'" in final(app)
+    kernels = COMPILE_COUNTS["segment"]
+    app.sliders["trigger.eta"].value = 0.37
+    status = final(app)
+    assert app.problem.trigger.eta == 0.37 and "data-engine='compiled'" in status
+    assert f"data-compiles='{kernels}'" in status and COMPILE_COUNTS["segment"] == kernels
+
+
+def test_a_compiled_in_gain_ends_on_its_own_compiled_loop(app):
+    from ftcontrol.simulation.cache import COMPILE_COUNTS
+
+    kernels = COMPILE_COUNTS["segment"]
+    app.texts["controller.k2"].value = "3.17"  # compiled into the loop: one new kernel (built, or read from the disk cache)
+    status = final(app)
+    assert app.problem.controller.k2 == (3.17,) and "data-engine='compiled'" in status
+    assert COMPILE_COUNTS["segment"] == kernels + 1
+
+
+def test_one_initial_state_field_per_state(app):
+    labels = [app.texts[f"simulation.x0[{i}]"].name for i in range(4)]
+    assert labels == ["q1(0) [rad]", "q1d(0) [rad/s]", "q2(0) [rad]", "q2d(0) [rad/s]"]
+    app.texts["simulation.x0[2]"].value = "abc"
+    assert app.worker.wait_idle(60)
+    assert app.errors["simulation.x0[2]"].object == "simulation.x0[2]: expected a number, got a string &#x27;abc&#x27;"
+    app.texts["simulation.x0[2]"].value = "1.5"
+    final(app)
+    assert app.problem.simulation.x0 == (-1.5, 0.0, 1.5, 0.0) and app.errors["simulation.x0[2]"].object == ""
+    app.load("examples/pendulum.toml")  # another plant: its own states
+    final(app)
+    assert sorted(k for k in app.texts if "x0" in k) == [f"simulation.x0[{i}]" for i in range(len(app.base.plant.states))]
 
 
 def test_slider_text_and_result_follow_each_other(app):
     app.sliders["controller.k1"].value = 6.3
     assert app.texts["controller.k1"].value == "6.3"
-    assert app.worker.wait_idle(60)
+    assert "data-state='ready'" in final(app)
     assert app.problem.controller.k1 == (6.3,)
-    assert "data-state='ready'" in app.status.object
     app.texts["controller.k2"].value = "2.5"
     assert app.sliders["controller.k2"].value == 2.5
     app.texts["controller.k2"].value = "[2, 2.5]"  # a list: the slider stays, the value is used

@@ -12,7 +12,7 @@ import pytest
 from ftcontrol.cli import main
 from ftcontrol.explore import evaluate
 from ftcontrol.explore.fields import FIELDS, format_value, parse_text, slider_value, trigger_kinds
-from ftcontrol.explore.state import GENERAL, build, cli_command, initial_texts, save_problem
+from ftcontrol.explore.state import GENERAL, build, cli_command, initial_texts, save_problem, x0_fields
 from ftcontrol.explore.worker import LatestWorker
 from symbolic.errors import InputError
 from symbolic.problem.file import dump_problem, load_problem, problem_to_raw
@@ -59,7 +59,9 @@ BAD = [
     ("controller.k1", "[1, 2, 3]", "[1, 2, 3]"),
     ("controller.gamma1", "1e400", "1e400"),
     ("simulation.sample_time", "-0.001", "-0.001"),
-    ("simulation.x0", "[1, 2]", "[1, 2]"),
+    ("simulation.x0[1]", "abc", '[-1.5, "abc", 2, 0]'),
+    ("simulation.x0[2]", "1e400", "[-1.5, 0, 1e400, 0]"),
+    ("simulation.x0[3]", "[1]", "[-1.5, 0, 2, [1]]"),
     ("trigger.kind", '"dynamc"', '"dynamc"'),
     ("simulation.duration", "0.0001", "0.0001"),
 ]
@@ -69,7 +71,7 @@ BAD = [
 def test_a_bad_value_gets_the_message_the_cli_prints(manipulator, tmp_path, capsys, key, typed, literal):
     built = build(manipulator, dict(initial_texts(manipulator), **{key: typed}))
     assert built.problem is None and set(built.errors) == {key}
-    section, name = key.split(".")
+    section, name = key.split("[")[0].split(".")  # an x0[i] field: the file holds the whole list
     raw = problem_to_raw(manipulator)
     del raw[section][name]
     text = dump_problem(raw).replace(f"\n[{section}]\n", f"\n[{section}]\n{name} = {literal}\n")
@@ -81,10 +83,12 @@ def test_a_bad_value_gets_the_message_the_cli_prints(manipulator, tmp_path, caps
 
 
 def test_every_bad_field_is_reported_at_once(manipulator):
-    texts = dict(initial_texts(manipulator), **{"controller.k1": "x", "observer.l1": "[]", "trigger.eta": "true", "simulation.x0": ""})
+    texts = dict(initial_texts(manipulator), **{"controller.k1": "x", "observer.l1": "[]", "trigger.eta": "true",
+                                                "simulation.x0[1]": "", "simulation.x0[3]": "nan"})
     built = build(manipulator, texts)
-    assert set(built.errors) == {"controller.k1", "observer.l1", "trigger.eta"}  # an empty x0 means "zeros"
+    assert set(built.errors) == {"controller.k1", "observer.l1", "trigger.eta", "simulation.x0[1]", "simulation.x0[3]"}
     assert built.errors["trigger.eta"] == "trigger.eta: expected a number, got a boolean (true)"
+    assert built.errors["simulation.x0[3]"].startswith("simulation.x0[3]: must be a finite number, got nan")
     empty = build(manipulator, dict(initial_texts(manipulator), **{"controller.k2": " "}))
     assert "controller.k2" in empty.errors and GENERAL not in empty.errors
 
@@ -174,7 +178,7 @@ def test_plot_series_against_the_reference_and_the_limit(manipulator):
     np.testing.assert_allclose(s["y_ref"][1], np.cos(s["t"]), atol=1e-9)
     assert s["limit"] == [30.0, 30.0] and max(np.abs(u).max() for u in s["u"]) <= 30.0 + 1e-9
     assert all(np.all(np.diff(ev) > 0) for ev in s["events"])
-    assert "| settling_time |" in evaluate.metrics_markdown(view.metrics)
+    assert f"<tr><td>settling_time</td><td>{view.metrics['settling_time']:.6g}</td></tr>" in evaluate.metrics_html(view.metrics)
 
 
 def test_latex_has_one_line_per_quantity(manipulator):
@@ -188,3 +192,67 @@ def test_every_exposed_field_is_a_settings_field(manipulator):
         assert hasattr(getattr(manipulator, f.section), f.name), f.key
         if f.has_slider:
             assert f.low < f.high and f.step > 0
+
+
+def test_one_initial_state_field_per_state_named_with_its_unit(manipulator, tmp_path):
+    fields = x0_fields(manipulator)
+    assert [f.label for f in fields] == ["q1(0) [rad]", "q1d(0) [rad/s]", "q2(0) [rad]", "q2d(0) [rad/s]"]
+    texts = initial_texts(manipulator)
+    assert [float(texts[f.key]) for f in fields] == list(manipulator.simulation.x0)
+    p = build(manipulator, dict(texts, **{"simulation.x0[0]": "-1", "simulation.x0[3]": "0.25"})).problem
+    assert p.simulation.x0 == (-1.0, 0.0, 2.0, 0.25)  # the other states keep theirs
+    path = save_problem(p, tmp_path / "x0.toml")
+    assert load_problem(path).simulation.x0 == (-1.0, 0.0, 2.0, 0.25)
+
+
+def test_a_new_structure_runs_on_the_vm_until_its_compiled_loop_is_ready(manipulator):
+    from ftcontrol.explore.compiles import COMPILES
+    from ftcontrol.simulation.cache import COMPILE_COUNTS
+
+    texts = dict(initial_texts(manipulator), **{"controller.k3": "4.37", "simulation.duration": "3"})  # a loop new to this process
+    p = build(manipulator, texts).problem
+    vm = evaluate.run_view(p, wait=0)
+    assert vm.engine == "vm" and vm.compiling is not None
+    assert vm.compiling.result(timeout=600) is True
+    compiled = evaluate.run_view(p, wait=0)
+    assert compiled.engine == "compiled" and compiled.compiling is None
+    # the same loop on two engines (scalar libm on the VM, glibc's vector math in C): the same run up to rounding
+    np.testing.assert_allclose(compiled.series["e1"][0], vm.series["e1"][0], rtol=0, atol=1e-6)
+    assert compiled.settling_time == pytest.approx(vm.settling_time, abs=2e-3)
+    kernels, started = COMPILE_COUNTS["segment"], COMPILES.started
+    tuned = build(manipulator, dict(texts, **{"trigger.eta": "0.31", "observer.l2": "7", "simulation.x0[0]": "-1"})).problem
+    again = evaluate.run_view(tuned, wait=0)  # runtime gains and the initial state: the same compiled loop
+    assert again.engine == "compiled" and COMPILE_COUNTS["segment"] == kernels and COMPILES.started == started
+    assert again.series["y"][0][0] == -1.0 and not np.array_equal(again.series["e1"][0], compiled.series["e1"][0])
+
+
+def test_background_compiles_build_the_newest_request_and_cancel_the_overtaken():
+    from ftcontrol.explore.compiles import BackgroundCompiles
+
+    release, built = threading.Event(), []
+
+    class Fake:  # an engine whose kernel() we control
+        def __init__(self, name, block=False):
+            self.name, self.block = name, block
+
+        def kernel(self):
+            if self.block:
+                release.wait(10)
+            if self.name == "bad":
+                raise RuntimeError("gcc failed")
+            built.append(self.name)
+
+    compiles = BackgroundCompiles(size=2)
+    first = compiles.future("a", Fake("a", block=True))
+    while not first.running():
+        time.sleep(0.01)
+    overtaken = compiles.future("b", Fake("b"))
+    newest = compiles.future("c", Fake("c"))
+    assert overtaken.cancelled() and compiles.future("c", Fake("never")) is newest  # one compile per key
+    release.set()
+    assert first.result(10) is True and newest.result(10) is True and built == ["a", "c"]
+    failed = compiles.future("bad", Fake("bad"))
+    with pytest.raises(RuntimeError, match="gcc failed"):
+        failed.result(10)
+    compiles.future("d", Fake("d")).result(10)
+    assert len(compiles._futures) <= 2 and compiles.started == 4  # finished entries beyond the size are dropped

@@ -75,3 +75,29 @@ def test_structure_changes_still_compile_a_new_loop(problem):
     engine_for(dataclasses.replace(problem, trigger=dataclasses.replace(problem.trigger, kind="static"))).run()
     engine_for(api.apply_overrides(problem, {"observer.alpha2": 0.7})[0]).run()  # an exponent shapes the graph
     assert sum(COMPILE_COUNTS.values()) == n + 2
+
+
+def test_another_initial_state_shares_the_engine_and_matches_a_fresh_build(problem):
+    _fresh()
+    engine_for(problem).run()
+    n = sum(COMPILE_COUNTS.values())
+    moved = api.apply_overrides(problem, {"x0": [0.4, -0.2]})[0]
+    eng = engine_for(moved)
+    assert eng.kernel() is engine_for(problem).kernel() and sum(COMPILE_COUNTS.values()) == n
+    assert eng.model.x0 == (0.4, -0.2)  # what falsify and Monte Carlo centre their ball on
+    warm = simulate(moved, verify=False)
+    assert warm.states[:, 0].tolist() == [0.4, -0.2]
+    _fresh()
+    cold = simulate(moved, verify=False)  # a loop built for this initial state alone
+    for name in ("states", "inputs", "dhat", "theta", "events"):
+        np.testing.assert_array_equal(getattr(warm, name), getattr(cold, name), err_msg=name)
+
+
+def test_the_vm_and_the_compiled_engine_of_one_loop_derive_it_once(problem, monkeypatch):
+    _fresh()
+    calls = []
+    build = api.build_loop
+    monkeypatch.setattr(api, "build_loop", lambda *a, **k: calls.append(a) or build(*a, **k))
+    compiled, vm = engine_for(problem, compiled=True), engine_for(problem, compiled=False)
+    assert len(calls) == 1 and vm.model is compiled.model and not vm.compiled
+    np.testing.assert_allclose(vm.run()["x"], compiled.run(vector_math="exact")["x"], rtol=1e-9, atol=1e-12)
