@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import html
 import math
-import threading
 import time
 from functools import partial
 from typing import Optional
@@ -20,8 +19,9 @@ from panel.io import hold
 from symbolic.errors import InputError
 
 from . import evaluate
+from .batch_tab import BatchTab, fmt_seconds
 from .fields import FIELDS, TRIGGER_KIND, element, format_value, parse_text, slider_value, trigger_kinds
-from .plots import FalsifyPlot, MonteCarloPlot, ResponsePlots
+from .plots import ResponsePlots
 from .state import GENERAL, build, cli_command, initial_texts, save_problem, x0_fields
 from .worker import LatestWorker
 
@@ -51,15 +51,11 @@ def css_name(key: str) -> str:
     return key.replace(".", "-").replace("_", "-").replace("[", "-").replace("]", "")
 
 
-def _fmt_s(value: Optional[float]) -> str:
-    return "n/a" if value is None else f"{value:.3g} s"
-
-
 def _decimals(step: float) -> int:
     return max(0, -int(math.floor(math.log10(step)))) + 1
 
 
-class ExplorerApp:
+class ExplorerApp(BatchTab):
     """The page of one browser session.
 
     Parameters
@@ -358,9 +354,9 @@ class ExplorerApp:
         self.verdict.object = (
             f"<div data-verdict='{word}' data-gen='{generation}' style='font-size:15px'>"
             f"<b style='color:{_COLOR.get(word, '#333')}'>verdict: {word.upper()}</b> ({_EXPLAIN.get(word, '')}) &nbsp;|&nbsp; "
-            f"bounds: T_L1 = <span class='ftx-T_L1'>{_fmt_s(b.get('T_L1'))}</span>, "
-            f"T* = <span class='ftx-T_star'>{_fmt_s(b.get('T_star'))}</span>, "
-            f"T(phi={phi}) = <span class='ftx-T_phi'>{_fmt_s(b.get('T_phi'))}</span>{settle}</div>")
+            f"bounds: T_L1 = <span class='ftx-T_L1'>{fmt_seconds(b.get('T_L1'))}</span>, "
+            f"T* = <span class='ftx-T_star'>{fmt_seconds(b.get('T_star'))}</span>, "
+            f"T(phi={phi}) = <span class='ftx-T_phi'>{fmt_seconds(b.get('T_phi'))}</span>{settle}</div>")
         if check.rows:
             lines = ["| id | status | kind | requirement | margin | message |", "|---|---|---|---|---|---|"]
             for r in check.rows:
@@ -370,89 +366,6 @@ class ExplorerApp:
             self.rows.object = "\n".join(lines)
         else:
             self.rows.object = "no failing, undecided or conditional rows"
-
-    # ------------------------------------------------------------------ Monte Carlo / falsify
-    def _build_monte_carlo(self) -> None:
-        self.mc_runs = pn.widgets.IntInput(label="runs", value=32, start=8, end=512, step=8, width=100, css_classes=["ftx-mc-runs"])
-        self.mc_radius = pn.widgets.FloatInput(label="radius around x0", value=0.5, start=0.0, step=0.1, width=140,
-                                               css_classes=["ftx-mc-radius"])
-        self.mc_button = pn.widgets.Button(label="Monte Carlo", color="primary", width=120, align="end", css_classes=["ftx-mc-run"])
-        self.falsify_button = pn.widgets.Button(label="Falsify", color="warning", width=100, align="end", css_classes=["ftx-falsify"])
-        self.mc_progress = pn.indicators.Progress(value=0, max=100, width=260, align="center", css_classes=["ftx-mc-progress"])
-        self.mc_message = pn.pane.HTML("", css_classes=["ftx-mc-message"], width=860)
-        self.mc_plot, self.falsify_plot = MonteCarloPlot(), FalsifyPlot()
-        self.mc_button.on_click(lambda e: self.start_batch("montecarlo"))
-        self.falsify_button.on_click(lambda e: self.start_batch("falsify"))
-        note = pn.pane.Markdown("**Monte Carlo**: initial states uniform in the ball of this radius around `simulation.x0`; each "
-                                "run's settling time (band `simulation.settle_band`) against the bounds of `check`. **Falsify**: "
-                                "`ftcontrol falsify`, a search (differential evolution) for the slowest initial state in the same "
-                                "ball, with exactly this many simulations.", width=860)
-        self.mc_panel = pn.Column(note, pn.Row(self.mc_runs, self.mc_radius, self.mc_button, self.falsify_button, self.mc_progress),
-                                  self.mc_message, pn.pane.Bokeh(self.mc_plot.figure), pn.pane.Bokeh(self.falsify_plot.figure))
-
-    def start_monte_carlo(self) -> None:
-        """Run a small Monte Carlo of the problem on screen in a thread, with progress."""
-        self.start_batch("montecarlo")
-
-    def start_batch(self, kind: str) -> None:
-        """Run a small Monte Carlo or falsify search of the problem on screen in a thread, with progress.
-
-        Parameters
-        ----------
-        kind : {"montecarlo", "falsify"}
-            Which batch; the runs and radius fields set its budget.
-        """
-        problem, bounds = self.problem, dict(self.bounds)
-        if problem is None:
-            self.mc_message.object = "fix the fields marked in red first"
-            return
-        self.mc_button.disabled = self.falsify_button.disabled = True
-        self.mc_progress.value = 0
-        self.mc_message.object = f"<span data-state='running'>{kind} running ...</span>"
-        runs, radius = int(self.mc_runs.value or 32), float(self.mc_radius.value or 0.0)
-
-        def progress(done: int, total: int) -> None:
-            self._later(lambda: setattr(self.mc_progress, "value", int(100 * done / total)))
-
-        def work() -> None:
-            start = time.perf_counter()
-            try:
-                if kind == "falsify":
-                    points = evaluate.falsify_points(problem, runs=runs, radius=radius, progress=progress)
-                else:
-                    points = evaluate.monte_carlo_points(problem, runs=runs, radius=radius, progress=progress)
-            except Exception as exc:  # InputError or a failed run: shown, the app keeps running
-                message = html.escape(str(exc))
-                self._later(lambda: self._mc_done(f"<span data-state='error' style='color:#b00020'>{message}</span>"))
-                return
-            elapsed = time.perf_counter() - start
-            self._later(partial(self._show_batch, kind, points, bounds, elapsed))
-
-        threading.Thread(target=work, name=f"ftcontrol-explore-{kind}", daemon=True).start()
-
-    def _show_batch(self, kind: str, points: dict, bounds: dict, elapsed: float) -> None:
-        self.last_batch = (kind, points)
-        if kind == "falsify":
-            self.falsify_plot.update(points)
-            st = points["settling_time"]
-            worst = f"{st:.3g} s" if st is not None else f"never settled ({points['status']})"
-            verdict = "a counterexample to the bound" if points["counterexample"] else "within the bound"
-            x0 = ", ".join(f"{v:.4g}" for v in points["x0"])
-            self._mc_done(f"<span data-state='done' data-kind='falsify'>falsify: {points['evaluations'][-1]} simulations in "
-                          f"{elapsed:.1f} s; worst settling time {worst} from x0 = [{x0}], {verdict} "
-                          f"({points['bound']['name']} = {_fmt_s(points['bound']['value'])})</span>")
-            return
-        self.mc_plot.update(points, bounds)
-        s = points["settling_time"]
-        settled = s[~(s != s)]
-        worst = f"{settled.max():.3g} s" if settled.size else "none settled"
-        self._mc_done(f"<span data-state='done' data-kind='montecarlo' data-runs='{points['runs']}'>{points['runs']} runs in "
-                      f"{elapsed:.1f} s; {settled.size} settled, worst settling time {worst}, T* = {_fmt_s(bounds.get('T_star'))}</span>")
-
-    def _mc_done(self, message: str) -> None:
-        self.mc_message.object = message
-        self.mc_progress.value = 100
-        self.mc_button.disabled = self.falsify_button.disabled = False
 
     def _later(self, fn) -> None:
         if self.doc is not None:
