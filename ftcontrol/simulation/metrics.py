@@ -205,10 +205,8 @@ def iae(time: np.ndarray, e1: np.ndarray, mask: Optional[np.ndarray] = None) -> 
 
     Parameters
     ----------
-    time : ndarray, shape (N,)
-    e1 : ndarray, shape (m, N)
-    mask : ndarray of bool, shape (N,), optional
-        Ticks to include (all by default).
+    time, e1, mask
+        As for `ise`.
     """
     t, e = _window(time, e1, mask)
     return _integral(t, np.abs(e))
@@ -222,10 +220,8 @@ def itae(time: np.ndarray, e1: np.ndarray, mask: Optional[np.ndarray] = None) ->
 
     Parameters
     ----------
-    time : ndarray, shape (N,)
-    e1 : ndarray, shape (m, N)
-    mask : ndarray of bool, shape (N,), optional
-        Ticks to include (all by default).
+    time, e1, mask
+        As for `ise`.
     """
     t, e = _window(time, e1, mask)
     return _integral(t, t[None, :] * np.abs(e))
