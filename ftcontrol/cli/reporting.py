@@ -26,8 +26,10 @@ def warnings_as_lines(prefix: str, debug: bool = False) -> Iterator[None]:
 
     The text is the warning's message with its whitespace collapsed; a category other
     than `UserWarning` is named (``warning (FutureWarning): ...``), since it says what
-    kind of notice it is (a deprecated spelling, a runtime fault). Python's filters
-    still decide which warnings are shown (each once per place by default).
+    kind of notice it is (a deprecated spelling, a runtime fault). While a tqdm progress
+    bar is on screen the line goes through ``tqdm.write``, so it is not appended to the
+    bar. Python's filters still decide which warnings are shown (each once per place by
+    default).
 
     Parameters
     ----------
@@ -40,8 +42,12 @@ def warnings_as_lines(prefix: str, debug: bool = False) -> Iterator[None]:
         if not debug:
             def show(message, category, filename, lineno, file=None, line=None) -> None:
                 kind = "" if category is UserWarning else f" ({category.__name__})"
-                text = " ".join(str(message).split())
-                print(f"{prefix}: warning{kind}: {text}", file=file or sys.stderr)
+                text = f"{prefix}: warning{kind}: {' '.join(str(message).split())}"
+                bars = sys.modules.get("tqdm")
+                if bars is not None and getattr(bars.tqdm, "_instances", None):
+                    bars.tqdm.write(text, file=file or sys.stderr)  # on its own line, the bars redrawn below
+                else:
+                    print(text, file=file or sys.stderr)
 
             warnings.showwarning = show
         yield

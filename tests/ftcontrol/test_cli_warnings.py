@@ -36,6 +36,18 @@ def test_a_warning_becomes_one_line_naming_the_command(capsys):
     assert err.splitlines() == ["ftcontrol demo: warning (RuntimeWarning): first part second part", "ftcontrol demo: warning: plain"]
 
 
+def test_a_warning_under_a_progress_bar_starts_its_own_line(capsys):
+    tqdm = pytest.importorskip("tqdm")
+    with tqdm.tqdm(total=3, desc="runs", file=sys.stderr) as bar, warnings_as_lines("ftcontrol demo"):
+        bar.update(1)
+        warnings.warn("plain", UserWarning)
+        bar.update(2)
+    err = capsys.readouterr().err
+    before, after = err.split("ftcontrol demo: warning: plain", 1)
+    assert "runs" in before and before.endswith("\r")  # the bar was cleared first (as in `ftcontrol demo`)
+    assert after.startswith("\n")
+
+
 def test_the_python_form_is_restored_after_the_block(capsys):
     before = warnings.showwarning
     with pytest.raises(KeyError):
