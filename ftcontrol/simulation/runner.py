@@ -75,6 +75,24 @@ def build_run(step: ca.Function, samples: int, state_size: int) -> ca.Function:
     return ca.Function("run", [z0], [y], ["z0"], ["y"])
 
 
+def _summary_key(lanes: int, band: float, vector_math: Optional[str], reduce_from: Optional[int]) -> tuple:
+    """Cache key of a compiled summary group function (`Engine.summary_function`)."""
+    return (int(lanes), float(band)) + ((vector_math, reduce_from) if vector_math else ())
+
+
+def _evaluate(fn: ca.Function, Z0: np.ndarray, out: np.ndarray, switch) -> None:
+    """One call of ``fn`` from ``Z0`` into ``out`` (NumPy memory, no copies); Ctrl-C through ``switch``."""
+    from .interrupt import call_interruptibly
+
+    buf, evaluate = fn.buffer()
+    buf.set_arg(0, memoryview(Z0))
+    buf.set_res(0, memoryview(out))
+    try:
+        call_interruptibly(evaluate, switch)
+    finally:
+        del buf, evaluate  # not left to a KeyboardInterrupt's traceback, to outlive fn at exit
+
+
 @dataclass(eq=False)
 class Engine:
     """A loop model turned into a runnable, compiled simulation of ``samples`` ticks.
@@ -97,6 +115,7 @@ class Engine:
     compiled: bool = True
     step: ca.Function = field(init=False)
     _summary: dict = field(init=False, default_factory=dict, repr=False)
+    _stops: dict = field(init=False, default_factory=dict, repr=False)  # summary key -> KernelInterrupt of its SIMD kernel
 
     def __post_init__(self) -> None:
         if self.samples < 1:
@@ -165,14 +184,16 @@ class Engine:
         """
         if vector_math not in (None, "exact", "libmvec"):
             raise ValueError(f"vector_math must be None, 'exact' or 'libmvec', not {vector_math!r}")
-        key = (int(lanes), float(band)) + ((vector_math, reduce_from) if vector_math else ())
+        key = _summary_key(lanes, band, vector_math, reduce_from)
         base = self._summary.get(key)
         if base is None and vector_math and self.compiled:
-            from .simd import Unsupported, compile_simd
+            from .interrupt import KernelInterrupt
+            from .simd import Unsupported, simd_library
 
             try:
-                base = self._summary[key] = compile_simd(self.step, self.model, int(lanes), float(band), self.samples, vector_math,
-                                                         reduce_from)
+                library = simd_library(self.step, self.model, int(lanes), float(band), self.samples, vector_math, reduce_from)
+                base = self._summary[key] = ca.external("summary_run", str(library))
+                self._stops[key] = KernelInterrupt(library)
             except Unsupported as exc:
                 import warnings
 
@@ -222,8 +243,11 @@ class Engine:
         -----
         The initial states go in and the summary signals come out through
         `casadi.Function.buffer` (NumPy memory handed to the compiled code: no
-        copies); both arrays are locals that outlive the single ``evaluate`` call.
+        copies); both arrays are locals that outlive every ``evaluate`` call.
         The last group is padded with copies of the last run, whose rows are dropped.
+        A Ctrl-C is answered while the compiled code runs: a SIMD kernel stops at
+        its next check (`ftcontrol.simulation.interrupt`), CasADi's scalar lanes at
+        the end of a call of one group per thread.
         """
         x0s = np.atleast_2d(np.asarray(x0s, dtype=float))
         B = x0s.shape[0]
@@ -245,15 +269,18 @@ class Engine:
         m, N, first = self.model.m, self.samples, first_tick_at(metrics_from, self.model.sample_time)
         # SIMD lanes reduce the summaries in the kernel (no per-tick output); the scalar
         # lanes (and a SIMD fallback to them) return every tick's signals for `summarise`.
-        fn = self.summary_function(L, band, G, max(1, min(int(threads), G)), vector_math, first if vector_math else None)
+        reduce_from, T = (first if vector_math else None), max(1, int(threads))
         rows = reduced_rows(m, self.model.nu)
-        reduced = fn.size1_out(0) == rows
+        reduced = self.summary_function(L, band, 1, 1, vector_math, reduce_from).size1_out(0) == rows
+        switch = self._stops.get(_summary_key(L, band, vector_math, reduce_from))
         out = np.empty((G * L, rows)) if reduced else np.empty((G, N, L, summary_rows(self.model)))
-        buf, evaluate = fn.buffer()
-        buf.set_arg(0, memoryview(Z0))
-        buf.set_res(0, memoryview(out))
-        evaluate()
-        del buf, evaluate
+        # A SIMD kernel stops by itself on Ctrl-C, so it takes every group in one call; the
+        # scalar lanes cannot be stopped, so each of their calls runs one group per thread.
+        per_call = G if switch is not None else min(T, G)
+        for g0 in range(0, G, per_call):
+            g1 = min(G, g0 + per_call)
+            fn = self.summary_function(L, band, g1 - g0, min(T, g1 - g0), vector_math, reduce_from)
+            _evaluate(fn, Z0[g0 * L : g1 * L], out[g0 * L : g1 * L] if reduced else out[g0:g1], switch)
         if reduced:
             return reduced_summary(out[:B], N, first, m)
         parts = [summarise(out[g], self.model.sample_time, metrics_from, self.model.m) for g in range(G)]

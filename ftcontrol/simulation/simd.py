@@ -35,10 +35,11 @@ import casadi as ca
 import numpy as np
 
 from .metrics import settle_index_after
+from .interrupt import KERNEL_SWITCH_C, STOP_CHECK_TICKS
 from .simd_translate import LIBMVEC, Unsupported, _body, _hoist
 
 __all__ = ["Unsupported", "vector_summary_source", "LIBMVEC", "cpu_flags", "compile_simd", "lane_math_prelude",
-           "resolve_vector_math", "reduced_summary", "reduced_rows", "CHANNEL_SUMS"]
+           "resolve_vector_math", "reduced_summary", "simd_library", "reduced_rows", "CHANNEL_SUMS"]
 
 
 def vector_summary_source(scalar_c: str, lanes: int, nz: int, k: int, samples: int,
@@ -143,13 +144,20 @@ static void lane_step(const vd* zin, const vd* H, int kk, vd* zout, vd* sout) {{
 
 
 def _run_function(nz: int, k: int, slots: int, samples: int, init: str, record: str, done: str) -> str:
-    """C of ``lane_run``: ``samples`` ticks of ``W`` lanes from ``z0``, output by ``record``."""
+    """C of ``lane_run``: ``samples`` ticks of ``W`` lanes from ``z0``, output by ``record``.
+
+    Every `STOP_CHECK_TICKS` ticks it reads the stop flag of the kernel's Ctrl-C switch
+    (one load, so the normal path does not slow down measurably) and returns 1 when it
+    is set: a Ctrl-C is answered within that many ticks (`ftcontrol.simulation.interrupt`).
+    """
     return f"""
+{KERNEL_SWITCH_C}
 static int lane_run(const casadi_real* z0, casadi_real* s) {{
   vd za[{nz}], zb[{nz}], so[{k}], H[{slots}];
   vd *zin = za, *zout = zb, *tmp;
   for (int i = 0; i < {nz}; ++i) for (int b = 0; b < W; ++b) za[i][b] = z0 ? z0[b * {nz} + i] : 0.0;
 {init}  for (long n = 0; n < {samples}; ++n) {{
+    if ((n & {STOP_CHECK_TICKS - 1}) == 0 && ft_stop) return 1;
     int kk = (int)(n % W);
     if (kk == 0) time_block((double)n, H);
     lane_step(zin, H, kk, zout, so);
@@ -386,7 +394,19 @@ def resolve_vector_math(vector_math: str = "libmvec") -> tuple:
 
 def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int, math: str,
                  reduce_from: Optional[int] = None) -> ca.Function:
-    """The SIMD summary run for ``lanes`` lanes, compiled and cached on disk.
+    """The SIMD summary run for ``lanes`` lanes, compiled and cached on disk (`simd_library`), loaded.
+
+    Parameters
+    ----------
+    step, model, lanes, band, samples, math, reduce_from
+        As `simd_library`, which also says what it raises.
+    """
+    return ca.external("summary_run", str(simd_library(step, model, lanes, band, samples, math, reduce_from)))
+
+
+def simd_library(step: ca.Function, model, lanes: int, band: float, samples: int, math: str,
+                 reduce_from: Optional[int] = None) -> Path:
+    """The shared library of the SIMD summary run for ``lanes`` lanes, compiled and cached on disk.
 
     Parameters
     ----------
@@ -403,6 +423,12 @@ def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int
         See `vector_summary_source`.
     reduce_from : int, optional
         Reduce in the kernel, RMS window from this tick (see `vector_summary_source`).
+
+    Returns
+    -------
+    pathlib.Path
+        The library; it exports ``summary_run`` (CasADi's external API) and the
+        Ctrl-C switch of `ftcontrol.simulation.interrupt` (``ft_arm``, ``ft_disarm``).
 
     Raises
     ------
@@ -440,5 +466,4 @@ def compile_simd(step: ca.Function, model, lanes: int, band: float, samples: int
         if proc.returncode != 0:
             raise Unsupported(f"the SIMD build failed: {proc.stderr.strip()[:500]}")
 
-    library = cached_library("simd", code.encode(), " ".join(flags), build)
-    return ca.external("summary_run", str(library))
+    return cached_library("simd", code.encode(), " ".join(flags), build)
