@@ -285,9 +285,16 @@ def sampled_findings(inp: Inputs, evidence) -> list[Finding]:
         # Bounded is not enough: a fixed-time loop that has not reached the band by the
         # end of its own horizon has not shown that it converges (docs/verification.md).
         end = run.get("final_error")
+        if end is not None and end < inp.settle_band:
+            # Inside the band at the last sample, yet not settled: it entered too late to
+            # show that it stays (the settling rule asks for the last 5 % of the horizon).
+            where = (f"the final |e_1| = {fmt(end)} is inside the settle band {fmt(inp.settle_band)}, but the loop "
+                     f"entered it only in the last 5 % of the horizon, too late to show that it stays")
+        else:
+            where = (f"the final |e_1| = {fmt(end) if end is not None else 'n/a'} is outside the settle band "
+                     f"{fmt(inp.settle_band)}")
         msg = (f"the compiled nominal loop at dt = {fmt(dt)} s stays finite over simulation.duration = {fmt(run.get('duration'))} s "
-               f"but does not settle: the final |e_1| = {fmt(end) if end is not None else 'n/a'} is outside the settle band "
-               f"{fmt(inp.settle_band)} (lengthen simulation.duration if the loop is only slow, else reduce sample_time or retune)")
+               f"but does not settle: {where} (lengthen simulation.duration if the loop is only slow, else reduce sample_time or retune)")
         out.append(Finding("S2.run", "fail", end, f"|e_1| <= settle_band = {fmt(inp.settle_band)} by t = {fmt(run.get('duration'))} s",
                            None if end is None else inp.settle_band - end, eq, "necessary", msg))
     else:

@@ -94,3 +94,23 @@ def test_simulate_reports_the_verdict_check_gives_for_that_loop(tmp_path, capsys
     capsys.readouterr()
     assert main(["simulate", str(path), "--format", "json"]) == 0  # it runs; the verdict is reported, not enforced
     assert capsys.readouterr().err.splitlines()[0] == res.info["verification"]
+
+
+def test_a_late_entry_into_the_band_is_said_as_late_not_as_outside():
+    # Horizon cut so that the example enters the band in the last 2 % of it: inside the
+    # band at the end, but too late for the settling rule, so S2.run fails; its message
+    # must not claim the final error is outside the band.
+    import dataclasses
+
+    import ftcontrol
+
+    base = ftcontrol.load_problem(str(EXAMPLE))
+    ts = ftcontrol.simulate(base, verify=False).metrics()["settling_time"]
+    assert ts is not None
+    dt = base.simulation.sample_time
+    cut = base.replace(simulation=dataclasses.replace(base.simulation, duration=round(ts / 0.98 / dt) * dt))
+    res = ftcontrol.simulate(cut, verify=False)
+    final = float(abs(res.e1[..., -1]).max())
+    assert res.status == "ok" and res.metrics()["settling_time"] is None and final < cut.simulation.settle_band
+    row = ftcontrol.check(cut)["S2.run"]
+    assert row.status == "fail" and "inside the settle band" in row.message and "outside" not in row.message
