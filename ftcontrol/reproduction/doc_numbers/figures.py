@@ -35,7 +35,18 @@ SOURCE_GLOBS = ("ftcontrol/reproduction/*.py", "symbolic/problem/builtin/manipul
 
 
 def sources(root: Path = ROOT) -> list:
-    """The files of `SOURCE_GLOBS` under ``root``, as sorted relative paths."""
+    """The files of `SOURCE_GLOBS` under ``root``, as sorted relative paths.
+
+    Parameters
+    ----------
+    root : Path
+        The repository's root.
+
+    Returns
+    -------
+    list of str
+        POSIX paths relative to ``root``, sorted.
+    """
     return sorted({p.relative_to(root).as_posix() for g in SOURCE_GLOBS for p in root.glob(g)})
 
 
@@ -64,7 +75,18 @@ def _sha256(path: Path) -> str:
 
 
 def code_hash(root: Path = ROOT) -> str:
-    """SHA-256 over `sources` (each file's path and `_normalised` content, in order)."""
+    """SHA-256 over `sources` (each file's path and `_normalised` content, in order).
+
+    Parameters
+    ----------
+    root : Path
+        The repository's root, as for `sources`.
+
+    Returns
+    -------
+    str
+        The hex digest, the manifest's ``code_hash``.
+    """
     h = hashlib.sha256()
     for rel in sources(root):
         h.update(rel.encode() + b"\0" + _normalised(root / rel) + b"\0")
@@ -91,14 +113,41 @@ def _same(a, b) -> bool:
 
 
 def stale_fingerprint(target: Path = TARGET) -> list:
-    """The fingerprint entries whose recorded value differs from the computed one (empty: current)."""
+    """The fingerprint entries whose recorded value differs from the computed one (empty: current).
+
+    Parameters
+    ----------
+    target : Path
+        The figures' directory, holding ``MANIFEST.json``.
+
+    Returns
+    -------
+    list of str
+        One line per differing entry, ``"key: figures <recorded>, code <computed>"``.
+    """
     recorded = json.loads((target / MANIFEST).read_text(encoding="utf-8"))["fingerprint"]
     now = fingerprint()
     return [f"{k}: figures {recorded.get(k)!r}, code {now[k]!r}" for k in now if not _same(recorded.get(k), now[k])]
 
 
 def rebuild(target: Path = TARGET) -> dict:
-    """Regenerate the figures into ``target`` and write the manifest; returns the manifest."""
+    """Regenerate the figures into ``target`` and write the manifest; returns the manifest.
+
+    Runs the manipulator and Monte Carlo reproductions (minutes) in a temporary
+    directory and copies the PNGs of `FIGURES`.
+
+    Parameters
+    ----------
+    target : Path
+        Directory receiving the PNGs and ``MANIFEST.json`` (created if missing;
+        existing files of the same names are replaced).
+
+    Returns
+    -------
+    dict
+        The manifest: ``command``, ``code_hash``, ``sources``, ``files`` (PNG name ->
+        SHA-256) and ``fingerprint``.
+    """
     from ..manipulator import manipulator
     from ..montecarlo import monte_carlo
 

@@ -31,6 +31,28 @@ def report(name: str, mode: str = "corrected", coupling: str = ""):
 
 
 def finding(name: str, fid: str, mode: str = "corrected", coupling: str = ""):
+    """One finding of the checker's `report` of a shipped problem, by id (its ``margin``, ``value``).
+
+    Parameters
+    ----------
+    name : str
+        Shipped problem file (``"manipulator"``, ``"quadrotor"``).
+    fid : str
+        The finding's id, e.g. ``"D3.39"`` (paper's Eq. (39)) or ``"C3[quadrotor:x].2"``.
+    mode : str
+        Checker mode, ``"corrected"`` or ``"paper"``.
+    coupling : str
+        Override of ``controller.coupling`` (``""``: the shipped one).
+
+    Returns
+    -------
+    verification.findings.Finding
+
+    Raises
+    ------
+    KeyError
+        If the report has no finding ``fid``.
+    """
     for f in report(name, mode, coupling).findings:
         if f.id == fid:
             return f
@@ -38,6 +60,18 @@ def finding(name: str, fid: str, mode: str = "corrected", coupling: str = ""):
 
 
 def bound_of(name: str, key: str, mode: str = "corrected"):
+    """One entry of the ``bounds`` of the checker's `report` of a shipped problem (times in s).
+
+    Parameters
+    ----------
+    name : str
+        Shipped problem file (``"manipulator"``, ``"quadrotor"``).
+    key : str
+        E.g. ``"T_L1"`` (Lemma 1's bound (2); in paper mode Eq. (30)'s ``T_max``),
+        ``"T_star"``, ``"p"``, ``"q"``, ``"channels"``, ``"stacked"``, ``"observer_window"``.
+    mode : str
+        Checker mode, ``"corrected"`` or ``"paper"``.
+    """
     return report(name, mode).bounds[key]
 
 
@@ -57,6 +91,22 @@ def paper_observer_min():
 
 
 def paper_formula_time(dbar: float, literal: bool = False) -> float:
+    """``T_obs^pap(D_bar)`` of Eq. (12) for the shipped manipulator's FTDO gains: NOT a bound.
+
+    `verification.observer.paper_observer_time` with `observer_gains` (errata B1, R2).
+
+    Parameters
+    ----------
+    dbar : float
+        The disturbance bound ``D_bar > 0`` in the constants of Eq. (17).
+    literal : bool
+        The exponents and ``c2`` factor as printed (errata B1), not the corrected ones.
+
+    Returns
+    -------
+    float
+        Seconds; ``nan`` when a constant is not positive.
+    """
     from verification.observer import paper_observer_time
 
     l, a1, a2, b1, b2 = observer_gains()
@@ -71,7 +121,19 @@ def young_step(ez: float, eD: float, dbar: float) -> tuple[float, float]:
     """Both sides of the observer proof's Step 3 inequality divided by ``l3`` (errata B2).
 
     Left: the largest value of ``-e_D [e_z]^alpha2`` over the signs, ``|e_D| |e_z|^alpha2``;
-    right: ``|e_z|^(alpha1+1) D_bar^(1-alpha2)/2 + |e_D|^(alpha1+1)/2``.
+    right: ``|e_z|^(alpha1+1) D_bar^(1-alpha2)/2 + |e_D|^(alpha1+1)/2``; the shipped
+    manipulator's exponents (`observer_gains`). The step holds where ``lhs <= rhs``.
+
+    Parameters
+    ----------
+    ez, eD : float
+        Observer state error ``e_z`` and disturbance estimation error ``e_D``.
+    dbar : float
+        Disturbance bound ``D_bar > 0``.
+
+    Returns
+    -------
+    lhs, rhs : float
     """
     _, a1, a2, _, _ = observer_gains()
     lhs = abs(eD) * abs(ez) ** a2
@@ -80,7 +142,16 @@ def young_step(ez: float, eD: float, dbar: float) -> tuple[float, float]:
 
 
 def vobs_dot(ez: float, eD: float) -> float:
-    """``d/dt (e_z^2 + e_D^2)/2`` along Eqs. (10)-(11) with ``dD/dt = 0`` (errata B3)."""
+    """``d/dt (e_z^2 + e_D^2)/2`` along Eqs. (10)-(11) with ``dD/dt = 0`` (errata B3).
+
+    With the shipped manipulator's FTDO gains (`observer_gains`); positive means
+    ``V_obs`` grows there.
+
+    Parameters
+    ----------
+    ez, eD : float
+        Observer state error ``e_z`` and disturbance estimation error ``e_D``.
+    """
     l, a1, a2, b1, b2 = observer_gains()
     ez_dot = eD - l[0] * _sig(ez, a1) - l[1] * _sig(ez, b1)
     eD_dot = -l[2] * _sig(ez, a2) - l[3] * _sig(ez, b2)
@@ -146,6 +217,16 @@ def disturbance_sup() -> tuple:
 
 
 def ftdo_error(key: str, j: int) -> float:
+    """One statistic of `ftcontrol.reproduction.runs.observer_error` of `proposed_run` (errata B10).
+
+    Parameters
+    ----------
+    key : str
+        ``"sup_D"``, ``"sup_error"``, ``"rms_D"`` or ``"rms_error"``: sup or RMS after
+        ``metrics_from`` of the lumped disturbance ``D`` or of ``D - D_hat`` (unit of ``D``).
+    j : int
+        Joint index, from 0.
+    """
     from ..runs import observer_error
 
     return observer_error(proposed_run()[0])[key][j]
@@ -168,7 +249,24 @@ def empirical_time(eps: float) -> float:
 
 
 def paper_value(experiment: str, controller: str, metric: str, source: str = "Table") -> float:
-    """The paper's value of one metric, from the first source starting with ``source``."""
+    """The paper's value of one metric, from the first source starting with ``source``.
+
+    From `ftcontrol.reproduction.paper_values.ALL`, skipping its "(extra rows)"
+    sources; for the arithmetic on the paper's own numbers (errata F1-F6).
+
+    Parameters
+    ----------
+    experiment, controller, metric : str
+        E.g. ``"manipulator"``, ``"proposed"``, ``"events"``; the value is in the
+        metric's unit.
+    source : str
+        Prefix of the value's place in the paper (``"Table"``, ``"Section 6.5"``).
+
+    Raises
+    ------
+    KeyError
+        If no value matches.
+    """
     from ..paper_values import ALL
 
     for v in ALL:
@@ -179,6 +277,20 @@ def paper_value(experiment: str, controller: str, metric: str, source: str = "Ta
 
 
 def theta_bounds(name: str) -> tuple[float, float]:
+    """Largest sample time keeping theta >= 0 with a shipped problem's trigger ``mu``, ``sigma``.
+
+    `verification.sampling.theta_step_bounds` (errata R4, R7; ``docs/explanation/sampled-data.md``).
+
+    Parameters
+    ----------
+    name : str
+        Shipped problem file (``"manipulator"``, ``"quadrotor"``).
+
+    Returns
+    -------
+    euler, exact : float
+        ``1/(mu + sigma)`` and ``ln(1 + mu/sigma)/mu``, in seconds.
+    """
     from verification.sampling import theta_step_bounds
 
     t = shipped(name).trigger
@@ -186,6 +298,18 @@ def theta_bounds(name: str) -> tuple[float, float]:
 
 
 def euler_limit(kind: str) -> float:
+    """An Euler-step limit of the shipped manipulator at its sample time (checker S1).
+
+    `verification.sampling.euler_divergence_radius`, `verification.sampling.euler_chatter_band`,
+    in the unit of the signal the term acts on (``docs/explanation/sampled-data.md``).
+
+    Parameters
+    ----------
+    kind : str
+        ``"diverge"``: divergence radius of the controller's ``k2`` term (first
+        channel); ``"chatter"``: chatter band of its ``k1`` term; anything else: chatter
+        band of the observer's ``l1`` term.
+    """
     from verification.sampling import euler_chatter_band, euler_divergence_radius
 
     p = shipped("manipulator")
@@ -198,17 +322,45 @@ def euler_limit(kind: str) -> float:
 
 
 def lemma(fn: str, *args):
+    """Call one function of `verification.lemmas` by name.
+
+    Parameters
+    ----------
+    fn : str
+        Its name, e.g. ``"t_phi"``, ``"residual_level"``, ``"patch_residual"``.
+    *args
+        Its positional arguments.
+    """
     from verification import lemmas
 
     return getattr(lemmas, fn)(*args)
 
 
 def manip_constants():
+    """``(a1, a2, p, q)`` of Lemma 1's ``V' <= -a1 V^p - a2 V^q`` for the shipped manipulator.
+
+    The corrected checker's bounds (errata A1-A3, C5), ``a1, a2`` of the first channel:
+    ``a1 = 2^p min k_i1``, ``a2 = 2^q N^(1-q) min k_i2`` with ``N = 2``.
+    """
     ch = bound_of("manipulator", "channels")[0]
     return ch["a1"], ch["a2"], bound_of("manipulator", "p"), bound_of("manipulator", "q")
 
 
 def omega(delta: float, phi: float = 0.9) -> tuple[float, float]:
+    """Level of ``Omega_phi`` (`verification.lemmas.residual_level`, errata R1) of the shipped manipulator.
+
+    Parameters
+    ----------
+    delta : float
+        Residual ``delta >= 0`` of ``V' <= -a1 V^p - a2 V^q + delta`` (`manip_constants`).
+    phi : float
+        Share of the decay kept for convergence, ``0 < phi < 1``.
+
+    Returns
+    -------
+    level, e_bound : float
+        The level of ``V`` and ``sqrt(2 level)``, the docs' ``|e_i|`` bound inside it.
+    """
     a1, a2, p, q = manip_constants()
     level = lemma("residual_level", a1, a2, p, q, phi, delta)
     return level, math.sqrt(2 * level)
@@ -229,10 +381,35 @@ def ablation(name: str, controller: str, items: tuple, delay_ms: int = 0) -> dic
 
 
 def ablation_metric(name, key, controller="proposed", delay_ms=0, **overrides):
+    """A ``() -> value`` (for `.registry.Number`) reading one metric of one `ablation` variant.
+
+    Parameters
+    ----------
+    name : str
+        Shipped problem file (``"manipulator"``, ``"quadrotor"``).
+    key : str
+        A key of `ftcontrol.reproduction.ablations.summary`: ``"settling_time"`` (s),
+        ``"events"``, ``"rms_after"`` (worst channel), ``"control_tv"`` (largest).
+    controller : str
+        The controller run.
+    delay_ms : int
+        Network delay of the command to the actuator, in ms (0: none).
+    **overrides
+        The variant's problem overrides, e.g. ``{"controller.singularity": "raw"}``.
+    """
     return lambda: ablation(name, controller, tuple(sorted(overrides.items())), delay_ms)[key]
 
 
 def budget_change(**overrides) -> float:
+    """``100 (events at 5 ms / events at 0 ms - 1)``: percent change of ``proposed``'s events under delay.
+
+    Two full-length `ablation` runs of the shipped manipulator (network delay 0 and 5 ms).
+
+    Parameters
+    ----------
+    **overrides
+        Problem overrides of both runs, e.g. ``{"controller.singularity": "raw"}``.
+    """
     a = ablation("manipulator", "proposed", tuple(sorted(overrides.items())), 0)["events"]
     b = ablation("manipulator", "proposed", tuple(sorted(overrides.items())), 5)["events"]
     return 100.0 * (b / a - 1.0)
@@ -247,11 +424,24 @@ def search_result() -> dict:
 
 
 def best_gain(key: str) -> float:
+    """One entry of the FTDO gain search's candidate with the lowest closed-loop relative error.
+
+    Parameters
+    ----------
+    key : str
+        A key of `ftcontrol.reproduction.observer_search.search`'s ``best`` entries:
+        ``"l1"`` ... ``"l4"``, ``"closed_loop_relative_error"`` (worst channel's error
+        from 0.5 s on as a fraction of ``sup |D|``), ...
+    """
     return min(search_result()["best"], key=lambda b: b["closed_loop_relative_error"])[key]
 
 
 
 def pos_window():
+    """``(lo, hi)``: the ``D_bar`` where Eq. (17)'s ``c1, c2 > 0`` for the shipped FTDO (errata B6).
+
+    `verification.observer.positivity_window` with `observer_gains`; it may be empty.
+    """
     from verification.observer import positivity_window
 
     l, _, a2, _, b2 = observer_gains()
@@ -259,6 +449,15 @@ def pos_window():
 
 
 def c38_threshold(name: str) -> float:
+    """The paper's Eq. (38) threshold for ``k_n3``: ``1/2 + (1 + sigma) eta/2 + sigma eta/2``.
+
+    With a shipped problem's trigger ``sigma``, ``eta`` (checker D3, errata D5, D6).
+
+    Parameters
+    ----------
+    name : str
+        Shipped problem file (``"manipulator"``, ``"quadrotor"``).
+    """
     t = shipped(name).trigger
     return 0.5 + (1 + t.sigma) * t.eta / 2 + t.sigma * t.eta / 2
 

@@ -171,7 +171,23 @@ def scan(markdown: str, inputs: dict | None = None) -> dict:
 
 
 def untracked_in_context(markdown: str, inputs: dict | None = None, width: int = 40) -> list:
-    """The untracked numbers of `scan`, each with the page text around it (for test messages)."""
+    """The untracked numbers of `scan`, each with the page text around it (for test messages).
+
+    Parameters
+    ----------
+    markdown : str
+        A MyST page (or a notebook's markdown cells, `page_markdown`).
+    inputs : dict, optional
+        The page's declared inputs, phrase -> reason, as for `scan`.
+    width : int
+        Characters of context on each side of a number.
+
+    Returns
+    -------
+    list of str
+        ``repr`` of each untracked number with its context (newlines as spaces), in
+        page order.
+    """
     text, _, _ = _masked(markdown, inputs)
     return [repr(markdown[max(0, m.start() - width):m.end() + width].replace("\n", " ")) for m in _results(text)]
 
