@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Optional, Sequence
 
+from symbolic.errors import InputError
+
 from .artefacts import fmt, progress
 from .runs import run
 
@@ -127,9 +129,29 @@ def ablate(problem, variants: Sequence[Variant], duration: float, compiled: Opti
     out = {}
     extra = {} if compiled is None else {"compiled": compiled}
     for v in progress(variants, len(variants), "ablations", show):
-        r, _ = run(problem, v.controller, duration=duration, **common, **extra, **v.overrides)
+        try:
+            r, _ = run(problem, v.controller, duration=duration, **common, **extra, **v.overrides)
+        except InputError as err:
+            if err.field != "u_star":
+                raise
+            # A variant whose law is not finite where the run starts (the paper-literal
+            # raw law at e_1(0) = 0) is refused at set-up; that refusal is its result.
+            out[v.key] = refused(err)
+            continue
         out[v.key] = summary(r)
     return out
+
+
+def refused(err: InputError) -> dict:
+    """The summary of a variant the set-up check refused (no run, no numbers).
+
+    Parameters
+    ----------
+    err : symbolic.errors.InputError
+        The refusal, naming ``u_star``.
+    """
+    return {"settling_time": None, "rms_after": None, "events": None, "control_tv": None,
+            "status": "refused at set-up: u* is not finite at x0"}
 
 
 def rows(variants: Sequence[Variant], data: dict) -> list[tuple]:
