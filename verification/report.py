@@ -329,7 +329,8 @@ def check(problem, mode: str = "corrected", ignore: Iterable[str] = (), **option
     if mode not in MODES:
         raise InputError("mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
     inp = read_inputs(problem)
-    opts = _options(options, inp.source)
+    # The options are keywords of this call, not fields of the problem file: name them so.
+    opts = _options(options, "check() argument")
     ev = opts["sampled"]
     # The paper mode stays literal: estimates of D replace nothing there.
     cinp, o8 = obs.disturbance_rows(inp, ev.get("run") if ev else None)

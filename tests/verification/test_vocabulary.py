@@ -64,3 +64,17 @@ def test_reproduction_prose_names_errata_items_as_errata():
                     if "errata" not in before and "rrata " not in before:
                         bare.append(f"{path.name}: ...{node.value[max(0, m.start() - 30):m.end() + 5]}...")
     assert not bare, bare
+
+
+def test_a_bad_check_keyword_names_the_keyword_not_the_problem_file():
+    # before: 'ftcontrol.check(problem, phi=2)' said '.../manipulator.toml: phi: ...'
+    import pytest
+
+    import ftcontrol
+    from symbolic.errors import InputError
+
+    problem = ftcontrol.load_problem("manipulator")
+    with pytest.raises(InputError) as info:
+        ftcontrol.check(problem, phi=2, run=False)
+    text = str(info.value)
+    assert "check() argument" in text and "phi" in text and "manipulator.toml" not in text
