@@ -111,7 +111,15 @@ def parser(subparsers, name: str, helptext: str, description: Optional[str] = No
 
 
 def problem(p: argparse.ArgumentParser, default: Optional[str] = None) -> None:
-    """The positional ``PROBLEM``: a problem file or a built-in name (optional when ``default`` is given)."""
+    """The positional ``PROBLEM``: a problem file or a built-in name.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    default : str, optional
+        The problem used when ``PROBLEM`` is left out (None: it is required).
+    """
     if default is None:
         p.add_argument("problem", metavar="PROBLEM", help="a problem file (.toml) or a built-in problem name")
     else:
@@ -120,7 +128,13 @@ def problem(p: argparse.ArgumentParser, default: Optional[str] = None) -> None:
 
 
 def controller(p: argparse.ArgumentParser) -> None:
-    """``--controller NAME``, one of `ftcontrol.controllers.CONTROLLERS`."""
+    """``--controller NAME``, one of `ftcontrol.controllers.CONTROLLERS` (default ``proposed``).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
     from ftcontrol.controllers import CONTROLLERS
 
     p.add_argument("--controller", default="proposed", metavar="NAME", help=f"one of: {', '.join(CONTROLLERS)} (default: proposed)")
@@ -150,37 +164,107 @@ def output(p: argparse.ArgumentParser, what: str, *, metavar: str = "DIR", defau
 
 
 def output_format(p: argparse.ArgumentParser, choices: Sequence[str] = ("table", "json"), what: str = "output") -> None:
-    """``--format`` (``dest="fmt"``), the first choice being the default."""
+    """``--format`` (``dest="fmt"``), the first choice being the default.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    choices : sequence of str
+        The formats the command prints, default first.
+    what : str
+        What is formatted, for the help (``"metrics output"``).
+    """
     p.add_argument("--format", choices=tuple(choices), default=choices[0], dest="fmt", help=f"{what} format (default: {choices[0]})")
 
 
 def bound(p: argparse.ArgumentParser, what: str) -> None:
-    """``--bound {star,L1}``: which certified settling-time bound (``T*`` or ``T_L1``) ``what``."""
+    """``--bound {star,L1}``: which certified settling-time bound, ``T*`` (default) or ``T_L1``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    what : str
+        The rest of the help after "bound": what the command does with it.
+    """
     p.add_argument("--bound", choices=("star", "L1"), default="star", help=f"bound {what} (default star)")
 
 
 def settling_time(p: argparse.ArgumentParser, what: str, required: bool = False, metavar: Optional[str] = None) -> None:
-    """``--settling-time``: a budget in seconds, ``> 0``."""
+    """``--settling-time``: a budget in seconds, ``> 0`` (default None).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    what : str
+        Help: what the budget is compared with.
+    required : bool
+        Whether the option must be given (``tune``).
+    metavar : str, optional
+        Its placeholder in the usage line (``T``).
+    """
     p.add_argument("--settling-time", type=number(POSITIVE), default=None, required=required, metavar=metavar, help=what)
 
 
 def radius(p: argparse.ArgumentParser, what: str, default: Optional[float] = None, allowed: Range = NONNEGATIVE) -> None:
-    """``--radius R``: a ball of initial states around ``x0`` (state units); required without ``default``."""
+    """``--radius R``: a ball of initial states around ``x0`` (state units).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    what : str
+        Help, with the command's range and default.
+    default : float, optional
+        None makes ``--radius`` required.
+    allowed : symbolic.problem.schema.Range
+        The admissible radii (``>= 0``, or ``> 0`` where a ball must not be a point).
+    """
     p.add_argument("--radius", type=number(allowed), default=default, required=default is None, metavar="R", help=what)
 
 
 def runs(p: argparse.ArgumentParser, what: str, low: int = 1, default: Optional[int] = None, option: str = "--runs") -> None:
-    """``--runs N`` (or another spelling): a number of simulations ``>= low``; required without ``default``."""
+    """``--runs N`` (or another spelling): a number of simulations ``>= low``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    what : str
+        Help: what is counted.
+    low : int
+        The smallest allowed count.
+    default : int, optional
+        None makes the option required.
+    option : str
+        The spelling, e.g. ``--falsify-runs`` (``dest`` follows it).
+    """
     p.add_argument(option, type=whole(low), default=default, required=default is None, metavar="N", help=what)
 
 
 def seed(p: argparse.ArgumentParser, what: str = "root entropy of the initial states (default: 0)") -> None:
-    """``--seed S``: a whole number ``>= 0`` (default 0); the same seed gives the same result."""
+    """``--seed S``: a whole number ``>= 0`` (default 0); the same seed gives the same result.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    what : str
+        Help: what the seed draws.
+    """
     p.add_argument("--seed", type=whole(0), default=0, metavar="S", help=what)
 
 
 def progress(p: argparse.ArgumentParser) -> None:
-    """``--no-progress``: no progress bar."""
+    """``--no-progress``: no progress bar.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -190,6 +274,11 @@ def batch(p: argparse.ArgumentParser) -> None:
     Run ``i`` starts from ``SeedSequence(--seed, spawn_key=(i,))``, so the table does
     not depend on ``--workers``, the scheduler or the order chunks finish; see
     `ftcontrol.monte_carlo`. Give the command `BATCH_CONFLICTS` as its ``CONFLICTS``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The parser of ``montecarlo`` or ``sweep``.
     """
     problem(p)
     controller(p)
@@ -220,7 +309,13 @@ BATCH_CONFLICTS = (("--resume", "--overwrite", "--resume completes the batch in 
 
 
 def debug(p: argparse.ArgumentParser) -> None:
-    """``--debug``, which every command has: on failure, the traceback too."""
+    """``--debug``, which every command has: on failure, the traceback too.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The top-level parser or a subcommand's; nothing is added when it has ``--debug``.
+    """
     if "--debug" not in p._option_string_actions:
         p.add_argument("--debug", action="store_true", help="on failure, print the Python traceback too")
 

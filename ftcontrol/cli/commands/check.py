@@ -25,7 +25,16 @@ CONFLICTS = (("--compare", "--mode", "--compare already shows the corrected and 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``check`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``check``'s options to its parser.
+
+    ``PROBLEM``, ``--mode``/``--compare``, ``--format``, the bound factors (``--phi``,
+    ``--rho-d``, ``--theta-bar``), ``--settling-time``/``--bound`` and the row filters.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``check`` subparser.
+    """
     options.problem(p)
     p.add_argument("--mode", choices=("corrected", "paper"), default="corrected", help="corrected conditions (default) or the paper's literal ones")
     p.add_argument("--compare", action="store_true", help="show corrected and paper verdicts side by side")
@@ -44,6 +53,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the check and print the report.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``problem``, ``mode``/``compare``, ``fmt``, ``ignore`` and the
+        keywords passed on to `ftcontrol.checking.check`.
 
     Returns
     -------

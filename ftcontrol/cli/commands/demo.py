@@ -15,13 +15,26 @@ report.md (well under a minute).
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``demo`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``demo``'s options to its parser.
+
+    Only ``--out DIR`` (default ``out``) and ``--overwrite``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``demo`` subparser.
+    """
     options.output(p, "output directory (default: ./out)", default="out",
                    overwrite="replace the results of an earlier demo in DIR/manipulator/")
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the manipulator reproduction and print the report's path and a summary.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``out`` and ``overwrite``.
 
     Returns
     -------

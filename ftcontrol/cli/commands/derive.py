@@ -51,7 +51,15 @@ exit codes: 0 success; 2 bad input or usage (the message names the file and fiel
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``derive`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``derive``'s options to its parser.
+
+    ``PROBLEM``, ``--latex``, ``--emit-c DIR``, ``--route`` and ``--overwrite``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``derive`` subparser.
+    """
     options.problem(p)
     p.add_argument("--latex", action="store_true", help="print every derived quantity in LaTeX")
     p.add_argument("--emit-c", metavar="DIR", default=None, help="write standalone C for u_star into DIR (created if missing)")
@@ -122,6 +130,11 @@ def _derive_channel(args: argparse.Namespace, problem, j: int) -> tuple:
 
 def run(args: argparse.Namespace) -> int:
     """Derive, print the summary or the LaTeX, optionally emit C.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``problem``, ``latex``, ``route``, ``emit_c`` and ``overwrite``.
 
     Returns
     -------

@@ -23,7 +23,15 @@ exit codes: 0 listed or copied; 2 bad input or usage (an existing, different fil
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``examples`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``examples``'s options to its parser.
+
+    ``--to DIR`` (copy instead of list) and ``--overwrite``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``examples`` subparser.
+    """
     p.add_argument("--to", metavar="DIR", default=None, help="copy the example files into DIR (created if missing); "
                                                              "default: list them")
     p.add_argument("--overwrite", action="store_true", help="replace files in DIR that differ from the examples (default: refuse them)")
@@ -53,6 +61,11 @@ def _summary(data: bytes) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """List the example files, or copy them into ``--to`` (every target checked first).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``to`` (None: list) and ``overwrite``.
 
     Returns
     -------

@@ -24,7 +24,15 @@ exit codes: 0 stopped cleanly; 2 bad input (problem, port) or the extra missing.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``explore`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``explore``'s options to its parser.
+
+    An optional ``PROBLEM`` (default ``manipulator``), ``--port`` and ``--no-browser``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``explore`` subparser.
+    """
     options.problem(p, default="manipulator")
     p.add_argument("--port", type=int, default=5006, help="TCP port on 127.0.0.1 (default 5006; 0 picks a free one)")
     p.add_argument("--no-browser", action="store_true", help="do not open the page in a browser (print its address only)")
@@ -32,6 +40,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve the explorer until Ctrl-C/SIGTERM.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``problem``, ``port`` and ``no_browser``.
 
     Returns
     -------

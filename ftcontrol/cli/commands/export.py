@@ -38,7 +38,16 @@ or the file and field).
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``export`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``export``'s options to its parser.
+
+    ``PROBLEM``, ``--target``, ``--prefix NAME``, ``--precision``, ``--reference`` and the
+    required ``--out DIR``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``export`` subparser.
+    """
     options.problem(p)
     p.add_argument("--target", default="c", choices=("c",), help="what to write; only c (the default)")
     p.add_argument("--prefix", required=True, metavar="NAME",
@@ -54,6 +63,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Check every option, export, print the files written.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``problem``, ``prefix``, ``precision``, ``reference``, ``out``
+        and ``overwrite``.
 
     Returns
     -------

@@ -26,7 +26,16 @@ example:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``falsify`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``falsify``'s options to its parser.
+
+    ``PROBLEM``, the ball (``--radius``), ``--runs`` (>= 8), ``--seed``, ``--bound``,
+    ``--compare-random``, ``--out`` and ``--format``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``falsify`` subparser.
+    """
     options.problem(p)
     options.radius(p, "ball radius around x0, state units, > 0 (default 0.5)", default=0.5, allowed=options.POSITIVE)
     options.runs(p, "exact number of simulations, >= 8 (default 256)", low=8, default=256)
@@ -91,6 +100,12 @@ def plot_comparison(path, search_scores, random_scores, sample_time: float, boun
 
 def run(args: argparse.Namespace) -> int:
     """Search, print the worst case, write the replay.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``problem``, ``radius``, ``runs``, ``seed``, ``bound``,
+        ``compare_random``, ``out``/``overwrite`` and ``fmt``.
 
     Returns
     -------

@@ -32,7 +32,15 @@ CONFLICTS = options.BATCH_CONFLICTS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``montecarlo`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``montecarlo``'s options to its parser.
+
+    The batch options (`options.batch`), a required ``--runs`` and a required ``--radius``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``montecarlo`` subparser.
+    """
     options.batch(p)
     options.runs(p, "number of runs")
     options.radius(p, "initial states uniform in the Euclidean ball of radius R around the problem's x0 (state units, >= 0)")
@@ -72,6 +80,11 @@ def finish(result, out: str) -> int:
 
 def run(args: argparse.Namespace) -> int:
     """Run the Monte Carlo.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed batch options with ``runs`` and ``radius``.
 
     Returns
     -------

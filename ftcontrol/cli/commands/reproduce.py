@@ -22,7 +22,16 @@ exit codes: 0 done; 2 bad input.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``reproduce`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``reproduce``'s options to its parser.
+
+    The positional experiment name (or ``all``), ``--out``, ``--quick`` and
+    ``--no-progress``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``reproduce`` subparser.
+    """
     from ftcontrol.reproduction import EXPERIMENTS
 
     p.add_argument("experiment", choices=(*EXPERIMENTS, "all"), help="which experiment to run (see below)")
@@ -34,6 +43,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the experiment(s); print where the report is.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``experiment``, ``out``/``overwrite``, ``quick`` and ``no_progress``.
 
     Returns
     -------

@@ -21,7 +21,15 @@ written then); 2 bad input.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``simulate`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``simulate``'s options to its parser.
+
+    ``PROBLEM``, ``--controller``, ``--out``, ``--format``, ``--plot`` and ``--strict``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``simulate`` subparser.
+    """
     options.problem(p)
     options.controller(p)
     options.output(p, "write result.npz and result.json (and the plot) into DIR")
@@ -93,6 +101,11 @@ def _outputs(args: argparse.Namespace, name: str):
 
 def run(args: argparse.Namespace) -> int:
     """Load, verify, simulate; print the metrics.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``problem``, ``controller``, ``out``, ``fmt``, ``plot`` and ``strict``.
 
     Returns
     -------

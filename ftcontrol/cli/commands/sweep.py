@@ -29,7 +29,16 @@ CONFLICTS = options.BATCH_CONFLICTS
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``sweep`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``sweep``'s options to its parser.
+
+    The batch options (`options.batch`), one or more ``--set KEY=V1,...`` axes, ``--runs``
+    per point and ``--radius``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``sweep`` subparser.
+    """
     options.batch(p)
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...", dest="grid", required=True,
                    help="a dotted setting and its values, e.g. trigger.eta=0.1,0.2 (repeat for more axes)")
@@ -73,6 +82,11 @@ def parse_grid(items: list) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sweep.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed batch options with ``grid`` (the ``--set`` items), ``runs`` and ``radius``.
 
     Returns
     -------

@@ -21,7 +21,16 @@ exit codes: 0 accepted; 1 refused (nothing written); 2 bad input or usage.
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of ``tune`` (the protocol: `ftcontrol.cli.commands`)."""
+    """Add ``tune``'s options to its parser.
+
+    ``PROBLEM``, the required ``--settling-time T``, ``--bound``, ``--stacked``, the
+    falsification ball (``--radius``, ``--falsify-runs``) and ``--out NEW.toml``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The ``tune`` subparser.
+    """
     options.problem(p)
     options.settling_time(p, "budget in seconds for the controller phase, > 0", required=True, metavar="T")
     options.bound(p, "that must meet the budget")
@@ -70,6 +79,12 @@ def tuned_text(problem, res) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Tune, test on the loop that runs, print; write ``--out`` only when accepted.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options: ``problem``, ``settling_time``, ``bound``, ``stacked``, ``radius``,
+        ``falsify_runs`` and ``out``/``overwrite``.
 
     Returns
     -------
