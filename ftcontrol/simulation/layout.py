@@ -5,9 +5,9 @@ Engine state ``z`` (one column, carried from tick to tick by ``mapaccum``)::
     x (nx) | xi (m) | Dhat (m) | theta (m) | v_held (m) | u_cmd (nu) | k_last (m)
     | FIFO (d * width) | c (nc) | p (np) | gains (ng) | started (1) | dead (1)
 
-``x`` and the FIFO belong to the plant side (`ftcontrol.simulation.tick.plant_step`),
+``x`` and the FIFO belong to the plant side (`ftcontrol.simulation.tick.build_plant_step`),
 ``xi .. k_last``, ``c`` and ``started`` to the controller side
-(`ftcontrol.simulation.tick.controller_tick`, `CONTROLLER_STATE`). ``c`` are
+(`ftcontrol.simulation.tick.build_controller_tick`, `CONTROLLER_STATE`). ``c`` are
 controller-internal states (command filters), ``p`` plant parameters (constant,
 carried so that `Engine.run_batch` can map over them), ``gains`` the runtime gains
 (constant; `ftcontrol.simulation.runtime`), ``dead`` latches the first

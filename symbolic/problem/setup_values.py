@@ -210,7 +210,7 @@ def check_law(functions, x0: Sequence[float], channel: str, source: Optional[str
 
     Parameters
     ----------
-    functions : symbolic.casadi_codegen.LawFunctions
+    functions : symbolic.codegen.laws.LawFunctions
         The channel's law (errors, virtual controls, ``u*``).
     x0 : sequence of float
         The channel's states at ``t = 0``.
