@@ -21,7 +21,9 @@ FUNCTION_LIMIT = 80    # a function has fewer lines than this
 # "path" names a module, "path::qualified.name" a function (methods and nested
 # functions are dotted: "Class.method", "outer.inner").
 EXCEPTIONS: dict[str, str] = {
-    # Splits under way on other branches (issue 10); each entry goes when its split lands.
+    # Empty since the issue-10 splits landed (17 entries at first: batch executors, SIMD,
+    # metrics, segments, the reproduction scripts, symbolic's codegen/design/models/problem).
+    # An entry names what stays long and why, e.g. "a table of data, one row per model".
 }
 
 
