@@ -17,10 +17,10 @@ from symbolic.problem.file import load_problem
 from . import ablations, figures, observer_search
 from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, markdown_table, progress, section
 from .paper_values import PaperValue, values_for
-from .runs import CONTROLLERS, PAPER_SIGN, commanded_inputs, observer_error, run, steady_state_error
+from .runs import PAPER_CONTROLLERS, PAPER_SIGN, commanded_inputs, observer_error, run, steady_state_error
 
 #: Names of the runs, in report order.
-RUNS = (*CONTROLLERS, PAPER_SIGN)
+RUNS = (*PAPER_CONTROLLERS, PAPER_SIGN)
 #: Figures this experiment writes (stems), with one-line captions.
 FIGURES = {
     "tracking": "joint angles of every controller against the references",

@@ -16,7 +16,7 @@ from symbolic.problem.file import load_problem
 from . import ablations, figures
 from .artefacts import COMPARE_HEADER, Artefacts, comparison_rows, fmt, index_header, index_rows, progress, section
 from .paper_values import PaperValue, values_for
-from .runs import CONTROLLERS, run
+from .runs import PAPER_CONTROLLERS, run
 
 FIGURES = {
     "tracking": "helix tracking, x, y, z of every controller",
@@ -84,7 +84,7 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
     problem = load_problem("quadrotor")
     duration = 5.0 if quick else float(problem.simulation.duration)
     results = {}
-    for name in progress(CONTROLLERS, len(CONTROLLERS), "quadrotor runs", progress_bar):
+    for name in progress(PAPER_CONTROLLERS, len(PAPER_CONTROLLERS), "quadrotor runs", progress_bar):
         results[name], _ = run(problem, name, duration=duration, metrics_from=3.0)
     metrics = {n: r.metrics() for n, r in results.items()}
     art.json("metrics.json", metrics)
@@ -93,7 +93,7 @@ def quadrotor(out, quick: bool = False, progress_bar: bool = True) -> dict:
     keys = ("settling_time", "rms_error", "peak_input", "energy", "events", "update_reduction", "mean_inter_event")
     header = ("controller", "settling [s]", "RMS e1 after 3 s, worst axis [m]", "peak thrust ||u_pos|| [N]", "energy [N^2 s]", "events",
               "update reduction [%]", "mean inter-event [s]")
-    tabs = {"table4": (header, [(n, *[ours[f"{n}|{k}"] for k in keys]) for n in CONTROLLERS]),
+    tabs = {"table4": (header, [(n, *[ours[f"{n}|{k}"] for k in keys]) for n in PAPER_CONTROLLERS]),
             "indices": (index_header("m", "N"), index_rows(metrics, ["x", "y", "z"], ["F_x", "F_y", "F_z"]))}
     paper_rep, corr_rep = check(problem, mode="paper"), check(problem)
     tabs["paper_conditions"] = (("id", "status", "requirement", "message"),

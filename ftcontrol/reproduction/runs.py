@@ -18,6 +18,11 @@ from ..simulation import apply_overrides, engine_for, simulate
 #: The paper-sign variant of ``proposed`` is listed under this name.
 PAPER_SIGN = "proposed-paper-sign"
 
+#: The schemes the paper's Tables 4 and 5 compare, fixed here: a baseline registered
+#: later in `ftcontrol.controllers` is simulated by `ftcontrol simulate --controller`,
+#: but it is not a row of the paper's tables.
+PAPER_CONTROLLERS = ("proposed", "ft-cont", "finite-time", "set-ft", "smc-do")
+
 
 def run(problem, name: str, **overrides) -> tuple[SimulationResult, object]:
     """Simulate ``name`` (a registered controller or `PAPER_SIGN`) on ``problem``.
@@ -100,4 +105,4 @@ def observer_error(result: SimulationResult) -> dict:
     }
 
 
-__all__ = ["CONTROLLERS", "PAPER_SIGN", "run", "commanded_inputs", "steady_state_error", "observer_error"]
+__all__ = ["CONTROLLERS", "PAPER_CONTROLLERS", "PAPER_SIGN", "run", "commanded_inputs", "steady_state_error", "observer_error"]

@@ -33,3 +33,24 @@ def test_other_input_errors_are_not_swallowed():
     bad = ablations.Variant("x", "a bad override", {"controller.singularity": "bogus"})
     with pytest.raises(InputError):
         ablations.ablate(problem, (bad,), duration=0.05, compiled=False)
+
+
+def test_a_newly_registered_scheme_is_not_a_row_of_the_papers_tables(monkeypatch):
+    # the reproduction's tables compare the paper's schemes; registering another one
+    # (as CONTRIBUTING's "adding a controller" does) must not add a row to them
+    import importlib
+
+    from ftcontrol import controllers
+    from ftcontrol.reproduction import manipulator, runs
+
+    assert set(runs.PAPER_CONTROLLERS) <= set(controllers.SCHEMES)
+    monkeypatch.setitem(controllers.SCHEMES, "pd-fl", controllers.SCHEMES["proposed"])
+    monkeypatch.setattr(controllers, "CONTROLLERS", tuple(controllers.SCHEMES))
+    importlib.reload(runs)
+    importlib.reload(manipulator)
+    try:
+        assert "pd-fl" not in manipulator.RUNS
+    finally:
+        monkeypatch.undo()
+        importlib.reload(runs)
+        importlib.reload(manipulator)
