@@ -59,11 +59,16 @@ def test_check_is_fast_and_imports_little():
     elapsed = time.perf_counter() - t0
     assert r.returncode == 0
     assert elapsed < 15.0  # a hang guard: 0.84 s CPU measured; a loaded shared machine took 5 s of wall time
-    # The analytic checker itself is numbers-only; the CLI adds CasADi for the law at x0 (no SciPy, no Matplotlib).
-    code = ("import sys; from symbolic.problem.file import load_problem; from verification import check; check(load_problem(%r)); "
-            "print(sorted(m for m in ('casadi','scipy','matplotlib') if m in sys.modules))") % str(EXAMPLE)
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT).stdout
-    assert out.strip().splitlines()[-1] == "[]"
+    # The analytic checker itself is numbers-only. Loading the file already uses CasADi
+    # (the set-up check evaluates the reference over the horizon with a compiled
+    # expression), so CasADi is made unimportable after the load: a checker that
+    # imported it would raise here. SciPy and Matplotlib are never loaded.
+    code = ("import sys; from symbolic.problem.file import load_problem; p = load_problem(%r); "
+            "sys.modules['casadi'] = None; from verification import check; check(p); "
+            "print(sorted(m for m in ('scipy','matplotlib') if m in sys.modules))") % str(EXAMPLE)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == "[]"
     code = "import sys; from ftcontrol.cli import main; main(['check', %r]); print(sorted(m for m in ('scipy','matplotlib') if m in sys.modules))" % str(EXAMPLE)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT).stdout
     assert out.strip().splitlines()[-1] == "[]"
