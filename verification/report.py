@@ -114,6 +114,16 @@ class GainReport:
         paper = ("paper mode: the paper's literal conditions only; the corrections and the sampled loop are not examined",) if self.mode == "paper" else ()
         return paper + tuple(f"{f.id}: {f.message}" for f in self.findings if f.status == "conditional")
 
+    def verdict_reasons(self) -> tuple:
+        """The lines under the verdict: the failing rows first (what decided ``failed``), then the assumptions.
+
+        Returns
+        -------
+        tuple of str
+            ``"<id> (<status>): <message>"`` per blocking finding, then `assumptions`.
+        """
+        return tuple(f"{f.id} ({f.status}): {f.message}" for f in self.failures) + self.assumptions
+
     def _shown(self, failures_only: bool) -> tuple:
         return tuple(f for f in self.findings if decisive(f)) if failures_only else self.findings
 
@@ -205,7 +215,7 @@ class GainReport:
         """
         if self.paper is not None:
             return compare_markdown(self, failures_only)
-        lines = [f"**{self.verdict.upper()}** (mode: {self.mode})", *[f"- {a}" for a in self.assumptions], "", "| id | status | kind | value | requirement | margin | equation | message |", "|---|---|---|---|---|---|---|---|"]
+        lines = [f"**{self.verdict.upper()}** (mode: {self.mode})", *[f"- {a}" for a in self.verdict_reasons()], "", "| id | status | kind | value | requirement | margin | equation | message |", "|---|---|---|---|---|---|---|---|"]
         for f in self._shown(failures_only):
             lines.append(f"| {f.id} | {f.status} | {f.kind} | {fmt(f.value)} | {md(f.requirement)} | {fmt(f.margin)} | {md(f.equation)} | {md(f.message)} |")
         lines += ["", *[f"- {s}" for s in bound_lines(self.bounds)]]
@@ -248,7 +258,7 @@ class GainReport:
         out += ["", *bound_lines(self.bounds), "", head_line]
         import textwrap
 
-        for a in self.assumptions:
+        for a in self.verdict_reasons():
             out += textwrap.wrap(a, width, initial_indent="  - ", subsequent_indent="    ")
         return "\n".join(out) + "\n"
 

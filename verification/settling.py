@@ -169,8 +169,10 @@ def settling_findings(inp: Inputs, opts: dict, channel_bounds: list, k_all: tupl
     bounds.update(delta=delta, delta_terms=terms, delta_unknown=unknown, residual_level=level, residual_error=math.sqrt(2 * level))
     findings.append(Finding("C6", "info", level, f"V_e <= min[(delta/((1-phi) a1))^(1/p), (delta/((1-phi) a2))^(1/q)], delta = {fmt(delta)}" + (" + unknown terms" if unknown else ""), None, "(41) corrected; errata R1, R3", "report-only",
                             f"residual set V_e <= {fmt(level)} (|e_i| <= {fmt(math.sqrt(2 * level))}) from the known terms" + (f"; not included: {', '.join(unknown)}" if unknown else "")))
-    findings.append(Finding("T1", "uncertified", bounds["T_phi"], f"T_tot <= T_obs + T(phi) = T_obs + {fmt(bounds['T_phi'])} s (channel max)", None, "errata R3", "sufficient",
-                            "total settling time inherits the observer's uncertified T_obs"))
+    # T1 is reported, not gated: T_obs has no closed-form bound (O5), so no problem could
+    # ever pass it, and a "sufficient" row left uncertified would contradict a certified verdict.
+    findings.append(Finding("T1", "uncertified", bounds["T_phi"], f"T_tot <= T_obs + T(phi) = T_obs + {fmt(bounds['T_phi'])} s (channel max)", None, "errata R3", "report-only",
+                            "total settling time inherits the observer's uncertified T_obs; the verdict covers the controller phase after it"))
     return findings
 
 

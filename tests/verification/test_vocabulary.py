@@ -78,3 +78,37 @@ def test_a_bad_check_keyword_names_the_keyword_not_the_problem_file():
         ftcontrol.check(problem, phi=2, run=False)
     text = str(info.value)
     assert "check() argument" in text and "phi" in text and "manipulator.toml" not in text
+
+
+def _example_with(text_from: str, text_to: str, tmp_path):
+    import ftcontrol
+
+    root = __import__("pathlib").Path(__file__).resolve().parents[2]
+    src = (root / "examples" / "example.toml").read_text()
+    assert text_from in src
+    path = tmp_path / "p.toml"
+    path.write_text(src.replace(text_from, text_to))
+    return ftcontrol.load_problem(str(path))
+
+
+def test_a_certified_verdict_has_every_gating_row_passing(tmp_path):
+    # with the disturbance bounds declared nothing is assumed, so the example certifies;
+    # before, T1 (a 'sufficient' row) stayed 'uncertified' under that CERTIFIED line
+    import ftcontrol
+
+    problem = _example_with("l1 = 8.0", "disturbance_bound = 0.4\ndisturbance_rate_bound = 0.8\nl1 = 8.0", tmp_path)
+    rep = ftcontrol.check(problem)
+    assert rep.verdict == "certified"
+    gating = [f for f in rep.findings if f.kind in ("necessary", "sufficient")]
+    assert gating and all(f.status == "pass" for f in gating), [(f.id, f.status) for f in gating if f.status != "pass"]
+
+
+def test_a_failed_verdict_names_its_failing_rows_under_the_verdict(tmp_path):
+    import ftcontrol
+
+    problem = _example_with('f = ["a*x1**2"', 'f = ["a*x1**2 + 1/x1"', tmp_path)
+    rep = ftcontrol.check(problem)
+    assert rep.verdict == "failed" and rep.failures
+    for text in (rep.to_table(color=False), rep.to_markdown()):
+        tail = text.split("FAILED", 1)[1]
+        assert all(f"{f.id} (" in tail for f in rep.failures)
