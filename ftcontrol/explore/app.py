@@ -275,8 +275,10 @@ class ExplorerApp(BatchTab):
             self._law, self._law_key = evaluate.law_latex(built.problem), key
         out["latex"] = self._law
         out["run"] = run = evaluate.run_view(built.problem, on_compiling=partial(self._later, partial(self._show_compiling, generation)))
-        # the verdict is about the loop that runs: its sampled-data rows read this very run
-        out["check"] = evaluate.check_view(built.problem, run.result)
+        # The verdict is about the loop that runs: its sampled-data rows read this very run
+        # once it is the compiled loop (S2.run says so). A provisional VM run gives no
+        # evidence, so S2.run stays "not run" until the compiled run replaces it.
+        out["check"] = evaluate.check_view(built.problem, run.result if run.engine == "compiled" else None)
         run.result = None  # only the plotted series are kept
         out["seconds"] = time.perf_counter() - start
         return out

@@ -144,3 +144,29 @@ def test_falsify_button_finds_a_worst_case_that_replays(app):
     replay = app.problem.replace(simulation=dataclasses.replace(app.problem.simulation, x0=tuple(x0)))
     settle = ftcontrol.simulate(replay, verify=False).metrics()["settling_time"]
     assert settle == pytest.approx(worst[-1], abs=1.5e-3)  # the replay settles at the same tick (VM here, C in falsify)
+
+
+def test_a_provisional_vm_run_is_not_taken_as_the_compiled_loops_evidence(app, monkeypatch):
+    # S2.run says "the compiled nominal loop ..."; a run on the VM (shown while the C loop
+    # compiles) must not be that evidence: the verdict waits for the compiled run
+    from ftcontrol.explore import evaluate
+
+    real_run, real_check, seen = evaluate.run_view, evaluate.check_view, []
+
+    def on_the_vm(problem, **kw):
+        view = real_run(problem, **kw)
+        view.engine = "vm"
+        return view
+
+    def spy(problem, result=None):
+        view = real_check(problem, result)
+        seen.append((result, view))
+        return view
+
+    monkeypatch.setattr(evaluate, "run_view", on_the_vm)
+    monkeypatch.setattr(evaluate, "check_view", spy)
+    app.sliders["trigger.eta"].value = 0.41
+    final(app)
+    result, view = seen[-1]
+    assert result is None
+    assert any(r["id"] == "S2.run" and r["status"] == "conditional" for r in view.rows)
