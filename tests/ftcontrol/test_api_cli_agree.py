@@ -114,3 +114,26 @@ def test_a_late_entry_into_the_band_is_said_as_late_not_as_outside():
     assert res.status == "ok" and res.metrics()["settling_time"] is None and final < cut.simulation.settle_band
     row = ftcontrol.check(cut)["S2.run"]
     assert row.status == "fail" and "inside the settle band" in row.message and "outside" not in row.message
+
+
+def test_simulate_does_not_say_outside_for_a_late_entry(tmp_path):
+    # the CLI's words for a missing settling time, on the cut horizon of the test above
+    import dataclasses
+    import subprocess
+    import sys
+
+    import ftcontrol
+
+    base = ftcontrol.load_problem(str(EXAMPLE))
+    ts = ftcontrol.simulate(base, verify=False).metrics()["settling_time"]
+    dt = base.simulation.sample_time
+    duration = round(ts / 0.98 / dt) * dt
+    cut = base.replace(simulation=dataclasses.replace(base.simulation, duration=duration))
+    res = ftcontrol.simulate(cut, verify=False)
+    assert res.metrics()["settling_time"] is None and float(abs(res.e1[..., -1]).max()) < cut.simulation.settle_band
+    src = EXAMPLE.read_text()
+    path = tmp_path / "cut.toml"
+    path.write_text(src.replace("[simulation]", f"[simulation]\nduration = {duration!r}", 1).replace("\nduration = 10.0", "\n# duration", 1))
+    done = subprocess.run([sys.executable, "-m", "ftcontrol", "simulate", str(path)], capture_output=True, text=True)
+    line = next(l for l in done.stdout.splitlines() if l.lstrip().startswith("settling_time"))
+    assert "not reached" in line and "outside" not in line

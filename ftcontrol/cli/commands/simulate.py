@@ -54,7 +54,12 @@ def _missing(key: str, metrics: dict, horizon: Optional[float]) -> str:
     if metrics.get("status") not in (None, "ok") and key in ("settling_time", "observer_convergence_time"):
         return f"none (the run stopped: {metrics.get('status')})"
     if key == "settling_time":
-        return f"not reached{within} (|e1| is outside settle_band at the end)"
+        from ftcontrol.simulation.metrics import SETTLE_HOLD_SHARE
+
+        # Not "outside at the end": a run may end inside the band yet have entered it too
+        # late for the settling rule (it must hold the band over the horizon's last part).
+        return (f"not reached{within} (|e1| must stay inside settle_band over the last "
+                f"{100 * SETTLE_HOLD_SHARE:g} % of the horizon)")
     if key == "observer_convergence_time":
         return (f"not reached{within} (|Dhat - D| <= 5 % of sup|D| does not hold to the end; with a time-varying D "
                 "the FTDO error is ultimately bounded, not convergent, errata B7)")
