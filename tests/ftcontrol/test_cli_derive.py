@@ -136,6 +136,6 @@ def test_multichannel_emit_c_maps_to_the_physical_input(tmp_path, capsys):
 
 
 def test_latex_prints_the_derivation(problem, capsys):
-    pytest.importorskip("symbolic.design.latex")
+    import symbolic.design.latex  # noqa: F401  (an in-repo module: a broken import must fail, not skip)
     assert main(["derive", str(problem), "--latex"]) == 0
     assert "\\alpha" in capsys.readouterr().out

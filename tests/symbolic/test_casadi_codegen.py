@@ -289,7 +289,7 @@ def test_ad_route_refuses_filter_mode():
 @pytest.mark.filterwarnings("ignore:singularity='raw'")
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
 def test_sympy_route_and_ad_route_agree(n):
-    backstepping = pytest.importorskip("symbolic.design.backstepping")
+    import symbolic.design.backstepping as backstepping
     from symbolic.codegen.laws import law_functions
 
     rng = np.random.default_rng(200 + n)
@@ -375,7 +375,7 @@ def test_stacked_u_star_applies_the_input_map():
 # ---------------------------------------------------------------------------- converter on real derived laws
 @pytest.mark.parametrize("mode", ["patched", "filter"])
 def test_law_functions_match_sympy_evaluation_of_the_derived_law(mode):
-    backstepping = pytest.importorskip("symbolic.design.backstepping")
+    import symbolic.design.backstepping as backstepping
     from symbolic.codegen.laws import law_functions
 
     plant = random_plant(3, seed=1)
@@ -398,7 +398,7 @@ def test_law_functions_match_sympy_evaluation_of_the_derived_law(mode):
 
 
 def test_converted_patched_law_has_finite_gradient_at_zero_error():
-    backstepping = pytest.importorskip("symbolic.design.backstepping")
+    import symbolic.design.backstepping as backstepping
     from symbolic.codegen.laws import law_functions
 
     plant = random_plant(3, seed=5)

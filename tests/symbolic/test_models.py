@@ -222,6 +222,6 @@ def test_quadrotor_problem_is_section_6_4():
 
 @pytest.mark.parametrize("stem", ["manipulator", "quadrotor"])
 def test_builtin_problem_files_load(stem):
-    problem_file = pytest.importorskip("symbolic.problem.file")
+    import symbolic.problem.file as problem_file
     problem = problem_file.load_problem(str(PROBLEMS / f"{stem}.toml"))
     assert problem.n_channels == len(problem.references)

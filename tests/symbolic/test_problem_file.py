@@ -289,7 +289,7 @@ def test_disturbance_symbol_avoids_declared_names():
 
 # ------------------------------------------------------------------ built-in models
 def test_model_with_parameter_override_matches_build_model():
-    models = pytest.importorskip("symbolic.models")
+    import symbolic.models as models
     name = next(m for m in sorted(models.MODELS) if models.build_model(m).parameters)
     base = models.build_model(name)
     pname, value = next(iter(base.parameters.items()))
