@@ -328,7 +328,10 @@ def engine_for(problem: Problem, controller: str = "proposed", hold: str = "phys
         if len(_ENGINES) > 32:
             _ENGINES.pop(next(iter(_ENGINES)))
         _ENGINES[key] = eng
-        return eng
+        if twin is None:
+            return eng
+        # The twin's model carries the runtime gains and x0 of the problem that built it,
+        # not this one's: bind this problem's values as for any cached engine.
     scheme = SCHEMES[controller]
     return eng.rebind(dataclasses.replace(eng.model, trigger=_trigger_spec(problem, scheme.trigger_for(problem)),
                                           observer=scheme.observer_for(problem), x0=initial_physical_state(problem)))
