@@ -99,5 +99,7 @@ def test_the_vm_and_the_compiled_engine_of_one_loop_derive_it_once(problem, monk
     build = api.build_loop
     monkeypatch.setattr(api, "build_loop", lambda *a, **k: calls.append(a) or build(*a, **k))
     compiled, vm = engine_for(problem, compiled=True), engine_for(problem, compiled=False)
-    assert len(calls) == 1 and vm.model is compiled.model and not vm.compiled
+    # one derivation: the VM engine reuses the compiled one's functions, bound to this
+    # problem's runtime values (tests/ftcontrol/test_engine_twin.py)
+    assert len(calls) == 1 and vm.model.rhs is compiled.model.rhs and not vm.compiled
     np.testing.assert_allclose(vm.run()["x"], compiled.run(vector_math="exact")["x"], rtol=1e-9, atol=1e-12)
